@@ -1,0 +1,381 @@
+"""Closed-loop geometry: closure residual and Jacobian, FGM, IGM, assembly/working modes.
+
+The closure residual ``Phi(q)`` (nc,) stacks, for every :class:`~parallel_ctc.description.Closure`,
+the kept rows of ``[p1 - p2, log3(R1 R2^T)]`` in the world frame (m, rad), where
+frame 1 is the leg tip and frame 2 the platform frame. Its Jacobian with respect to
+the tree velocity ``v`` is ``K = dPhi/dv = [K_a K_d K_x]`` (nc, nv), computed from
+Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobians (``J1 - J2``, exact at a closed
+configuration and for the translation rows everywhere).
+
+Solvers are Newton iterations on the world-frame residual, stepping on the
+configuration manifold with ``pin.integrate`` (so a free-flyer platform is handled
+on SE(3)):
+
+- :func:`forward_geometry` (FGM): actuated coordinates q_a fixed, solve for the
+  passive and platform coordinates;
+- :func:`inverse_geometry` (IGM): platform coordinates x fixed, solve for q_a and q_d;
+- :func:`assembly_modes` / :func:`working_modes`: the distinct solutions from many seeds;
+- :func:`continuation`: a path of FGM or IGM solves, each warm-started by a
+  first-order predictor from the previous two solutions, so the solution follows
+  its branch (also through a Type-2 crossing, where the two FGM branches meet).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ClosureError, ConvergenceError, InvalidInputError
+
+__all__ = [
+    "closure_residual",
+    "closure_jacobian",
+    "closure_residual_and_jacobian",
+    "solve_closure",
+    "forward_geometry",
+    "inverse_geometry",
+    "assembly_modes",
+    "working_modes",
+    "working_mode",
+    "assembly_mode",
+    "continuation",
+]
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def _frames(robot):
+    """Unique frame ids used by the closures (cached on the robot)."""
+    cache = getattr(robot, "_closure_frames", None)
+    if cache is None:
+        ids = []
+        for c in robot.closures:
+            for f in (c.frame1_id, c.frame2_id):
+                if f not in ids:
+                    ids.append(f)
+        plan = []
+        for c, rows in zip(robot.closures, robot.closure_rows):
+            plan.append((c, rows, np.array(c.rows), c.kind == "frame"))
+        cache = (ids, plan)
+        robot._closure_frames = cache
+    return cache
+
+
+def _fk(robot, data, q):
+    model, d = robot.model, data.pin_data
+    pin.forwardKinematics(model, d, q)
+    pin.updateFramePlacements(model, d)
+
+
+def _residual_from_data(robot, data, out):
+    d = data.pin_data
+    _, plan = _frames(robot)
+    for c, rows, sel, is_frame in plan:
+        M1 = d.oMf[c.frame1_id]
+        M2 = d.oMf[c.frame2_id]
+        if is_frame:
+            r = np.concatenate([M1.translation - M2.translation, pin.log3(M1.rotation @ M2.rotation.T)])
+        else:
+            r = M1.translation - M2.translation
+        out[rows] = r[sel]
+    return out
+
+
+def closure_residual(robot, data, q) -> np.ndarray:
+    """Closure residual Phi(q) (nc,), world frame, m and rad."""
+    _fk(robot, data, q)
+    return _residual_from_data(robot, data, np.empty(robot.nc))
+
+
+def _jacobian_from_data(robot, data, out):
+    model, d = robot.model, data.pin_data
+    ids, plan = _frames(robot)
+    J = {f: pin.getFrameJacobian(model, d, f, LWA) for f in ids}
+    for c, rows, sel, _ in plan:
+        out[rows, :] = (J[c.frame1_id] - J[c.frame2_id])[sel, :]
+    return out
+
+
+def closure_jacobian(robot, data, q) -> np.ndarray:
+    """Closure Jacobian K = dPhi/dv (nc, nv) at q (LOCAL_WORLD_ALIGNED frame Jacobians)."""
+    pin.computeJointJacobians(robot.model, data.pin_data, q)
+    pin.updateFramePlacements(robot.model, data.pin_data)
+    return _jacobian_from_data(robot, data, np.empty((robot.nc, robot.model.nv)))
+
+
+def closure_residual_and_jacobian(robot, data, q):
+    """(Phi, K) at q in one kinematics pass; arrays are data's buffers (copy to keep)."""
+    pin.computeJointJacobians(robot.model, data.pin_data, q)
+    pin.updateFramePlacements(robot.model, data.pin_data)
+    _residual_from_data(robot, data, data.phi)
+    _jacobian_from_data(robot, data, data.K_full)
+    return data.phi, data.K_full
+
+
+_FREE = {
+    "passive_platform": ("idx_d", "idx_x"),
+    "actuated_passive": ("idx_a", "idx_d"),
+    "passive": ("idx_d",),
+    "all": ("idx_a", "idx_d", "idx_x"),
+}
+
+
+def _free_index(robot, free):
+    key = f"_free_{free}"
+    idx = getattr(robot, key, None)
+    if idx is None:
+        if free not in _FREE:
+            raise InvalidInputError(f"free must be one of {sorted(_FREE)}, got {free!r}")
+        idx = np.concatenate([getattr(robot, a) for a in _FREE[free]]).astype(int)
+        setattr(robot, key, idx)
+    return idx
+
+
+def solve_closure(robot, data, q0, free="passive_platform", *, tol=1e-11, max_iter=60, max_step=0.5):
+    """Newton solve of Phi(q) = 0 over the ``free`` velocity coordinates, from q0.
+
+    ``free``: ``"passive_platform"`` (FGM), ``"actuated_passive"`` (IGM), ``"passive"``
+    or ``"all"`` (least-squares Gauss-Newton when the system is not square). Steps are
+    capped at ``max_step`` (rad or m, infinity norm) and taken with ``pin.integrate``.
+    Returns the closed configuration (a new array); raises
+    :class:`~parallel_ctc.errors.ConvergenceError` with the residual reached.
+    """
+    idx = _free_index(robot, free)
+    q = np.array(q0, dtype=float)
+    if q.shape != (robot.model.nq,) or not np.all(np.isfinite(q)):
+        raise InvalidInputError(
+            f"configuration must be a finite vector of size nq={robot.model.nq}, got shape {q.shape}"
+        )
+    nv = robot.model.nv
+    dv = np.zeros(nv)
+    square = len(idx) == robot.nc
+    r = np.inf
+    for it in range(max_iter):
+        phi, K = closure_residual_and_jacobian(robot, data, q)
+        r = float(np.max(np.abs(phi)))
+        if r < tol:
+            return q
+        J = K[:, idx]
+        step = None
+        if square:
+            try:
+                step = np.linalg.solve(J, -phi)
+                if not np.all(np.isfinite(step)):
+                    step = None
+            except np.linalg.LinAlgError:
+                step = None
+        if step is None:
+            step = np.linalg.lstsq(J, -phi, rcond=1e-12)[0]
+        s = float(np.max(np.abs(step)))
+        if s > max_step:
+            step *= max_step / s
+        dv[idx] = step
+        q = pin.integrate(robot.model, q, dv)
+    raise ConvergenceError(
+        f"closure solve ({free}) did not converge in {max_iter} iterations: residual {r:.3e} (tolerance {tol:.1e}); "
+        "the configuration is probably out of the workspace, or start from a closer guess",
+        residual=r,
+        iterations=max_iter,
+    )
+
+
+# ------------------------------------------------------------------------ mode labels
+def _sign(x: float) -> int:
+    return 1 if x > 0 else (-1 if x < 0 else 0)
+
+
+def working_mode(robot, data, q, K=None) -> tuple[int, ...]:
+    """Working-mode label: per closure with a square leg block, sign det(dPhi_i/d(leg joints)).
+
+    For an RR leg of a planar robot this is the elbow orientation (sign of sin of the
+    distal angle). Constant as long as no leg (Type-1 or leg) singularity is crossed.
+    """
+    if K is None:
+        K = closure_jacobian(robot, data, q)
+    out = []
+    for c, rows in zip(robot.closures, robot.closure_rows):
+        if len(c.leg_joints) == len(rows) and len(rows) > 0:
+            out.append(_sign(float(np.linalg.det(K[np.ix_(rows, c.leg_joints)]))))
+    return tuple(out)
+
+
+def assembly_mode(robot, data, q) -> int:
+    """Assembly-mode (aspect) label: sign of det(J_inv), +1 or -1 (0 at a singularity).
+
+    Invariant to the choice of N; it flips when a Type-2 singularity is crossed with the
+    working mode kept (the crossing this package is about).
+    """
+    from .kinematics import analyze
+
+    return analyze(robot, data, q).assembly_mode
+
+
+# ------------------------------------------------------------------------ FGM / IGM
+def _check_vec(v, n, what, names=None):
+    v = np.asarray(v, dtype=float).ravel()
+    if v.shape != (n,):
+        extra = f" ({', '.join(names)})" if names else ""
+        raise InvalidInputError(f"{what} needs {n} values{extra}, got {v.size}: {v.tolist()}")
+    if not np.all(np.isfinite(v)):
+        raise InvalidInputError(f"{what} must be finite, got {v.tolist()}")
+    return v
+
+
+def forward_geometry(robot, data, q_a, guess=None, *, assembly_mode=None, tol=1e-11, max_iter=60):
+    """Forward geometric model: the closed configuration q (nq,) with actuated coordinates q_a.
+
+    ``guess``: a configuration to start from (default: the robot's reference). With
+    ``assembly_mode`` (+1/-1, the sign of det J_inv) the solution of that aspect is
+    returned, searching the assembly modes if the guess leads to the other one.
+    """
+    q_a = _check_vec(q_a, robot.n, "actuated coordinates q_a", robot.actuated_joints)
+    q0 = robot.q_ref if guess is None else np.asarray(guess, dtype=float)
+    q0 = robot.set_actuated(q0, q_a)
+    q = solve_closure(robot, data, q0, "passive_platform", tol=tol, max_iter=max_iter)
+    if assembly_mode is None:
+        return q
+    from .kinematics import analyze
+
+    if analyze(robot, data, q).assembly_mode == assembly_mode:
+        return q
+    for sol in assembly_modes(robot, q_a):
+        if analyze(robot, data, sol).assembly_mode == assembly_mode:
+            return sol
+    raise ClosureError(f"no assembly mode with sign(det J_inv) = {assembly_mode} found for q_a = {q_a.tolist()}")
+
+
+def inverse_geometry(robot, data, x, guess=None, *, working_mode=None, tol=1e-11, max_iter=60):
+    """Inverse geometric model: the closed configuration q (nq,) with platform coordinates x.
+
+    ``guess`` defaults to the reference configuration (the reference working mode).
+    ``working_mode``: a label of :func:`working_mode` (tuple of +1/-1 per leg); the
+    solution with that label is returned (searched among :func:`working_modes`).
+    """
+    x = _check_vec(x, robot.n, "platform coordinates x")
+    q0 = robot.q_ref if guess is None else np.asarray(guess, dtype=float)
+    if q0 is None:
+        q0 = robot.neutral()
+    q0 = robot.set_platform(q0, x)
+    try:
+        q = solve_closure(robot, data, q0, "actuated_passive", tol=tol, max_iter=max_iter)
+    except ConvergenceError:
+        if working_mode is None:
+            raise
+        q = None
+    if working_mode is None:
+        return q
+    working_mode = tuple(int(s) for s in working_mode)
+    if q is not None and globals()["working_mode"](robot, data, q) == working_mode:
+        return q
+    for sol in working_modes(robot, x):
+        if globals()["working_mode"](robot, data, sol) == working_mode:
+            return sol
+    raise ClosureError(
+        f"no solution in working mode {working_mode} for platform coordinates {x.tolist()}; "
+        f"available: {[globals()['working_mode'](robot, data, s) for s in working_modes(robot, x)]}"
+    )
+
+
+def _seeds(robot, n_seeds, rng, which):
+    """Random seed configurations: passive (and actuated or platform) coordinates."""
+    model = robot.model
+    base = robot.q_ref if robot.q_ref is not None else robot.neutral()
+    out = []
+    lo, hi = robot.workspace_lower, robot.workspace_upper
+    for _ in range(n_seeds):
+        q = np.array(base)
+        for jid in robot.passive_joint_ids + (robot.actuated_joint_ids if which == "igm" else ()):
+            j = model.joints[jid]
+            if j.nq == 1:
+                l, u = model.lowerPositionLimit[j.idx_q], model.upperPositionLimit[j.idx_q]
+                l, u = max(l, -np.pi), min(u, np.pi)
+                if "JointModelP" in j.shortname():
+                    q[j.idx_q] = rng.uniform(l, u)
+                else:
+                    q[j.idx_q] = rng.uniform(l, u)
+        if which == "fgm" and lo is not None and hi is not None:
+            q = robot.set_platform(q, rng.uniform(lo, hi))
+        out.append(q)
+    return out
+
+
+def _dedupe(robot, sols, key, tol=1e-7):
+    uniq = []
+    keys = []
+    for q in sols:
+        k = key(q)
+        if all(np.max(np.abs(k - k2)) > tol for k2 in keys):
+            uniq.append(q)
+            keys.append(k)
+    return uniq
+
+
+def assembly_modes(robot, q_a, *, n_seeds=64, seed=0, tol=1e-11, data=None):
+    """All distinct FGM solutions for q_a found from ``n_seeds`` random seeds (plus the reference).
+
+    Solutions are deduplicated on the platform coordinates (two passive configurations
+    that put the platform at the same pose count once). Sorted by platform coordinates.
+    """
+    q_a = _check_vec(q_a, robot.n, "actuated coordinates q_a", robot.actuated_joints)
+    data = data or robot.create_data()
+    rng = np.random.default_rng(seed)
+    sols = []
+    starts = ([robot.q_ref] if robot.q_ref is not None else []) + _seeds(robot, n_seeds, rng, "fgm")
+    for q0 in starts:
+        try:
+            sols.append(solve_closure(robot, data, robot.set_actuated(q0, q_a), "passive_platform", tol=tol, max_iter=80))
+        except ConvergenceError:
+            continue
+    uniq = _dedupe(robot, sols, lambda q: _platform_key(robot, q))
+    uniq.sort(key=lambda q: tuple(np.round(robot.platform_coordinates(q), 9)))
+    return uniq
+
+
+def _platform_key(robot, q):
+    if robot.free_flyer:
+        return np.asarray(q)[robot.idx_qx] * np.sign(np.asarray(q)[robot.idx_qx][-1] or 1.0)
+    return np.asarray(q)[robot.idx_qx]
+
+
+def working_modes(robot, x, *, n_seeds=64, seed=0, tol=1e-11, data=None):
+    """All distinct IGM solutions for platform coordinates x, one per working-mode label."""
+    x = _check_vec(x, robot.n, "platform coordinates x")
+    data = data or robot.create_data()
+    rng = np.random.default_rng(seed)
+    starts = ([robot.q_ref] if robot.q_ref is not None else []) + _seeds(robot, n_seeds, rng, "igm")
+    by_label = {}
+    for q0 in starts:
+        try:
+            q = solve_closure(robot, data, robot.set_platform(q0, x), "actuated_passive", tol=tol, max_iter=80)
+        except ConvergenceError:
+            continue
+        lab = working_mode(robot, data, q)
+        by_label.setdefault(lab, q)
+    return [by_label[k] for k in sorted(by_label, reverse=True)]
+
+
+def continuation(robot, path, q0, *, kind="fgm", data=None, tol=1e-11):
+    """Solve the FGM (``kind="fgm"``, path of q_a, shape (N, n)) or the IGM (``"igm"``, path of x).
+
+    Starts from the closed configuration ``q0`` and warm-starts each solve with the
+    first-order predictor ``q_k + (q_k - q_{k-1})`` (on the manifold), so the solution
+    stays on its branch; returns an (N, nq) array.
+    """
+    if kind not in ("fgm", "igm"):
+        raise InvalidInputError(f"kind must be 'fgm' or 'igm', got {kind!r}")
+    path = np.atleast_2d(np.asarray(path, dtype=float))
+    data = data or robot.create_data()
+    out = np.empty((len(path), robot.model.nq))
+    prev = None
+    cur = np.asarray(q0, dtype=float)
+    for k, p in enumerate(path):
+        guess = cur if prev is None else pin.integrate(robot.model, cur, pin.difference(robot.model, prev, cur))
+        if kind == "fgm":
+            q = forward_geometry(robot, data, p, guess, tol=tol)
+        else:
+            q = inverse_geometry(robot, data, p, guess, tol=tol)
+        prev, cur = cur, q
+        out[k] = q
+    return out

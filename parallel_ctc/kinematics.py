@@ -1,0 +1,260 @@
+"""First-order kinematics and singularity analysis of a closed configuration (eq. 3, 7).
+
+At a closed configuration the closure Jacobian splits as ``K = [K_a K_d K_x]``
+(columns of the actuated, passive and platform velocity coordinates). With ``N``
+(n, nc) an orthonormal basis of the left null space of ``K_d`` (``N K_d = 0``),
+multiplying ``K v = 0`` by N eliminates the passive rates:
+
+    A = N K_x,   B = N K_a,   A xd + B qd_a = 0   (eq. 3),   J_inv = -B^-1 A
+
+so that ``qd_a = J_inv xd``. N is defined up to an invertible factor T (A -> TA,
+B -> TB); J_inv and everything derived from it are invariant.
+
+Singularities:
+
+- *leg*: K_d loses column rank (N is then not defined);
+- *Type 1* (serial): B is singular;
+- *Type 2* (parallel): A is singular, ``t_s`` spans null(A) (eq. 7).
+
+Proximity metric. With ``L`` the robot's characteristic length (YAML
+``reference.characteristic_length``), the homogenised inverse Jacobian
+``J_h = S_a J_inv S_x^-1`` expresses revolute actuator rates as ``L qd`` and platform
+angular rates as ``L omega``, so that it is dimensionless (m/s to m/s). Then
+
+    delta = sign(det J_inv) * sigma_min(J_h) / sigma_max(J_h)      (dimensionless, in [-1, 1])
+
+It is invariant to the choice of N and of units, 0 at a Type-2 singularity (and
+tends to 0 at a Type-1 one, where J_inv blows up), its sign is the assembly-mode
+(aspect) label, and near a Type-2 singularity |delta| is proportional to the
+distance to it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InvalidInputError
+from .geometry import closure_jacobian
+
+__all__ = ["KinematicsReport", "analyze", "split_jacobian", "left_null_space", "RANK_TOL"]
+
+#: relative singular-value threshold below which a matrix is called rank deficient
+RANK_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class KinematicsReport:
+    """First-order kinematics at a closed configuration ``q``.
+
+    Shapes: K_a (nc, n), K_d (nc, m), K_x (nc, n), N (n, nc), A and B (n, n), J_inv
+    (n, n) or None at a Type-1 singularity, t_s (n,) unit vector in platform velocity
+    coordinates (m/s and rad/s components). ``singularity`` is ``"none"``, ``"type1"``,
+    ``"type2"`` or ``"leg"`` (priority leg > type2 > type1); ``rank_loss`` counts the
+    vanishing singular values of J_h (0 away from Type 2).
+    """
+
+    q: np.ndarray
+    K_a: np.ndarray
+    K_d: np.ndarray
+    K_x: np.ndarray
+    N: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    J_inv: np.ndarray | None
+    delta: float
+    t_s: np.ndarray
+    rank_loss: int
+    singularity: str
+    type1: bool
+    type2: bool
+    leg: bool
+    cond_A: float
+    cond_B: float
+    cond_J: float
+    singular_values: np.ndarray  # of J_h, descending
+
+    @property
+    def assembly_mode(self) -> int:
+        """Sign of det(J_inv) (+1/-1), 0 exactly at a singularity."""
+        return 1 if self.delta > 0 else (-1 if self.delta < 0 else 0)
+
+    def as_dict(self) -> dict:
+        def arr(a):
+            return None if a is None else np.asarray(a).tolist()
+
+        return {
+            "A": arr(self.A), "B": arr(self.B), "J_inv": arr(self.J_inv), "delta": float(self.delta),
+            "t_s": arr(self.t_s), "rank_loss": int(self.rank_loss), "singularity": self.singularity,
+            "cond_A": _finite(self.cond_A), "cond_B": _finite(self.cond_B), "cond_J": _finite(self.cond_J),
+        }
+
+
+def _finite(x):
+    return float(x) if np.isfinite(x) else None
+
+
+def split_jacobian(robot, K):
+    """(K_a, K_d, K_x) column blocks of the closure Jacobian K (nc, nv)."""
+    return K[:, robot.idx_a], K[:, robot.idx_d], K[:, robot.idx_x]
+
+
+def _block_plan(robot):
+    """Per-closure block structure of K_d, if any (cached).
+
+    Returns a list of (rows, passive_cols) with disjoint passive columns covering all
+    of idx_d and each block having exactly one more row than columns, or None.
+    """
+    plan = getattr(robot, "_kd_blocks", "unset")
+    if plan != "unset":
+        return plan
+    pos = {int(v): k for k, v in enumerate(robot.idx_d)}
+    used = set()
+    plan = []
+    for c, rows in zip(robot.closures, robot.closure_rows):
+        cols = [pos[v] for v in c.leg_joints if v in pos]
+        if any(k in used for k in cols) or len(rows) != len(cols) + 1 or len(rows) not in (1, 2, 3):
+            plan = None
+            break
+        used.update(cols)
+        plan.append((np.asarray(rows), np.asarray(cols, dtype=int)))
+    if plan is not None and len(used) != robot.m:
+        plan = None
+    robot._kd_blocks = plan
+    return plan
+
+
+def left_null_space(robot, K_d):
+    """Orthonormal basis N (n, nc) of the left null space of K_d (N K_d = 0).
+
+    Uses a closed form (perpendicular / cross product) when K_d is block diagonal by
+    closure with one more row than columns per block (legs of the five-bar, 3-RRR,
+    6-UPS); otherwise the SVD. Returns (N, leg_singular) where leg_singular is True when
+    K_d loses column rank.
+    """
+    plan = _block_plan(robot)
+    nc, m = K_d.shape
+    if plan is not None:
+        N = np.zeros((robot.n, nc))
+        scale = float(np.max(np.abs(K_d))) if K_d.size else 1.0
+        leg_sing = False
+        for i, (rows, cols) in enumerate(plan):
+            blk = K_d[np.ix_(rows, cols)]
+            if len(rows) == 1:
+                nvec = np.array([1.0])
+            elif len(rows) == 2:
+                nvec = np.array([-blk[1, 0], blk[0, 0]])
+            else:
+                nvec = np.cross(blk[:, 0], blk[:, 1])
+            nn = math.sqrt(float(nvec @ nvec))
+            if nn <= RANK_TOL * max(scale, 1e-300) ** len(cols):
+                leg_sing = True
+                nn = 1.0
+            N[i, rows] = nvec / nn
+        return N, leg_sing
+    if m == 0:
+        return np.eye(nc), False
+    U, s, _ = np.linalg.svd(K_d, full_matrices=True)
+    leg_sing = bool(s[-1] <= RANK_TOL * s[0]) if s.size else False
+    return U[:, m:].T.copy(), leg_sing
+
+
+def _scales(robot):
+    sc = getattr(robot, "_h_scales", None)
+    if sc is None:
+        L = robot.characteristic_length
+        s_a = np.where(robot.actuated_is_prismatic, 1.0, L)
+        s_x_inv = np.where(robot.platform_is_rotation, 1.0 / L, 1.0)
+        sc = (s_a, s_x_inv)
+        robot._h_scales = sc
+    return sc
+
+
+def _svd_small(M):
+    """Singular values (descending) and right singular vectors (columns) of a small square M."""
+    if M.shape == (2, 2):
+        a, b, c, d = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
+        # M^T M = [[p, r], [r, s]]
+        p, r, s = a * a + c * c, a * b + c * d, b * b + d * d
+        tr, det = p + s, p * s - r * r
+        disc = math.sqrt(max(tr * tr / 4 - det, 0.0))
+        l1, l2 = tr / 2 + disc, max(tr / 2 - disc, 0.0)
+        # eigenvector of the smallest eigenvalue l2
+        if abs(r) > 1e-300 * max(tr, 1e-300):
+            v2 = np.array([r, l2 - p]) if abs(l2 - p) > abs(l2 - s) else np.array([l2 - s, r])
+        else:
+            v2 = np.array([1.0, 0.0]) if p <= s else np.array([0.0, 1.0])
+        v2 = v2 / math.sqrt(float(v2 @ v2))
+        v1 = np.array([-v2[1], v2[0]])
+        return np.array([math.sqrt(l1), math.sqrt(l2)]), np.column_stack([v1, v2])
+    _, s, Vt = np.linalg.svd(M)
+    return s, Vt.T
+
+
+def analyze(robot, data, q, *, K=None, N=None) -> KinematicsReport:
+    """Kinematics and singularity report at the closed configuration q (nq,).
+
+    ``K`` may be given (nc, nv) to skip its computation; ``N`` (n, nc) may be given to
+    use another basis of the left null space of K_d (any invertible combination: the
+    invariant outputs J_inv, delta, t_s do not change).
+    """
+    q = np.asarray(q, dtype=float)
+    if q.shape != (robot.model.nq,):
+        raise InvalidInputError(f"configuration must have nq={robot.model.nq} entries, got shape {q.shape}")
+    if K is None:
+        K = closure_jacobian(robot, data, q)
+    K_a, K_d, K_x = split_jacobian(robot, K)
+    if N is None:
+        N, leg = left_null_space(robot, K_d)
+    else:
+        N = np.asarray(N, dtype=float)
+        leg = False
+    A = N @ K_x
+    B = N @ K_a
+    n = robot.n
+    sB = np.linalg.svd(B, compute_uv=False)
+    sA = np.linalg.svd(A, compute_uv=False)
+    cond_B = sB[0] / sB[-1] if sB[-1] > 0 else math.inf
+    cond_A = sA[0] / sA[-1] if sA[-1] > 0 else math.inf
+    type1 = bool(sB[-1] <= RANK_TOL * max(sB[0], 1e-300))
+    s_a, s_x_inv = _scales(robot)
+    if type1:
+        J_inv = None
+        delta = 0.0
+        s = np.zeros(n)
+        # t_s: null direction of A if any, else the weakest direction of A
+        _, sv, Vt = np.linalg.svd(A)
+        t = Vt[-1]
+        rank_loss = int(np.sum(sv <= RANK_TOL * max(sv[0], 1e-300)))
+        cond_J = math.inf
+    else:
+        J_inv = -np.linalg.solve(B, A)
+        J_h = (s_a[:, None] * J_inv) * s_x_inv[None, :]
+        s, V = _svd_small(J_h)
+        rank_loss = int(np.sum(s <= RANK_TOL * max(s[0], 1e-300)))
+        t = s_x_inv * V[:, -1]
+        det = float(np.linalg.det(J_inv)) if n > 2 else float(J_inv[0, 0] * J_inv[1, 1] - J_inv[0, 1] * J_inv[1, 0]) if n == 2 else float(J_inv[0, 0])
+        ratio = s[-1] / s[0] if s[0] > 0 else 0.0
+        delta = math.copysign(ratio, det) if det != 0 else 0.0
+        cond_J = s[0] / s[-1] if s[-1] > 0 else math.inf
+    t = t / math.sqrt(float(t @ t))
+    k = int(np.argmax(np.abs(t)))
+    if t[k] < 0:
+        t = -t
+    type2 = rank_loss > 0 or bool(sA[-1] <= RANK_TOL * max(sA[0], 1e-300))
+    rank_loss = max(rank_loss, int(np.sum(sA <= RANK_TOL * max(sA[0], 1e-300))))
+    if leg:
+        sing = "leg"
+    elif type2:
+        sing = "type2"
+    elif type1:
+        sing = "type1"
+    else:
+        sing = "none"
+    return KinematicsReport(
+        q=q.copy(), K_a=K_a, K_d=K_d, K_x=K_x, N=N, A=A, B=B, J_inv=J_inv, delta=float(delta), t_s=t,
+        rank_loss=rank_loss, singularity=sing, type1=type1, type2=type2, leg=leg, cond_A=float(cond_A),
+        cond_B=float(cond_B), cond_J=float(cond_J), singular_values=np.asarray(s, dtype=float),
+    )
