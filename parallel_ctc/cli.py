@@ -1,0 +1,201 @@
+"""Command-line interface: ``parallel-ctc COMMAND ...`` (``--help`` on every command)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Callable
+
+import numpy as np
+
+from .errors import ParallelCtcError
+
+COMMANDS: dict[str, tuple[Callable, Callable]] = {}
+
+
+def command(name: str, help: str):
+    """Register ``fn(args) -> int`` as a sub-command; ``setup(parser)`` adds its options."""
+
+    def deco(setup):
+        def wrap(fn):
+            COMMANDS[name] = (setup, fn, help)
+            return fn
+
+        return wrap
+
+    return deco
+
+
+def _fmt(a, prec=6) -> str:
+    if a is None:
+        return "undefined"
+    return np.array2string(np.asarray(a, dtype=float), precision=prec, suppress_small=True, max_line_width=110)
+
+
+def jsonable(obj):
+    """Convert numpy arrays / scalars (recursively) to JSON types; non-finite floats become null."""
+    if isinstance(obj, dict):
+        return {k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        f = float(obj)
+        return f if np.isfinite(f) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def _print_json(obj) -> None:
+    print(json.dumps(jsonable(obj), indent=2, allow_nan=False))
+
+
+# ------------------------------------------------------------------------------ check
+def _setup_check(p):
+    p.add_argument("robot", help="built-in robot name (fivebar, 3rrr, gough_stewart) or path to a closure .yaml / .urdf")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+@command("check", "load and validate a robot, print its structure and a closed configuration")(_setup_check)
+def _check(args) -> int:
+    from . import analyze, load_robot
+
+    robot = load_robot(args.robot)
+    data = robot.create_data()
+    rep = analyze(robot, data, robot.q_ref)
+    from .geometry import closure_residual, working_mode
+
+    res = float(np.max(np.abs(closure_residual(robot, data, robot.q_ref))))
+    if args.json:
+        _print_json({
+            "name": robot.name, "dof": robot.n, "actuated_joints": list(robot.actuated_joints),
+            "passive_joints": list(robot.passive_joints), "platform_joints": list(robot.platform_joints),
+            "closures": [{"name": c.name, "frames": [c.frame1, c.frame2], "kind": c.kind, "rows": list(c.rows)} for c in robot.closures],
+            "mobility": robot.model.nv - robot.nc, "q": robot.q_ref, "actuated": robot.actuated(robot.q_ref),
+            "platform": robot.platform_coordinates(robot.q_ref), "closure_residual": res,
+            "singularity": rep.singularity, "delta": rep.delta,
+        })
+        return 0
+    print(robot.summary())
+    print(f"  mobility: nv - rank(K) = {robot.model.nv} - {robot.nc} = {robot.model.nv - robot.nc} (= {robot.n} actuators)")
+    print("closed reference configuration:")
+    print(f"  q        = {_fmt(robot.q_ref)}")
+    print(f"  actuated = {_fmt(robot.actuated(robot.q_ref))}")
+    print(f"  platform = {_fmt(robot.platform_coordinates(robot.q_ref))}")
+    print(f"  closure residual = {res:.2e}, working mode {working_mode(robot, data, robot.q_ref)}")
+    print(f"  singularity: {rep.singularity}, delta = {rep.delta:.4f}")
+    return 0
+
+
+# ------------------------------------------------------------------------------ kinematics
+def _setup_kin(p):
+    p.add_argument("robot", help="robot name or path")
+    p.add_argument("--platform", nargs="+", type=float, required=True, metavar="X",
+                   help="platform coordinates x (m, rad; free-flyer: x y z roll pitch yaw)")
+    p.add_argument("--working-mode", nargs="+", type=int, default=None, metavar="S",
+                   help="working-mode label: one +1/-1 per leg (default: the reference working mode)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+def kinematics_dict(robot, data, q) -> dict:
+    from .kinematics import analyze
+    from .geometry import working_mode
+
+    rep = analyze(robot, data, q)
+    return {
+        "q": q, "actuated": robot.actuated(q), "platform": robot.platform_coordinates(q),
+        "A": rep.A, "B": rep.B, "J_inv": rep.J_inv, "delta": rep.delta, "t_s": rep.t_s,
+        "rank_loss": rep.rank_loss, "singularity": rep.singularity, "assembly_mode": rep.assembly_mode,
+        "working_mode": list(working_mode(robot, data, q)),
+        "cond_A": rep.cond_A, "cond_B": rep.cond_B, "cond_J_inv": rep.cond_J,
+    }
+
+
+@command("kinematics", "closed configuration, A, B, J_inv, delta, t_s and singularity status at a platform pose")(_setup_kin)
+def _kinematics(args) -> int:
+    from . import inverse_geometry, load_robot
+
+    robot = load_robot(args.robot)
+    data = robot.create_data()
+    q = inverse_geometry(robot, data, args.platform, working_mode=args.working_mode)
+    out = kinematics_dict(robot, data, q)
+    if args.json:
+        _print_json(out)
+        return 0
+    for k, v in out.items():
+        if isinstance(v, (np.ndarray, list)) or v is None:
+            txt = _fmt(v)
+            print(f"{k}:" + ("\n" + "\n".join("  " + ln for ln in txt.splitlines()) if "\n" in txt else f" {txt}"))
+        else:
+            print(f"{k}: {v}")
+    return 0
+
+
+# ------------------------------------------------------------------------------ modes
+def _setup_modes(p):
+    p.add_argument("robot", help="robot name or path")
+    p.add_argument("--actuated", nargs="+", type=float, required=True, metavar="Q", help="actuated coordinates q_a (rad or m)")
+    p.add_argument("--seeds", type=int, default=64, help="number of random seeds of the search (default 64)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+@command("modes", "assembly modes (all FGM solutions) for given actuated coordinates")(_setup_modes)
+def _modes(args) -> int:
+    from . import analyze, assembly_modes, load_robot
+
+    robot = load_robot(args.robot)
+    data = robot.create_data()
+    sols = assembly_modes(robot, args.actuated, n_seeds=args.seeds)
+    items = []
+    for q in sols:
+        rep = analyze(robot, data, q)
+        items.append({"q": q, "actuated": robot.actuated(q), "platform": robot.platform_coordinates(q),
+                      "assembly_mode": rep.assembly_mode, "delta": rep.delta, "singularity": rep.singularity})
+    if args.json:
+        _print_json({"actuated": np.asarray(args.actuated), "assembly_modes": items})
+        return 0
+    print(f"{len(items)} assembly mode(s) of {robot.name} at q_a = {_fmt(args.actuated)}:")
+    for k, it in enumerate(items, 1):
+        print(f"  {k}: platform = {_fmt(it['platform'])}  sign(det J_inv) = {it['assembly_mode']:+d}  delta = {it['delta']:.4f}")
+    return 0
+
+
+# ------------------------------------------------------------------------------ main
+def build_parser() -> argparse.ArgumentParser:
+    # late imports register the commands defined in other modules
+    from . import cli_extra  # noqa: F401
+    try:
+        from . import cli_viz  # noqa: F401
+    except ImportError:  # pragma: no cover - module written by the viz layer
+        pass
+
+    parser = argparse.ArgumentParser(
+        prog="parallel-ctc",
+        description="Model and control parallel robots through Type-2 singularities (see docs/).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name, (setup, fn, help) in COMMANDS.items():
+        p = sub.add_parser(name, help=help, description=help)
+        setup(p)
+        p.set_defaults(_fn=fn)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._fn(args) or 0)
+    except ParallelCtcError as exc:
+        print(f"parallel-ctc {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
