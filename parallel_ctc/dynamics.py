@@ -1,0 +1,412 @@
+"""Dynamic models of parallel robots from the virtual tree (eqs. 1-2, 4-6, 9-17, 21, 25 and section 3.3).
+
+Pinocchio computes the dynamics of the virtual tree (legs + free platform, see
+``docs/dynamic-models.md``): ``f = rnea(q, v, a) + f_friction(v)`` (nv,), split into
+``(f_a, f_d, f_x)``. The closure forces ``lambda`` (nc,) act through the closure
+Jacobian: ``f_a = tau + K_a^T lambda``, ``f_d = K_d^T lambda``, ``f_x = K_x^T lambda``.
+Writing ``lambda = K_d^{T+} f_d + N^T mu`` eliminates the passive joints:
+
+    w_b = f_a - K_a^T K_d^{T+} f_d        (n,)  wrench on the actuated joints (eq. 4)
+    w_p = f_x - K_x^T K_d^{T+} f_d        (n,)  wrench on the platform       (eq. 5)
+    tau = w_b - B^T mu,   A^T mu = w_p                                       (eqs. 1, 2)
+
+so that, away from Type-2 singularities, ``tau = w_b + J_inv^-T w_p`` (eq. 6). Only
+``K_d^+`` is used, which never degenerates at a Type-2 singularity. With massless
+distal links and frictionless passive joints ``f_d = 0``, and the split reduces to the
+paper's ``w_b = M_q qdd + c_q`` and ``w_p = M_x xdd + c_x`` (eqs. 14, 15, 28).
+
+Units: torques N m (revolute actuators) or N (prismatic), platform wrenches in the
+platform velocity coordinates (N for translations, N m for rotations; Pinocchio's
+LOCAL free-flyer velocity for a Gough-Stewart platform), accelerations rad/s^2 or m/s^2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import InvalidInputError, SingularityError
+from .geometry import LWA, _frames, closure_residual_and_jacobian
+from .kinematics import KinematicsReport, RANK_TOL, _scales, _svd_small, analyze
+
+__all__ = [
+    "tree_forces",
+    "friction_forces",
+    "closure_drift",
+    "state_from_platform",
+    "state_from_actuated",
+    "Wrenches",
+    "wrenches",
+    "inverse_dynamics",
+    "GeneralModel",
+    "general_model",
+    "SimplifiedModel",
+    "simplified_model",
+    "criterion",
+    "smooth_step",
+    "transition",
+    "sigma_function",
+    "projector_G",
+    "minimum_norm_torque",
+    "torque_family",
+    "pinocchio_constraints",
+]
+
+
+# ------------------------------------------------------------------------------ tree level
+def friction_forces(robot, v) -> np.ndarray:
+    """Joint friction (nv,) from the URDF ``<dynamics friction= damping=>``: fs sign(v) + fv v.
+
+    ``sign(0) = 0`` as in the paper's eq. (28).
+    """
+    m = robot.model
+    return m.friction * np.sign(v) + m.damping * v
+
+
+def tree_forces(robot, data, q, v, a) -> np.ndarray:
+    """Tree inverse dynamics f = M_t(q) a + h_t(q, v) + friction(v) (nv,), gravity from the model."""
+    f = pin.rnea(robot.model, data.pin_data, q, v, a).copy()
+    f += friction_forces(robot, v)
+    return f
+
+
+def closure_drift(robot, data, q, v) -> np.ndarray:
+    """Drift term gamma = Kdot v (nc,) of the closure: d^2 Phi/dt^2 = K a + gamma.
+
+    Classical accelerations of the closure frames at zero joint acceleration
+    (LOCAL_WORLD_ALIGNED), m/s^2 and rad/s^2.
+    """
+    model, d = robot.model, data.pin_data
+    pin.forwardKinematics(model, d, q, v, np.zeros(model.nv))
+    ids, plan = _frames(robot)
+    acc = {f: pin.getFrameClassicalAcceleration(model, d, f, LWA).vector for f in ids}
+    out = np.empty(robot.nc)
+    for c, rows, sel, _ in plan:
+        out[rows] = (acc[c.frame1_id] - acc[c.frame2_id])[sel]
+    return out
+
+
+def _solve_square(M, rhs, what):
+    try:
+        x = np.linalg.solve(M, rhs)
+    except np.linalg.LinAlgError:
+        raise SingularityError(f"{what}: the matrix is singular") from None
+    if not np.all(np.isfinite(x)):
+        raise SingularityError(f"{what}: the solve gave non-finite values")
+    return x
+
+
+def state_from_platform(robot, data, q, xd, xdd):
+    """Closed velocity and acceleration (v, a) (nv,) from platform rates (xd, xdd) (n,) at closed q.
+
+    Solves ``[K_a K_d] [qd_a; qd_d] = -K_x xd`` and the second-order relation
+    ``K a + Kdot v = 0`` (eq. 16) for the actuated and passive parts. Defined through
+    Type-2 singularities (only ``[K_a K_d]``, which is singular at Type-1 / leg
+    singularities, is inverted).
+    """
+    xd = _vec(xd, robot.n, "platform velocity xd")
+    xdd = _vec(xdd, robot.n, "platform acceleration xdd")
+    _, K = closure_residual_and_jacobian(robot, data, q)
+    K = K.copy()
+    ad = np.concatenate([robot.idx_a, robot.idx_d])
+    H = K[:, ad]
+    v = np.zeros(robot.model.nv)
+    v[robot.idx_x] = xd
+    v[ad] = _solve_square(H, -K[:, robot.idx_x] @ xd, "velocity from the platform (Type-1 or leg singularity)")
+    gamma = closure_drift(robot, data, q, v)
+    a = np.zeros(robot.model.nv)
+    a[robot.idx_x] = xdd
+    a[ad] = _solve_square(H, -K[:, robot.idx_x] @ xdd - gamma, "acceleration from the platform")
+    return v, a
+
+
+def state_from_actuated(robot, data, q, qd_a, qdd_a):
+    """Closed (v, a) (nv,) from actuated rates (qd_a, qdd_a) (n,) at closed q (undefined at Type 2)."""
+    qd_a = _vec(qd_a, robot.n, "actuated velocity qd_a")
+    qdd_a = _vec(qdd_a, robot.n, "actuated acceleration qdd_a")
+    _, K = closure_residual_and_jacobian(robot, data, q)
+    K = K.copy()
+    dx = np.concatenate([robot.idx_d, robot.idx_x])
+    H = K[:, dx]
+    v = np.zeros(robot.model.nv)
+    v[robot.idx_a] = qd_a
+    v[dx] = _solve_square(H, -K[:, robot.idx_a] @ qd_a, "velocity from the actuators (Type-2 singularity)")
+    gamma = closure_drift(robot, data, q, v)
+    a = np.zeros(robot.model.nv)
+    a[robot.idx_a] = qdd_a
+    a[dx] = _solve_square(H, -K[:, robot.idx_a] @ qdd_a - gamma, "acceleration from the actuators (Type-2 singularity)")
+    return v, a
+
+
+def _vec(x, n, what):
+    x = np.asarray(x, dtype=float).ravel()
+    if x.shape != (n,):
+        raise InvalidInputError(f"{what} needs {n} values, got {x.size}")
+    if not np.all(np.isfinite(x)):
+        raise InvalidInputError(f"{what} must be finite, got {x.tolist()}")
+    return x
+
+
+# ------------------------------------------------------------------------------ w_b, w_p
+@dataclass(frozen=True)
+class Wrenches:
+    """w_b (n,) on the actuated joints and w_p (n,) on the platform (eqs. 4, 5, 14, 15).
+
+    ``f`` (nv,) is the tree inverse dynamics, ``lambda_d`` (nc,) = K_d^{T+} f_d the
+    minimum-norm closure forces balancing the passive joints, ``kin`` the kinematics
+    report at q.
+    """
+
+    w_b: np.ndarray
+    w_p: np.ndarray
+    f: np.ndarray
+    lambda_d: np.ndarray
+    kin: KinematicsReport
+
+
+def wrenches(robot, data, q, v, a, *, kin: KinematicsReport | None = None) -> Wrenches:
+    """w_b and w_p from a consistent tree state (q, v, a) (nq,), (nv,), (nv,)."""
+    if kin is None:
+        kin = analyze(robot, data, q)
+    f = tree_forces(robot, data, q, v, a)
+    f_d = f[robot.idx_d]
+    if robot.m:
+        # lambda_d = K_d^{T+} f_d = K_d (K_d^T K_d)^-1 f_d
+        Kd = kin.K_d
+        lam = Kd @ np.linalg.solve(Kd.T @ Kd, f_d)
+    else:
+        lam = np.zeros(robot.nc)
+    w_b = f[robot.idx_a] - kin.K_a.T @ lam
+    w_p = f[robot.idx_x] - kin.K_x.T @ lam
+    return Wrenches(w_b=w_b, w_p=w_p, f=f, lambda_d=lam, kin=kin)
+
+
+def inverse_dynamics(robot, data, q, v, a, *, kin=None) -> np.ndarray:
+    """Inverse dynamic model (6): tau = w_b + J_inv^-T w_p = w_b - B^T A^-T w_p (n,).
+
+    Raises :class:`~parallel_ctc.errors.SingularityError` at a Type-2 singularity, where
+    (6) is undefined (use :func:`minimum_norm_torque`, eq. 13).
+    """
+    w = wrenches(robot, data, q, v, a, kin=kin)
+    if w.kin.type2:
+        raise SingularityError(
+            "the inverse dynamic model (6) is undefined at a Type-2 singularity; use minimum_norm_torque (13)"
+        )
+    mu = _solve_square(w.kin.A.T, w.w_p, "A^T mu = w_p (Type-2 singularity)")
+    return w.w_b - w.kin.B.T @ mu
+
+
+# ------------------------------------------------------------------------------ (17)
+@dataclass(frozen=True)
+class GeneralModel:
+    """General dynamic model (17): tau = M qdd_a + c, with (16) xdd = J_inv^-1 qdd_a + b'.
+
+    M (n, n) = W^T M_t W, c (n,) = W^T (M_t a_0 + h_t + friction), W (nv, n) the
+    admissible-velocity basis (K W = 0, actuated block I), a_0 (nv,) the drift acceleration
+    (zero actuated part), b' (n,) = its platform part.
+    """
+
+    M: np.ndarray
+    c: np.ndarray
+    W: np.ndarray
+    a0: np.ndarray
+    b_prime: np.ndarray
+    v: np.ndarray
+    kin: KinematicsReport
+
+    def torque(self, qdd_a) -> np.ndarray:
+        """tau = M qdd_a + c (n,)."""
+        return self.M @ np.asarray(qdd_a, dtype=float) + self.c
+
+
+def general_model(robot, data, q, qd_a=None, *, v=None, kin=None) -> GeneralModel:
+    """The general model (17) at closed q with actuated velocity qd_a (or full closed v).
+
+    Undefined at a Type-2 singularity (raises :class:`SingularityError`).
+    """
+    if kin is None:
+        kin = analyze(robot, data, q)
+    if kin.type2 or kin.J_inv is None:
+        raise SingularityError("the general model (17) is undefined at a Type-2 (or Type-1) singularity")
+    model = robot.model
+    nv, n = model.nv, robot.n
+    K = np.empty((robot.nc, nv))
+    K[:, robot.idx_a] = kin.K_a
+    K[:, robot.idx_d] = kin.K_d
+    K[:, robot.idx_x] = kin.K_x
+    dx = np.concatenate([robot.idx_d, robot.idx_x])
+    H = K[:, dx]
+    W = np.zeros((nv, n))
+    W[robot.idx_a, :] = np.eye(n)
+    W[dx, :] = _solve_square(H, -kin.K_a, "admissible velocities (Type-2 singularity)")
+    if v is None:
+        v = W @ _vec(qd_a, n, "actuated velocity qd_a")
+    gamma = closure_drift(robot, data, q, v)
+    a0 = np.zeros(nv)
+    a0[dx] = _solve_square(H, -gamma, "drift acceleration (Type-2 singularity)")
+    d = data.pin_data
+    Mt = pin.crba(model, d, q)
+    Mt = np.triu(Mt) + np.triu(Mt, 1).T
+    h = pin.rnea(model, d, q, v, np.zeros(nv)) + friction_forces(robot, v)
+    M = W.T @ Mt @ W
+    c = W.T @ (Mt @ a0 + h)
+    return GeneralModel(M=0.5 * (M + M.T), c=c, W=W, a0=a0, b_prime=a0[robot.idx_x].copy(), v=v, kin=kin)
+
+
+# ------------------------------------------------------------------------------ (21)
+@dataclass(frozen=True)
+class SimplifiedModel:
+    """Simplified model (21)-(22): tau' = w_b = M_q u + c_q, finite through Type-2 singularities.
+
+    w_b is evaluated with the actuated acceleration u, the platform acceleration of the
+    plan ``xdd_plan`` and the passive accelerations from the closure in the least-squares
+    sense (``a_d = -K_d^+ (K_a u + K_x xdd_plan + Kdot v)``), so only K_d^+ appears.
+    M_q (n, n), c_q (n,).
+    """
+
+    M_q: np.ndarray
+    c_q: np.ndarray
+    kin: KinematicsReport
+
+    def torque(self, u) -> np.ndarray:
+        return self.M_q @ np.asarray(u, dtype=float) + self.c_q
+
+
+def simplified_model(robot, data, q, v, xdd_plan=None, *, kin=None) -> SimplifiedModel:
+    """M_q and c_q of (21) at the closed state (q, v) with the planned platform acceleration."""
+    if kin is None:
+        kin = analyze(robot, data, q)
+    model = robot.model
+    nv, n = model.nv, robot.n
+    xdd = np.zeros(n) if xdd_plan is None else _vec(xdd_plan, n, "planned platform acceleration")
+    gamma = closure_drift(robot, data, q, v)
+    Kd = kin.K_d
+    E = np.zeros((nv, n))
+    E[robot.idx_a, :] = np.eye(n)
+    a_c = np.zeros(nv)
+    a_c[robot.idx_x] = xdd
+    if robot.m:
+        Kd_pinv = np.linalg.solve(Kd.T @ Kd, Kd.T)  # (m, nc) left inverse
+        E[robot.idx_d, :] = -Kd_pinv @ kin.K_a
+        a_c[robot.idx_d] = -Kd_pinv @ (kin.K_x @ xdd + gamma)
+        P_d = -kin.K_a.T @ Kd_pinv.T  # (n, m): w_b = f_a + P_d f_d
+    else:
+        P_d = np.zeros((n, 0))
+    d = data.pin_data
+    Mt = pin.crba(model, d, q)
+    Mt = np.triu(Mt) + np.triu(Mt, 1).T
+    h = pin.rnea(model, d, q, v, np.zeros(nv)) + friction_forces(robot, v)
+    MtE = Mt @ E
+    f_c = Mt @ a_c + h
+    M_q = MtE[robot.idx_a] + P_d @ MtE[robot.idx_d]
+    c_q = f_c[robot.idx_a] + P_d @ f_c[robot.idx_d]
+    return SimplifiedModel(M_q=M_q, c_q=c_q, kin=kin)
+
+
+# ------------------------------------------------------------------------------ (9)
+def criterion(robot, data, q, v, a, *, kin=None) -> float:
+    """Degeneracy criterion (9): t_s^T w_p (N or N m), which must vanish at a Type-2 crossing."""
+    w = wrenches(robot, data, q, v, a, kin=kin)
+    return float(w.kin.t_s @ w.w_p)
+
+
+# ------------------------------------------------------------------------------ section 3.3
+def smooth_step(t: float) -> float:
+    """C-infinity monotonic step: 0 for t <= 0, 1 for t >= 1, exp(-1/t) / (exp(-1/t) + exp(-1/(1-t)))."""
+    if t <= 0.0:
+        return 0.0
+    if t >= 1.0:
+        return 1.0
+    a = math.exp(-1.0 / t)
+    b = math.exp(-1.0 / (1.0 - t))
+    return a / (a + b)
+
+
+def transition(abs_delta: float, eps: float, alpha: float) -> float:
+    """Attenuation g in [0, 1]: 0 for |delta| < eps, 1 for |delta| >= alpha eps, smooth between."""
+    if eps <= 0 or alpha <= 1:
+        raise InvalidInputError(f"need eps > 0 and alpha > 1, got eps={eps}, alpha={alpha}")
+    return smooth_step((abs_delta - eps) / ((alpha - 1.0) * eps))
+
+
+def sigma_function(delta: float, eps: float, alpha: float) -> float:
+    """The switching function sigma of (24)/(27): 1 near (|delta| < eps), 0 far (>= alpha eps)."""
+    return 1.0 - transition(abs(delta), eps, alpha)
+
+
+def projector_G(robot, kin: KinematicsReport, eps=None, alpha=None) -> np.ndarray:
+    """G = J_inv^{T+} J_inv^T with the smooth attenuation of section 3.3 (n, n).
+
+    With the SVD of the homogenised ``J_h^T = V S U^T`` (see :mod:`parallel_ctc.kinematics`),
+    ``G = S_a^-1 U diag(g_i) U^T S_a`` where ``g_i = transition(s_i / s_max, eps, alpha)``:
+    every singular value whose ratio to the largest falls below ``alpha eps`` is
+    attenuated, so a rank loss k > 1 is handled like k = 1. Far from singularity G = I;
+    for |delta| < eps it is the projector that removes the torque direction producing no
+    platform force (``J_inv^T (I - G) = 0`` at the singularity). For actuators of one kind
+    (all revolute or all prismatic) G is symmetric.
+    """
+    eps = robot.eps if eps is None else float(eps)
+    alpha = robot.alpha if alpha is None else float(alpha)
+    n = robot.n
+    if kin.J_inv is None:
+        raise SingularityError("G is undefined at a Type-1 singularity (J_inv does not exist)")
+    s_a, s_x_inv = _scales(robot)
+    J_h = (s_a[:, None] * kin.J_inv) * s_x_inv[None, :]
+    s, U = _svd_small(J_h.T)  # right singular vectors of J_h^T = left singular vectors of J_h
+    smax = s[0]
+    g = np.array([transition(si / smax if smax > 0 else 0.0, eps, alpha) for si in s])
+    if np.all(g == 1.0):
+        return np.eye(n)
+    G_h = (U * g[None, :]) @ U.T
+    return (G_h / s_a[None, :]) * s_a[:, None] if not np.all(s_a == s_a[0]) else G_h
+
+
+def minimum_norm_torque(robot, data, q, v, a, *, kin=None) -> np.ndarray:
+    """tau* = G w_b + J_inv^{T+} w_p (13), the exact solution with zero overconstraint.
+
+    Here the pseudo-inverse is the exact Moore-Penrose one (singular values below
+    ``RANK_TOL`` relative are dropped); (13) is exact at a Type-2 singularity when the
+    criterion (9) holds and equals (6) away from it.
+    """
+    w = wrenches(robot, data, q, v, a, kin=kin)
+    J = w.kin.J_inv
+    if J is None:
+        raise SingularityError("tau* (13) is undefined at a Type-1 singularity")
+    JTp = np.linalg.pinv(J.T, rcond=RANK_TOL)
+    G = JTp @ J.T
+    return G @ w.w_b + JTp @ w.w_p
+
+
+def torque_family(robot, data, q, v, a, eta, *, kin=None) -> np.ndarray:
+    """All exact solutions (12): tau* + (I - G) eta, with the overconstraint eta (n,)."""
+    eta = _vec(eta, robot.n, "overconstraint eta")
+    w = wrenches(robot, data, q, v, a, kin=kin)
+    J = w.kin.J_inv
+    JTp = np.linalg.pinv(J.T, rcond=RANK_TOL)
+    G = JTp @ J.T
+    return G @ w.w_b + JTp @ w.w_p + (np.eye(robot.n) - G) @ eta
+
+
+# ------------------------------------------------------------------------------ Pinocchio constraints
+def pinocchio_constraints(robot, model=None):
+    """Rigid constraint models/datas of the closures for ``pin.constraintDynamics``.
+
+    Point closures are CONTACT_3D, frame closures CONTACT_6D, both LOCAL_WORLD_ALIGNED
+    between the two closure frames. (Pinocchio has no row mask: the out-of-plane rows of
+    a planar robot are kept and are redundant; use proximal settings with mu > 0.)
+    Returns (StdVec_RigidConstraintModel, StdVec_RigidConstraintData).
+    """
+    model = robot.model if model is None else model
+    cms = pin.StdVec_RigidConstraintModel()
+    for c in robot.closures:
+        f1, f2 = model.frames[c.frame1_id], model.frames[c.frame2_id]
+        ct = pin.ContactType.CONTACT_3D if c.kind == "point" else pin.ContactType.CONTACT_6D
+        ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED if c.kind == "point" else pin.ReferenceFrame.LOCAL
+        cms.append(pin.RigidConstraintModel(ct, model, f1.parentJoint, f1.placement, f2.parentJoint, f2.placement, ref))
+    cds = pin.StdVec_RigidConstraintData()
+    for cm in cms:
+        cds.append(cm.createData())
+    return cms, cds
