@@ -306,7 +306,7 @@ def _dedupe(robot, sols, key, tol=1e-7):
     keys = []
     for q in sols:
         k = key(q)
-        if all(np.max(np.abs(k - k2)) > tol for k2 in keys):
+        if all(_key_distance(robot, k, k2) > tol for k2 in keys):
             uniq.append(q)
             keys.append(k)
     return uniq
@@ -333,10 +333,42 @@ def assembly_modes(robot, q_a, *, n_seeds=64, seed=0, tol=1e-11, data=None):
     return uniq
 
 
+def _wrap_angle(a):
+    """Angles wrapped to [-pi, pi)."""
+    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
+
+
 def _platform_key(robot, q):
+    """A key identifying the platform pose of q, for deduplication.
+
+    Revolute platform coordinates are wrapped to [-pi, pi) (theta and theta + 2 pi are
+    the same pose); a free-flyer contributes its position and rotation matrix (a
+    quaternion and its opposite are the same rotation).
+    """
+    q = np.asarray(q, dtype=float)
     if robot.free_flyer:
-        return np.asarray(q)[robot.idx_qx] * np.sign(np.asarray(q)[robot.idx_qx][-1] or 1.0)
-    return np.asarray(q)[robot.idx_qx]
+        out = []
+        for i in robot.platform_joint_ids:
+            j = robot.model.joints[i]
+            qq = q[j.idx_q : j.idx_q + j.nq]
+            if j.nq == 7:
+                R = pin.Quaternion(qq[6], qq[3], qq[4], qq[5]).normalized().matrix()
+                out.extend(qq[:3].tolist() + R.ravel().tolist())
+            else:
+                out.extend(qq.tolist())
+        return np.array(out)
+    k = q[robot.idx_qx].copy()
+    rot = robot.platform_is_rotation
+    k[rot] = _wrap_angle(k[rot])
+    return k
+
+
+def _key_distance(robot, k1, k2):
+    d = np.abs(k1 - k2)
+    if not robot.free_flyer:
+        rot = robot.platform_is_rotation
+        d[rot] = np.abs(_wrap_angle(k1[rot] - k2[rot]))
+    return float(np.max(d)) if d.size else 0.0
 
 
 def working_modes(robot, x, *, n_seeds=64, seed=0, tol=1e-11, data=None):
