@@ -368,6 +368,10 @@ def _normalise(raw: dict, path: Path) -> dict:
             c = {"name": f"loop{k + 1}", "frames": pair, "kind": "point" if t == "3d" else "frame"}
             if "rows" in raw and isinstance(raw["rows"], list) and k < len(raw["rows"]):
                 c["rows"] = raw["rows"][k]
+            else:
+                # Gepetto's format cannot say which rows a planar loop keeps: drop the rows
+                # that vanish identically (e.g. z of a planar 3d loop) at load time.
+                c["auto_rows"] = True
             closures.append(c)
         out = {k: v for k, v in raw.items() if k not in ("closed_loop", "type", "name_mot", "rows", "joint_name", "joint_type")}
         out["closures"] = closures
@@ -434,7 +438,8 @@ def load_robot(name_or_path: str | Path, *, check: bool = True) -> ParallelRobot
         if jm.nv != 1 or jm.nq != 1:
             raise DescriptionError(
                 f"{ypath.name}: actuated joint '{j}' is a {jm.shortname()} with {jm.nv} DoF; "
-                "actuated joints must be 1-DoF revolute or prismatic (use 'revolute', not 'continuous')"
+                "actuated joints must be 1-DoF revolute or prismatic joints (nq = nv = 1): declare a "
+                "'continuous' joint as 'revolute' with limits, and split a planar or floating joint into 1-DoF joints"
             )
 
     closures_raw = _as_list(raw.get("closures", []), "closures", ypath)
@@ -485,6 +490,9 @@ def load_robot(name_or_path: str | Path, *, check: bool = True) -> ParallelRobot
             rows.append(names.index(r))
         if len(set(rows)) != len(rows):
             raise DescriptionError(f"{ypath.name}: closure #{k + 1} lists a row twice: {rows_raw}")
+        if c.get("auto_rows"):
+            zero = _identically_zero_rows(model, f1, f2, kind)
+            rows = [r for r in rows if r not in zero]
         key = frozenset((f1, f2))
         if key in seen:
             raise DescriptionError(
@@ -530,6 +538,33 @@ def load_robot(name_or_path: str | Path, *, check: bool = True) -> ParallelRobot
     if check:
         _check_reference(robot, ypath)
     return robot
+
+
+def _identically_zero_rows(model, f1: str, f2: str, kind: str, n_samples: int = 4) -> set[int]:
+    """Rows of a closure residual that vanish at every configuration (sampled).
+
+    A row is dropped when its residual and its Jacobian row are zero (< 1e-12) at
+    ``n_samples`` random configurations: the out-of-plane rows of a planar loop
+    written as a 3d/6d closure in Gepetto's format.
+    """
+    rng = np.random.default_rng(12345)
+    data = model.createData()
+    fid1, fid2 = model.getFrameId(f1), model.getFrameId(f2)
+    nrows = 3 if kind == "point" else 6
+    zero = np.ones(nrows, dtype=bool)
+    q0 = pin.neutral(model)
+    for _ in range(n_samples):
+        q = pin.integrate(model, q0, rng.uniform(-1.0, 1.0, model.nv))
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        M1, M2 = data.oMf[fid1], data.oMf[fid2]
+        r = M1.translation - M2.translation
+        if nrows == 6:
+            r = np.concatenate([r, pin.log3(M1.rotation @ M2.rotation.T)])
+        J = (pin.getFrameJacobian(model, data, fid1, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+             - pin.getFrameJacobian(model, data, fid2, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED))[:nrows]
+        zero &= (np.abs(r) < 1e-12) & np.all(np.abs(J) < 1e-12, axis=1)
+    return {int(i) for i in np.flatnonzero(zero)}
 
 
 def _add_virtual_platform(model, frame: str, coords: list[str], ypath: Path):
