@@ -1,0 +1,126 @@
+"""Shared fixtures of the foundation suite: built-in robots, random closed configurations."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import parallel_ctc as pc
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = Path(__file__).resolve().parent / "data"
+ROBOTS = pc.builtin_robots()
+
+#: half-widths of the box of platform coordinates sampled around each robot's reference pose
+#: (m and rad; a robot without an entry gets 0.02 on every coordinate)
+SAMPLE_BOX = {
+    "fivebar": [0.03, 0.03],
+    "3rrr": [0.03, 0.03, 0.3],
+    "gough_stewart": [0.08, 0.08, 0.1, 0.2, 0.2, 0.3],
+}
+
+_CACHE: dict[str, pc.ParallelRobot] = {}
+
+
+def get_robot(name: str) -> pc.ParallelRobot:
+    """Load a built-in robot once per session (ParallelRobot is immutable)."""
+    if name not in _CACHE:
+        _CACHE[name] = pc.load_robot(name)
+    return _CACHE[name]
+
+
+@pytest.fixture(params=ROBOTS)
+def robot(request) -> pc.ParallelRobot:
+    return get_robot(request.param)
+
+
+@pytest.fixture
+def fivebar() -> pc.ParallelRobot:
+    return get_robot("fivebar")
+
+
+@pytest.fixture
+def rrr() -> pc.ParallelRobot:
+    return get_robot("3rrr")
+
+
+@pytest.fixture
+def gough() -> pc.ParallelRobot:
+    return get_robot("gough_stewart")
+
+
+def random_closed_configs(robot, k: int = 4, seed: int = 0) -> list[np.ndarray]:
+    """k closed configurations at random platform poses near the reference (same working mode).
+
+    Poses where the IGM does not converge are skipped; at least one is always returned.
+    """
+    rng = np.random.default_rng(seed)
+    data = robot.create_data()
+    x0 = robot.platform_coordinates(robot.q_ref)
+    box = np.asarray(SAMPLE_BOX.get(robot.name, [0.02] * robot.n))
+    out = []
+    for _ in range(10 * k):
+        x = x0 + rng.uniform(-1.0, 1.0, robot.n) * box
+        try:
+            out.append(pc.inverse_geometry(robot, data, x))
+        except pc.ClosureError:
+            continue
+        if len(out) == k:
+            break
+    assert out, f"no random closed configuration found for {robot.name}"
+    return out
+
+
+def fd_closure_jacobian(robot, data, q, h: float = 1e-6) -> np.ndarray:
+    """Central finite differences of Phi along the tree velocity directions (on the manifold)."""
+    nv = robot.model.nv
+    K = np.empty((robot.nc, nv))
+    for k in range(nv):
+        e = np.zeros(nv)
+        e[k] = h
+        fp = pc.closure_residual(robot, data, pin.integrate(robot.model, q, e))
+        fm = pc.closure_residual(robot, data, pin.integrate(robot.model, q, -e))
+        K[:, k] = (fp - fm) / (2 * h)
+    return K
+
+
+def admissible_basis(robot, rep) -> np.ndarray:
+    """W (nv, n) with v = W qd_a admissible: W = [I; W_d; W_x] in (a, d, x) blocks.
+
+    W_x = J_inv^-1, W_d = -K_d^+ (K_a + K_x W_x); assembled into the tree velocity order.
+    """
+    W_x = np.linalg.inv(rep.J_inv)
+    W_d = -np.linalg.pinv(rep.K_d) @ (rep.K_a + rep.K_x @ W_x)
+    W = np.zeros((robot.model.nv, robot.n))
+    W[robot.idx_a] = np.eye(robot.n)
+    W[robot.idx_d] = W_d
+    W[robot.idx_x] = W_x
+    return W
+
+
+def rot2(t: float) -> np.ndarray:
+    return np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+
+
+#: the 90-degree rotation of the plane
+E = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def frame_xy(robot, data, q, frame: str) -> np.ndarray:
+    """World (x, y) of a frame at q."""
+    pin.framesForwardKinematics(robot.model, data.pin_data, q)
+    return data.pin_data.oMf[robot.model.getFrameId(frame)].translation[:2].copy()
+
+
+def load_generator():
+    """robots/generate.py as a module (imported from its file path)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("robots_generate", ROOT / "robots" / "generate.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod

@@ -1,0 +1,222 @@
+"""Kinematics against the closed forms of the literature, and known Type-2 singular poses.
+
+Conventions: ``A xd + B qd_a = 0`` and ``J_inv = -B^-1 A`` (eq. 3) so that ``qd_a = J_inv xd``;
+E is the 90-degree rotation of the plane.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from numpy.testing import assert_allclose
+from scipy.optimize import brentq
+
+import parallel_ctc as pc
+from conftest import E, frame_xy, load_generator, random_closed_configs, rot2
+
+# ------------------------------------------------------------------------------ five-bar
+L_5, A_5 = 0.090, 0.118  # DexTAR, paper section 4.1
+Y_S = math.sqrt(L_5**2 - (L_5 - A_5 / 2) ** 2)  # Type-2 point on the y axis
+
+
+def fivebar_closed_form(q_a, C):
+    """J_inv of the five-bar from the motor angles (from the x axis) and the point C."""
+    A = [np.array([-A_5 / 2, 0.0]), np.array([A_5 / 2, 0.0])]
+    Bp = [A[i] + L_5 * np.array([math.cos(q_a[i]), math.sin(q_a[i])]) for i in range(2)]
+    Am = np.array([C - Bp[i] for i in range(2)])
+    Bm = np.diag([-(C - Bp[i]) @ E @ (Bp[i] - A[i]) for i in range(2)])
+    return -np.linalg.solve(Bm, Am), Am, Bm
+
+
+def test_fivebar_y_s_value():
+    assert Y_S == pytest.approx(0.084493, abs=1e-6)
+
+
+def test_fivebar_J_inv_equals_closed_form(fivebar):
+    data = fivebar.create_data()
+    for q in random_closed_configs(fivebar, 6, seed=10) + [fivebar.q_ref]:
+        rep = pc.analyze(fivebar, data, q)
+        C = fivebar.platform_coordinates(q)
+        J, Am, Bm = fivebar_closed_form(fivebar.actuated(q), C)
+        assert_allclose(rep.J_inv, J, rtol=1e-10, atol=1e-12)
+        # the frame placements give the same points as the angles
+        assert_allclose(frame_xy(fivebar, data, q, "platform"), C, atol=1e-12)
+        assert_allclose(frame_xy(fivebar, data, q, "distal_1"),
+                        [-A_5 / 2 + L_5 * math.cos(q[fivebar.idx_qa[0]]), L_5 * math.sin(q[fivebar.idx_qa[0]])], atol=1e-12)
+        # A and B themselves are the closed forms up to the row scaling of N
+        T = rep.A @ np.linalg.inv(Am)
+        assert_allclose(T, np.diag(np.diag(T)), atol=1e-9 * np.abs(T).max())
+        assert_allclose(rep.B, np.diag(np.diag(T)) @ Bm, atol=1e-12)
+
+
+def test_fivebar_type2_point_on_the_y_axis(fivebar):
+    data = fivebar.create_data()
+    q = pc.inverse_geometry(fivebar, data, [0.0, Y_S])
+    rep = pc.analyze(fivebar, data, q)
+    assert rep.singularity == "type2"
+    assert rep.type2 and not rep.type1 and not rep.leg
+    assert rep.rank_loss == 1
+    assert abs(rep.delta) < 1e-9
+    assert_allclose(rep.t_s, [0.0, 1.0], atol=1e-9)
+    assert_allclose(rep.A @ rep.t_s, 0.0, atol=1e-12)
+    # the distal links are aligned there: B_1, C, B_2 on the line y = Y_S
+    assert_allclose(frame_xy(fivebar, data, q, "distal_1"), [-L_5, Y_S], atol=1e-9)
+    assert_allclose(frame_xy(fivebar, data, q, "distal_2"), [L_5, Y_S], atol=1e-9)
+
+
+def test_fivebar_delta_changes_sign_across_the_type2_point(fivebar):
+    data = fivebar.create_data()
+    ys = np.linspace(0.15, 0.02, 27)
+    qs = pc.continuation(fivebar, np.column_stack([np.zeros_like(ys), ys]), fivebar.q_ref, kind="igm")
+    deltas = np.array([pc.analyze(fivebar, data, q).delta for q in qs])
+    assert np.all(deltas[ys > Y_S + 1e-3] < 0) and np.all(deltas[ys < Y_S - 1e-3] > 0)
+    # near the singularity |delta| is proportional to the distance to it
+    d1 = pc.analyze(fivebar, data, pc.inverse_geometry(fivebar, data, [0, Y_S + 1e-4])).delta
+    d2 = pc.analyze(fivebar, data, pc.inverse_geometry(fivebar, data, [0, Y_S + 2e-4])).delta
+    assert d2 / d1 == pytest.approx(2.0, rel=0.01)
+
+
+def test_fivebar_delta_is_dimensionless(fivebar):
+    """Scaling the robot (lengths and characteristic length) leaves delta unchanged."""
+    data = fivebar.create_data()
+    rep = pc.analyze(fivebar, data, fivebar.q_ref)
+    J, _, _ = fivebar_closed_form(fivebar.actuated(fivebar.q_ref), fivebar.platform_coordinates(fivebar.q_ref))
+    J_h = L_5 * J  # revolute rates as L qd: dimensionless
+    s = np.linalg.svd(J_h, compute_uv=False)
+    assert abs(rep.delta) == pytest.approx(s[-1] / s[0], rel=1e-10)
+    assert np.sign(rep.delta) == np.sign(np.linalg.det(J))
+
+
+# ------------------------------------------------------------------------------ 3-RRR
+R_3, r_3, L1_3, L2_3 = 0.25, 0.06, 0.15, 0.15
+ANG_3 = [math.pi / 2 + 2 * math.pi * k / 3 for k in range(3)]
+A_3 = [R_3 * np.array([math.cos(t), math.sin(t)]) for t in ANG_3]
+c_3 = [r_3 * np.array([math.cos(t), math.sin(t)]) for t in ANG_3]
+
+
+def rrr_closed_form(q_a, x):
+    """J_inv of the 3-RRR: A rows [(C_i - B_i)^T, (C_i - B_i)^T E (C_i - P)], B_ii = -(C_i - B_i)^T E (B_i - A_i)."""
+    P = np.asarray(x[:2])
+    Rz = rot2(x[2])
+    Am, Bd = [], []
+    for i in range(3):
+        B = A_3[i] + L1_3 * np.array([math.cos(q_a[i]), math.sin(q_a[i])])
+        C = P + Rz @ c_3[i]
+        Am.append(np.r_[C - B, (C - B) @ E @ (C - P)])
+        Bd.append(-(C - B) @ E @ (B - A_3[i]))
+    return -np.linalg.solve(np.diag(Bd), np.array(Am))
+
+
+def test_rrr_J_inv_equals_closed_form(rrr):
+    data = rrr.create_data()
+    for q in random_closed_configs(rrr, 6, seed=11) + [rrr.q_ref]:
+        rep = pc.analyze(rrr, data, q)
+        x = rrr.platform_coordinates(q)
+        assert_allclose(rep.J_inv, rrr_closed_form(rrr.actuated(q), x), rtol=1e-10, atol=1e-12)
+        for i in range(3):
+            assert_allclose(frame_xy(rrr, data, q, f"platform_c{i + 1}"), x[:2] + rot2(x[2]) @ c_3[i], atol=1e-12)
+
+
+def rrr_singular_theta():
+    """Rotation where every distal link points at the platform centre: |B_i - A_i| = l1
+    with B_i = (r + l2) u(angle_i + theta), i.e. R^2 + (r + l2)^2 - 2 R (r + l2) cos(theta) = l1^2."""
+    return math.acos((R_3**2 + (r_3 + L2_3) ** 2 - L1_3**2) / (2 * R_3 * (r_3 + L2_3)))
+
+
+def test_rrr_known_type2_pose(rrr):
+    th = rrr_singular_theta()
+    assert math.degrees(th) == pytest.approx(36.78, abs=0.01)
+    data = rrr.create_data()
+    # +theta is the sign where the reference working mode has the distal links radial
+    q = pc.inverse_geometry(rrr, data, [0.0, 0.0, th], working_mode=pc.working_mode(rrr, data, rrr.q_ref))
+    for i in range(3):
+        B = frame_xy(rrr, data, q, f"distal_{i + 1}")
+        assert_allclose(B, (r_3 + L2_3) * np.array([math.cos(ANG_3[i] + th), math.sin(ANG_3[i] + th)]), atol=1e-9)
+    rep = pc.analyze(rrr, data, q)
+    assert rep.singularity == "type2"
+    assert rep.rank_loss == 1
+    assert abs(rep.delta) < 1e-9
+    assert_allclose(rep.t_s, [0.0, 0.0, 1.0], atol=1e-9)
+    # the opposite rotation, same working mode, is regular
+    q2 = pc.inverse_geometry(rrr, data, [0.0, 0.0, -th], working_mode=pc.working_mode(rrr, data, rrr.q_ref))
+    assert pc.analyze(rrr, data, q2).singularity == "none"
+
+
+def test_rrr_delta_changes_sign_across_the_singular_rotation(rrr):
+    data = rrr.create_data()
+    th = rrr_singular_theta()
+    path = np.column_stack([np.zeros(21), np.zeros(21), np.linspace(0.0, th + 0.2, 21)])
+    qs = pc.continuation(rrr, path, rrr.q_ref, kind="igm")
+    d = np.array([pc.analyze(rrr, data, q).delta for q in qs])
+    before, after = path[:, 2] < th - 1e-3, path[:, 2] > th + 1e-3
+    assert np.all(np.sign(d[before]) == np.sign(d[0])) and np.all(np.sign(d[after]) == -np.sign(d[0]))
+
+
+# ------------------------------------------------------------------------------ Gough-Stewart
+def gs_closed_form(robot, x):
+    """J_inv of the 6-UPS in Pinocchio's local free-flyer velocity.
+
+    Literature form: for the WORLD twist (v_O, omega) of the platform (v_O the velocity of
+    the platform origin, omega the angular velocity, both in world axes), row i is
+    [u_i^T, ((R b_i) x u_i)^T] with u_i the unit leg vector and b_i the platform joint in
+    the platform frame. Pinocchio's free-flyer velocity is LOCAL, (R^T v_O, R^T omega), so
+    the matrix in our coordinates is the world one right-multiplied by blockdiag(R, R).
+    """
+    a, b = load_generator().gs_points()
+    p, R = np.asarray(x[:3]), pin.rpy.rpyToMatrix(*x[3:])
+    rows, lengths = [], []
+    for i in range(6):
+        d = p + R @ b[i] - a[i]
+        u = d / np.linalg.norm(d)
+        rows.append(np.r_[u, np.cross(R @ b[i], u)])
+        lengths.append(np.linalg.norm(d))
+    Z = np.zeros((3, 3))
+    return np.array(rows) @ np.block([[R, Z], [Z, R]]), np.array(lengths)
+
+
+def test_gough_stewart_J_inv_equals_closed_form(gough):
+    data = gough.create_data()
+    for q in random_closed_configs(gough, 5, seed=12) + [gough.q_ref]:
+        rep = pc.analyze(gough, data, q)
+        J, lengths = gs_closed_form(gough, gough.platform_coordinates(q))
+        assert_allclose(gough.actuated(q), lengths, atol=1e-10)
+        assert_allclose(rep.J_inv, J, rtol=1e-9, atol=1e-10)
+
+
+def test_gough_stewart_type2_rotation_about_the_vertical(gough):
+    """At fixed height, det J_inv changes sign along yaw: bracket it and check Type 2 there."""
+    data = gough.create_data()
+    z = gough.platform_coordinates(gough.q_ref)[2]
+    path = [[0, 0, z, 0, 0, y] for y in np.linspace(0.0, 1.8, 19)]
+    qs = pc.continuation(gough, path, gough.q_ref, kind="igm")
+    d = np.array([pc.analyze(gough, data, q).delta for q in qs])
+    k = int(np.flatnonzero(np.sign(d[1:]) != np.sign(d[:-1]))[0])
+    guess = {"q": qs[k]}
+
+    def delta(yaw):
+        q = pc.inverse_geometry(gough, data, [0, 0, z, 0, 0, yaw], guess=guess["q"])
+        guess["q"] = q
+        return pc.analyze(gough, data, q).delta
+
+    yaw_s = brentq(delta, path[k][5], path[k + 1][5], xtol=1e-14, rtol=1e-14)
+    q = pc.inverse_geometry(gough, data, [0, 0, z, 0, 0, yaw_s], guess=qs[k])
+    rep = pc.analyze(gough, data, q)
+    assert rep.singularity == "type2"
+    assert rep.rank_loss >= 1
+    # independent check: the closed-form J_inv is singular there too
+    J, _ = gs_closed_form(gough, [0, 0, z, 0, 0, yaw_s])
+    s = np.linalg.svd(J, compute_uv=False)
+    assert s[-1] / s[0] < 1e-8
+    assert_allclose(rep.J_inv @ rep.t_s, 0.0, atol=1e-8 * np.abs(rep.J_inv).max())
+    # symmetric design: the singular direction is a screw about the vertical axis with a
+    # zero horizontal translation and zero tilt rates
+    assert_allclose(rep.t_s[[0, 1, 3, 4]], 0.0, atol=1e-6)
+
+
+# ------------------------------------------------------------------------------ generic
+def test_analyze_rejects_a_wrong_shape(fivebar):
+    with pytest.raises(pc.InvalidInputError, match=r"nq=6 entries, got shape \(3,\)"):
+        pc.analyze(fivebar, fivebar.create_data(), np.zeros(3))
