@@ -21,8 +21,8 @@ its first m = 2 time derivatives (the paper's choice), so that the simplified mo
   acceleration exceeds 1e-9 N (or N m), "acceleration" otherwise.
 
 The crossing velocities (free unless given) are chosen to minimise the peak platform
-acceleration component over the trajectory (``velocity_objective="peak"``, Nelder-Mead
-started from the least-squares optimum), or the integral of ||xdd||^2
+acceleration norm over the trajectory (``velocity_objective="peak"``: the least-squares
+optimum below, scaled by the factor that minimises the peak), or the integral of ||xdd||^2
 (``velocity_objective="l2"``, a linear least-squares problem since the polynomials are
 linear in them). Peak accelerations set the peak torques, hence saturation.
 """
@@ -308,21 +308,15 @@ def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, sna
     vel = [np.zeros(robot.n) for _ in range(n_cross)]
     for (i, j), s in zip(free, sol):
         vel[i][j] = s
-    if velocity_objective == "peak" and free:
-        from scipy.optimize import minimize
+    if velocity_objective == "peak" and free and np.any(np.asarray(sol) != 0):
+        from scipy.optimize import minimize_scalar
 
-        def peak(z):
-            vv = [np.zeros(robot.n) for _ in range(n_cross)]
-            for (i, j), s in zip(free, z):
-                vv[i][j] = s
-            acc = accel(vv).reshape(len(tt), robot.n)
-            # peak of |xdd| plus a small L2 term that makes the optimum unique
-            return float(np.max(np.linalg.norm(acc, axis=1)) + 1e-2 * np.sqrt(np.mean(acc**2)))
+        def peak(scale):
+            vv = [v * scale for v in vel]
+            return float(np.max(np.linalg.norm(accel(vv).reshape(len(tt), robot.n), axis=1)))
 
-        res = minimize(peak, np.asarray(sol), method="Nelder-Mead",
-                       options={"xatol": 1e-6, "fatol": 1e-6, "maxiter": 400 * len(free)})
-        for (i, j), s in zip(free, res.x):
-            vel[i][j] = s
+        res = minimize_scalar(peak, bounds=(0.2, 5.0), method="bounded", options={"xatol": 1e-7})
+        vel = [v * res.x for v in vel]
     ci = 0
     for w in wps:
         if w.kind == "cross" and w.velocity is not None:
