@@ -1,0 +1,114 @@
+"""CLI: parallel-ctc check | kinematics | modes (in-process with capsys, and one subprocess)."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from conftest import DATA
+from parallel_ctc.cli import main
+
+Y_S = math.sqrt(0.09**2 - (0.09 - 0.059) ** 2)
+KIN_KEYS = {"q", "actuated", "platform", "A", "B", "J_inv", "delta", "t_s", "singularity"}
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.mark.parametrize("name", ["fivebar", "3rrr", "gough_stewart"])
+def test_check(capsys, name):
+    code, out, err = run(capsys, "check", name)
+    assert code == 0, err
+    assert f"robot {name}" in out and "mobility" in out and "closure residual" in out
+
+
+def test_check_json(capsys):
+    code, out, _ = run(capsys, "check", "fivebar", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["dof"] == 2 and d["mobility"] == 2
+    assert d["actuated_joints"] == ["q1", "q2"] and d["closure_residual"] < 1e-10
+    assert_allclose(d["platform"], [0.0, 0.15], atol=1e-12)
+
+
+def test_kinematics_json_keys(capsys):
+    code, out, _ = run(capsys, "kinematics", "fivebar", "--platform", "0", "0.15", "--json")
+    d = json.loads(out)
+    assert code == 0 and KIN_KEYS <= set(d)
+    assert d["singularity"] == "none" and d["delta"] < 0
+    assert np.array(d["J_inv"]).shape == (2, 2) and len(d["q"]) == 6
+
+
+def test_kinematics_type2(capsys):
+    code, out, _ = run(capsys, "kinematics", "fivebar", "--platform", "0", repr(Y_S), "--json")
+    d = json.loads(out)
+    assert code == 0
+    assert d["singularity"] == "type2" and d["rank_loss"] == 1
+    assert abs(d["delta"]) < 1e-9
+    assert_allclose(d["t_s"], [0.0, 1.0], atol=1e-9)
+
+
+def test_kinematics_working_mode_and_text(capsys):
+    code, out, _ = run(capsys, "kinematics", "fivebar", "--platform", "0", "0.15", "--working-mode", "1", "1", "--json")
+    assert code == 0 and json.loads(out)["working_mode"] == [1, 1]
+    code, out, _ = run(capsys, "kinematics", "3rrr", "--platform", "0", "0", "0")
+    assert code == 0 and "J_inv" in out and "singularity: none" in out
+
+
+def test_modes_json_fivebar(capsys):
+    code, out, _ = run(capsys, "modes", "fivebar", "--actuated", "1.7", "1.44", "--json")
+    d = json.loads(out)
+    assert code == 0 and len(d["assembly_modes"]) == 2
+    for m in d["assembly_modes"]:
+        assert {"q", "actuated", "platform"} <= set(m)
+        assert_allclose(m["actuated"], [1.7, 1.44])
+    assert {m["assembly_mode"] for m in d["assembly_modes"]} == {-1, 1}
+
+
+def test_modes_text(capsys):
+    code, out, _ = run(capsys, "modes", "fivebar", "--actuated", "1.7", "1.44")
+    assert code == 0 and "2 assembly mode(s)" in out
+
+
+@pytest.mark.parametrize("cmd", [[], ["check"], ["kinematics"], ["modes"]])
+def test_help_exits_zero(capsys, cmd):
+    with pytest.raises(SystemExit) as exc:
+        main(cmd + ["--help"])
+    assert exc.value.code == 0
+    assert "usage: parallel-ctc" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv,fragment",
+    [
+        (["check", "no_such_robot"], "unknown robot 'no_such_robot'"),
+        (["check", str(DATA / "unknown_joint.yaml")], "unknown joint 'q3'"),
+        (["kinematics", "fivebar", "--platform", "0.1"], "platform coordinates x needs 2 values"),
+        (["kinematics", "fivebar", "--platform", "0", "0.5"], "did not converge"),
+        (["modes", "fivebar", "--actuated", "1", "2", "3"], "needs 2 values"),
+    ],
+)
+def test_bad_input_exit_code_2(capsys, argv, fragment):
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert f"parallel-ctc {argv[0]}: error:" in err and fragment in err
+    assert "Traceback" not in err and out == ""
+
+
+def test_entry_point_subprocess():
+    exe = shutil.which("parallel-ctc") or str(__import__("pathlib").Path(sys.executable).with_name("parallel-ctc"))
+    p = subprocess.run([exe, "kinematics", "fivebar", "--platform", "0", "0.15", "--json"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    assert KIN_KEYS <= set(json.loads(p.stdout))
+    p = subprocess.run([exe, "check", "nope"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "Traceback" not in p.stderr and "unknown robot 'nope'" in p.stderr

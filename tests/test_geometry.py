@@ -1,0 +1,228 @@
+"""Geometry: FGM / IGM, assembly and working modes, continuation, solver errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import parallel_ctc as pc
+from conftest import frame_xy
+
+L_5, A_5 = 0.090, 0.118
+Y_S = math.sqrt(L_5**2 - (L_5 - A_5 / 2) ** 2)
+
+
+# ------------------------------------------------------------------------------ five-bar
+def test_fivebar_two_assembly_modes_at_the_reference(fivebar):
+    data = fivebar.create_data()
+    modes = pc.assembly_modes(fivebar, fivebar.actuated(fivebar.q_ref))
+    assert len(modes) == 2
+    xs = [fivebar.platform_coordinates(q) for q in modes]
+    assert any(np.allclose(x, [0.0, 0.15], atol=1e-9) for x in xs)
+    # the other mode is the reflection of C across the line B_1 B_2
+    B1, B2 = frame_xy(fivebar, data, modes[0], "distal_1"), frame_xy(fivebar, data, modes[0], "distal_2")
+    u = (B2 - B1) / np.linalg.norm(B2 - B1)
+    C = xs[0] - B1
+    refl = B1 + 2 * (C @ u) * u - C
+    assert_allclose(xs[1], refl, atol=1e-9)
+    signs = {pc.analyze(fivebar, data, q).assembly_mode for q in modes}
+    assert signs == {-1, 1}
+    for q in modes:
+        assert_allclose(fivebar.actuated(q), fivebar.actuated(fivebar.q_ref), atol=0)
+        assert_allclose(pc.closure_residual(fivebar, data, q), 0.0, atol=1e-10)
+
+
+def test_fivebar_assembly_modes_near_the_type2_point(fivebar):
+    """At the Type-2 point the circles of centres B_1, B_2 (radius l) are tangent: moving the
+    motors so that B_1 and B_2 get closer gives 2 assembly modes (one on each side of the
+    line B_1 B_2, of opposite aspects), moving them apart gives none."""
+    data = fivebar.create_data()
+    q_s = pc.inverse_geometry(fivebar, data, [0.0, Y_S])
+    qa_s = fivebar.actuated(q_s)
+    modes = pc.assembly_modes(fivebar, qa_s + np.array([-0.02, 0.02]))
+    assert len(modes) == 2
+    assert {pc.analyze(fivebar, data, q).assembly_mode for q in modes} == {-1, 1}
+    ys = sorted(fivebar.platform_coordinates(q)[1] for q in modes)
+    assert ys[0] < Y_S < ys[1] + 0.02
+    assert pc.assembly_modes(fivebar, qa_s + np.array([0.02, -0.02])) == []
+
+
+def test_fivebar_four_working_modes(fivebar):
+    data = fivebar.create_data()
+    sols = pc.working_modes(fivebar, [0.0, 0.15])
+    labels = [pc.working_mode(fivebar, data, q) for q in sols]
+    assert len(sols) == 4
+    assert set(labels) == {(1, 1), (1, -1), (-1, 1), (-1, -1)}
+    for q in sols:
+        assert_allclose(fivebar.platform_coordinates(q), [0.0, 0.15], atol=1e-12)
+    # the reference working mode: both elbows outward (B_1 left of A_1, B_2 right of A_2)
+    q = pc.inverse_geometry(fivebar, data, [0.0, 0.15])
+    assert frame_xy(fivebar, data, q, "distal_1")[0] < -A_5 / 2
+    assert frame_xy(fivebar, data, q, "distal_2")[0] > A_5 / 2
+
+
+@pytest.mark.parametrize("label", [(1, 1), (1, -1), (-1, 1), (-1, -1)])
+def test_fivebar_igm_with_working_mode(fivebar, label):
+    data = fivebar.create_data()
+    q = pc.inverse_geometry(fivebar, data, [0.02, 0.12], working_mode=label)
+    assert pc.working_mode(fivebar, data, q) == label
+    assert_allclose(fivebar.platform_coordinates(q), [0.02, 0.12], atol=1e-12)
+
+
+def test_fivebar_fgm_igm_round_trip(fivebar):
+    data = fivebar.create_data()
+    rng = np.random.default_rng(20)
+    for _ in range(5):
+        x = np.array([rng.uniform(-0.03, 0.03), rng.uniform(0.10, 0.15)])
+        q = pc.inverse_geometry(fivebar, data, x)
+        q2 = pc.forward_geometry(fivebar, data, fivebar.actuated(q), guess=fivebar.q_ref)
+        assert_allclose(fivebar.platform_coordinates(q2), x, atol=1e-10)
+        q3 = pc.inverse_geometry(fivebar, data, fivebar.platform_coordinates(q2))
+        assert_allclose(fivebar.actuated(q3), fivebar.actuated(q), atol=1e-10)
+
+
+def test_fivebar_fgm_with_assembly_mode_choice(fivebar):
+    data = fivebar.create_data()
+    qa = fivebar.actuated(fivebar.q_ref)
+    ref_mode = pc.analyze(fivebar, data, fivebar.q_ref).assembly_mode
+    q = pc.forward_geometry(fivebar, data, qa, assembly_mode=-ref_mode)
+    assert pc.analyze(fivebar, data, q).assembly_mode == -ref_mode
+    assert not np.allclose(fivebar.platform_coordinates(q), [0.0, 0.15])
+    q = pc.forward_geometry(fivebar, data, qa, assembly_mode=ref_mode)
+    assert_allclose(fivebar.platform_coordinates(q), [0.0, 0.15], atol=1e-10)
+
+
+def test_fivebar_continuation_crosses_the_type2_point_on_its_branch(fivebar):
+    """The paper's path P0 -> Pf along the y axis: IGM continuation keeps the working mode,
+    and the FGM continuation of the resulting q_a path returns the same platform points
+    (the assembly mode changes at the singular point without a branch jump)."""
+    data = fivebar.create_data()
+    ys = np.linspace(0.15, 0.02, 40)
+    path = np.column_stack([np.zeros_like(ys), ys])
+    qs = pc.continuation(fivebar, path, fivebar.q_ref, kind="igm")
+    assert {pc.working_mode(fivebar, data, q) for q in qs} == {pc.working_mode(fivebar, data, fivebar.q_ref)}
+    qs2 = pc.continuation(fivebar, [fivebar.actuated(q) for q in qs], fivebar.q_ref, kind="fgm")
+    assert_allclose([fivebar.platform_coordinates(q) for q in qs2], path, atol=1e-8)
+
+
+def test_fgm_reports_non_convergence_with_the_residual(fivebar):
+    """q_a = (pi, 0): B_1 and B_2 are 2 (l + a/2) = 0.298 m > 2 l apart, no closure exists."""
+    data = fivebar.create_data()
+    with pytest.raises(pc.ConvergenceError, match=r"did not converge in \d+ iterations: residual") as exc:
+        pc.forward_geometry(fivebar, data, [math.pi, 0.0])
+    assert exc.value.residual > 1e-3
+    assert isinstance(exc.value, pc.ClosureError) and isinstance(exc.value, RuntimeError)
+
+
+def test_igm_out_of_reach_raises(fivebar):
+    data = fivebar.create_data()
+    with pytest.raises(pc.ConvergenceError, match="out of the workspace"):
+        pc.inverse_geometry(fivebar, data, [0.0, 0.3])
+
+
+def test_igm_unavailable_working_mode_lists_the_available_ones(fivebar):
+    data = fivebar.create_data()
+    with pytest.raises(pc.ClosureError, match=r"available: \["):
+        pc.inverse_geometry(fivebar, data, [0.0, 0.15], working_mode=(1, 1, 1))
+
+
+@pytest.mark.parametrize("bad", [[0.1], [0.1, 0.2, 0.3], [np.nan, 0.1]])
+def test_geometry_rejects_bad_vectors(fivebar, bad):
+    data = fivebar.create_data()
+    with pytest.raises(pc.InvalidInputError, match="actuated coordinates q_a"):
+        pc.forward_geometry(fivebar, data, bad)
+    with pytest.raises(pc.InvalidInputError, match="platform coordinates x"):
+        pc.inverse_geometry(fivebar, data, bad)
+
+
+def test_continuation_rejects_an_unknown_kind(fivebar):
+    with pytest.raises(pc.InvalidInputError, match="'fgm' or 'igm'"):
+        pc.continuation(fivebar, [[0.0, 0.15]], fivebar.q_ref, kind="ik")
+
+
+# ------------------------------------------------------------------------------ 3-RRR
+R_3, r_3, L1_3, L2_3 = 0.25, 0.06, 0.15, 0.15
+ANG_3 = [math.pi / 2 + 2 * math.pi * k / 3 for k in range(3)]
+A_3 = [R_3 * np.array([math.cos(t), math.sin(t)]) for t in ANG_3]
+c_3 = [r_3 * np.array([math.cos(t), math.sin(t)]) for t in ANG_3]
+
+
+def rrr_modes_independent(q_a, n=200_001):
+    """Assembly modes of the 3-RRR by a scan of theta (independent of the package).
+
+    For each theta, legs 1 and 2 put P on two circles (centres B_i - R(theta) c_i, radius
+    l2); each of their two intersections is a continuous branch, on which the residual of
+    leg 3, |P + R(theta) c_3 - B_3|^2 - l2^2, changes sign at every assembly mode.
+    Returns the list of (theta, P).
+    """
+    B = [A_3[i] + L1_3 * np.array([math.cos(q_a[i]), math.sin(q_a[i])]) for i in range(3)]
+    th = np.linspace(-math.pi, math.pi, n)
+    cs, sn = np.cos(th), np.sin(th)
+
+    def rc(i):
+        return np.stack([cs * c_3[i][0] - sn * c_3[i][1], sn * c_3[i][0] + cs * c_3[i][1]], 1)
+
+    O1, O2 = B[0] - rc(0), B[1] - rc(1)
+    dv = O2 - O1
+    D = np.linalg.norm(dv, axis=1)
+    ok = (D < 2 * L2_3) & (D > 1e-12)
+    h = np.sqrt(np.clip(L2_3**2 - (D / 2) ** 2, 0.0, None))
+    perp = np.stack([-dv[:, 1], dv[:, 0]], 1) / np.maximum(D, 1e-300)[:, None]
+    roots = []
+    for s in (1.0, -1.0):
+        P = (O1 + O2) / 2 + s * h[:, None] * perp
+        f = np.where(ok, np.sum((P + rc(2) - B[2]) ** 2, 1) - L2_3**2, np.nan)
+        for k in np.flatnonzero(f[:-1] * f[1:] < 0):
+            roots.append((th[k], P[k]))
+    return roots
+
+
+@pytest.mark.parametrize("q_a", [None, [-2.4882, 0.6609, 2.6417], [-1.1306, 0.6606, 1.7554]])
+def test_rrr_assembly_modes_match_an_independent_scan(rrr, q_a):
+    data = rrr.create_data()
+    q_a = rrr.actuated(rrr.q_ref) if q_a is None else np.array(q_a)
+    expected = rrr_modes_independent(q_a)
+    modes = pc.assembly_modes(rrr, q_a)
+    assert 2 <= len(expected) <= 6
+    assert len(modes) == len(expected)
+    got = sorted(((rrr.platform_coordinates(q)[2] + math.pi) % (2 * math.pi) - math.pi) for q in modes)
+    assert_allclose(got, sorted(t for t, _ in expected), atol=1e-4)
+    for q in modes:
+        assert_allclose(pc.closure_residual(rrr, data, q), 0.0, atol=1e-10)
+        assert_allclose(rrr.actuated(q), q_a, atol=0)
+
+
+def test_rrr_eight_working_modes(rrr):
+    data = rrr.create_data()
+    sols = pc.working_modes(rrr, [0.0, 0.0, 0.0])
+    labels = {pc.working_mode(rrr, data, q) for q in sols}
+    assert len(sols) == 8 and len(labels) == 8
+
+
+# ------------------------------------------------------------------------------ Gough-Stewart
+def test_gough_stewart_assembly_modes_are_distinct_closed_poses(gough):
+    data = gough.create_data()
+    qa = gough.actuated(gough.q_ref)
+    modes = pc.assembly_modes(gough, qa, n_seeds=32)
+    assert len(modes) >= 2
+    xs = np.array([gough.platform_coordinates(q) for q in modes])
+    assert any(np.allclose(x, gough.platform_coordinates(gough.q_ref), atol=1e-8) for x in xs)
+    for q in modes:
+        assert_allclose(pc.closure_residual(gough, data, q), 0.0, atol=1e-10)
+    for i in range(len(modes)):
+        for j in range(i):
+            assert np.max(np.abs(xs[i] - xs[j])) > 1e-6
+
+
+def test_gough_stewart_dedupes_opposite_quaternions(gough):
+    """q and q with the quaternion negated are the same pose: one assembly mode."""
+    from parallel_ctc.geometry import _dedupe, _platform_key
+
+    q = np.array(gough.q_ref)
+    q2 = q.copy()
+    i = gough.idx_qx
+    q2[i[3:7]] *= -1
+    assert len(_dedupe(gough, [q, q2], lambda v: _platform_key(gough, v))) == 1
