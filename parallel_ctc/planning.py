@@ -370,14 +370,29 @@ def _report(plan, data):
     return plan
 
 
-def paper_trajectory(robot, *, duration=0.8, data=None) -> CrossingPlan:
+def paper_trajectory(robot, *, duration=0.8, data=None, dwell=0.2) -> CrossingPlan:
     """The paper's DexTAR trajectory (section 4.2): P0 = (0, 0.15) m -> Pf = (0, 0.02) m and back,
     crossing the Type-2 point on the y axis at 3/8 and 5/8 of ``duration`` (0.3 s and 0.5 s
-    for the paper's 0.8 s). Longer durations scale all times (1.6 s, 2.4 s: slower crossings).
+    for the paper's 0.8 s), Pf reached at rest at half time. Longer durations scale all
+    times (1.6 s, 2.4 s: slower crossings).
+
+    The platform rests at P0 for the first and last ``dwell`` (fraction 0.2 / 0.8 of the
+    duration by default) and moves in between. Reason: the crossing-to-Pf leg (0.1 s for
+    64.5 mm, ending at rest) forces a crossing speed of about 1.2 m/s; a C4 polynomial
+    leaving P0 at rest at t = 0 and reaching that speed with zero acceleration at
+    t = 0.3 s overshoots P0 by 10 to 35 mm, i.e. to y = 0.16-0.19 m, at or beyond the
+    workspace boundary (y_max = sqrt((2 l)^2 - (a/2)^2) = 0.1700 m, a leg singularity).
+    With the dwell the path stays within [Pf, P0].
     """
     if robot.n != 2:
         raise InvalidInputError(f"the paper's trajectory is for the five-bar (n=2), robot '{robot.name}' has n={robot.n}")
     s = duration / 0.8
+    dw = dwell * s
     P0, Ps, Pf = np.array([0.0, 0.15]), np.array([0.0, 0.084]), np.array([0.0, 0.02])
-    wps = [(0.0, P0, "rest"), (0.3 * s, Ps, "cross"), (0.4 * s, Pf, "rest"), (0.5 * s, Ps, "cross"), (0.8 * s, P0, "rest")]
+    wps = [(0.0, P0, "rest")]
+    if dw > 0:
+        wps.append((dw, P0, "rest"))
+    wps += [(0.3 * s, Ps, "cross"), (0.4 * s, Pf, "rest"), (0.5 * s, Ps, "cross"), (0.8 * s - dw, P0, "rest")]
+    if dw > 0:
+        wps.append((0.8 * s, P0, "rest"))
     return plan_crossing(robot, wps, criterion="acceleration", data=data)

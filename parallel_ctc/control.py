@@ -1,0 +1,285 @@
+"""Computed-torque controllers for crossing Type-2 singularities (eqs. 18-27 and 12).
+
+All controllers share one step API: ``tau = controller.step(t, q_a, qd_a)`` with the
+measured actuated positions (rad or m) and velocities, returning the motor torques
+(n,) in N m or N. Four laws, generic for any robot:
+
+- :class:`CTC` (20): ``tau = M u + c`` with the general model (17) everywhere;
+- :class:`MultiModel` (24): ``tau_f = (1 - sigma) (M u + c) + sigma (M_q u + c_q)``;
+- :class:`OverconstraintFree` (27): ``tau_f = (1 - sigma) (M u + c) + sigma G (M_q u + c_q)``;
+- :class:`OverconstraintEta` (27) + ``(I - G) eta``: the paper's overconstrained experiment (12).
+
+PD law and sign convention. The paper writes (19) as
+``u = qdd_d + K_v (qd - qd_d) + K_p (q - q_d)`` with ``e = q - q_d`` and claims
+``e'' + K_v e' + K_p e = 0``; substituting ``qdd = u`` actually gives
+``e'' - K_v e' - K_p e = 0``, which is unstable for positive gains. This package uses
+
+    u = qdd_d - K_v (qd - qd_d) - K_p (q - q_d),   e'' + K_v e' + K_p e = 0
+
+with positive diagonal K_p, K_v (the paper's law with negative gains): the error decays
+with natural frequency sqrt(K_p) and damping ratio K_v / (2 sqrt(K_p)).
+
+Switching. ``sigma = 1 - transition(|delta|, eps, alpha)`` (C-infinity, see
+:func:`parallel_ctc.dynamics.transition`): 0 for |delta| >= alpha eps, 1 for |delta| < eps.
+Where sigma = 1 the general model is not evaluated at all.
+
+Platform estimation (:class:`PlatformEstimator`). The platform pose comes from the
+FGM solved by Newton from a *constant-velocity predictor*
+``q_guess = q_k (+) (q_k (-) q_{k-1})`` on the configuration manifold. Near a Type-2
+singularity the two FGM branches meet; the branch is chosen by the side of the
+predicted pose, i.e. the platform is assumed to keep moving through the singular
+zone as it did the step before (rather than "closest to the last solution", which
+picks the branch the platform just left once the branches are closer than one
+step). The platform velocity is ``xd = J^+_g qd_a + (I - J^+_g J_inv) xd_d``: the
+observable part from the encoders through the pseudo-inverse of J_inv whose smallest
+singular values are attenuated by the same transition as G, the unobservable part
+(along t_s near the singularity) from the plan. Far from singularity this is exactly
+``J_inv^-1 qd_a``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .dynamics import general_model, projector_G, simplified_model, transition
+from .errors import InvalidInputError, SingularityError
+from .geometry import closure_residual_and_jacobian, solve_closure
+from .kinematics import _scales, _svd_small, analyze
+
+__all__ = ["ControllerConfig", "PlatformEstimator", "Controller", "CTC", "MultiModel",
+           "OverconstraintFree", "OverconstraintEta", "make_controller", "CONTROLLERS", "Reference"]
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Gains and switching parameters of a controller.
+
+    kp (n,) in 1/s^2, kv (n,) in 1/s (positive; see the module docstring for the sign
+    convention); eps, alpha: thresholds of sigma on |delta| (default: the robot's);
+    eta (n,) N m: overconstraint of :class:`OverconstraintEta`; torque_limit (n,):
+    motor limits used to flag saturation (the controller does not clip; the plant does).
+    """
+
+    kp: tuple
+    kv: tuple
+    eps: float | None = None
+    alpha: float | None = None
+    eta: tuple | None = None
+    torque_limit: tuple | None = None
+
+    @staticmethod
+    def critically_damped(n: int, omega: float = 40.0, **kw) -> "ControllerConfig":
+        """kp = omega^2, kv = 2 omega on every joint (error dynamics with a double pole at -omega)."""
+        return ControllerConfig(kp=(omega**2,) * n, kv=(2 * omega,) * n, **kw)
+
+
+@dataclass
+class Reference:
+    """Desired actuated and platform trajectory sampled on a time grid (from CrossingPlan.sample)."""
+
+    time: np.ndarray
+    q_a: np.ndarray
+    qd_a: np.ndarray
+    qdd_a: np.ndarray
+    x: np.ndarray
+    xd: np.ndarray
+    xdd: np.ndarray
+
+    @staticmethod
+    def from_joint_trajectory(js) -> "Reference":
+        return Reference(js.time, js.q_a, js.qd_a, js.qdd_a, js.x, js.xd, js.xdd)
+
+    def at(self, t: float):
+        """(q_a, qd_a, qdd_a, xd, xdd) at t: linear interpolation, held at the ends."""
+        T = self.time
+        if t <= T[0]:
+            k, w = 0, 0.0
+        elif t >= T[-1]:
+            k, w = len(T) - 2, 1.0
+        else:
+            k = int(np.searchsorted(T, t, side="right") - 1)
+            k = min(k, len(T) - 2)
+            w = (t - T[k]) / (T[k + 1] - T[k])
+            if w < 1e-9:
+                return self.q_a[k], self.qd_a[k], self.qdd_a[k], self.xd[k], self.xdd[k]
+        def lerp(a):
+            return a[k] + w * (a[k + 1] - a[k])
+        if t >= T[-1]:
+            return self.q_a[-1], np.zeros_like(self.qd_a[-1]), np.zeros_like(self.qdd_a[-1]), np.zeros_like(self.xd[-1]), np.zeros_like(self.xdd[-1])
+        return lerp(self.q_a), lerp(self.qd_a), lerp(self.qdd_a), lerp(self.xd), lerp(self.xdd)
+
+
+class PlatformEstimator:
+    """Closed tree state (q, v) from the actuated measurements (see the module docstring)."""
+
+    def __init__(self, robot, q0, *, eps=None, alpha=None, attenuate=True):
+        self.robot = robot
+        self.data = robot.create_data()
+        self.eps = robot.eps if eps is None else eps
+        self.alpha = robot.alpha if alpha is None else alpha
+        self.attenuate = attenuate
+        self.reset(q0)
+
+    def reset(self, q0):
+        self.q = np.array(q0, dtype=float)
+        self.q_prev = self.q.copy()
+
+    def estimate(self, q_a, qd_a, xd_des):
+        robot = self.robot
+        model = robot.model
+        guess = pin.integrate(model, self.q, pin.difference(model, self.q_prev, self.q))
+        guess[robot.idx_qa] = q_a
+        q = solve_closure(robot, self.data, guess, "passive_platform", tol=1e-11, max_iter=60)
+        _, K = closure_residual_and_jacobian(robot, self.data, q)
+        K = K.copy()
+        kin = analyze(robot, self.data, q, K=K)
+        if kin.J_inv is None:
+            raise SingularityError("Type-1 singularity: the platform velocity cannot be estimated")
+        v = np.zeros(model.nv)
+        v[robot.idx_a] = qd_a
+        s_a, s_x_inv = _scales(robot)
+        J_h = (s_a[:, None] * kin.J_inv) * s_x_inv[None, :]
+        if self.attenuate:
+            s, V = _svd_small(J_h)  # J_h = U S V^T; right singular vectors V
+            Us = J_h @ V  # columns U_i s_i
+            g = np.array([transition(si / s[0], self.eps, self.alpha) for si in s])
+            # pseudo-inverse with attenuated reciprocals g_i / s_i
+            coef = np.where(s > 0, g / np.where(s > 0, s * s, 1.0), 0.0)
+            Jp_h = (V * coef[None, :]) @ Us.T  # V diag(g/s) U^T
+            xd_h = Jp_h @ (s_a * qd_a) + (np.eye(robot.n) - Jp_h @ J_h) @ (np.asarray(xd_des) / s_x_inv)
+            xd = xd_h * s_x_inv
+        else:
+            xd = np.linalg.solve(kin.J_inv, qd_a)
+        v[robot.idx_x] = xd
+        Kd = kin.K_d
+        if robot.m:
+            v[robot.idx_d] = -np.linalg.solve(Kd.T @ Kd, Kd.T @ (kin.K_a @ qd_a + kin.K_x @ xd))
+        self.q_prev, self.q = self.q, q
+        return q, v, kin
+
+
+class Controller:
+    """Base class: PD law (19) in the stable convention + a dynamic model (one per subclass)."""
+
+    name = "base"
+    uses_general = True
+    uses_simplified = False
+    uses_G = False
+    uses_eta = False
+
+    def __init__(self, robot, reference: Reference, config: ControllerConfig, q0=None):
+        n = robot.n
+        self.robot = robot
+        self.reference = reference
+        self.config = config
+        self.kp = np.asarray(config.kp, dtype=float)
+        self.kv = np.asarray(config.kv, dtype=float)
+        if self.kp.shape != (n,) or self.kv.shape != (n,):
+            raise InvalidInputError(f"kp and kv need {n} values each, got {self.kp.tolist()} and {self.kv.tolist()}")
+        if np.any(self.kp <= 0) or np.any(self.kv <= 0):
+            raise InvalidInputError(
+                f"kp and kv must be positive (error dynamics e'' + kv e' + kp e = 0), got kp={self.kp.tolist()}, kv={self.kv.tolist()}"
+            )
+        self.eps = robot.eps if config.eps is None else float(config.eps)
+        self.alpha = robot.alpha if config.alpha is None else float(config.alpha)
+        if self.eps <= 0 or self.alpha <= 1:
+            raise InvalidInputError(f"need eps > 0 and alpha > 1, got eps={self.eps}, alpha={self.alpha}")
+        self.eta = np.zeros(n) if config.eta is None else np.asarray(config.eta, dtype=float)
+        if self.eta.shape != (n,):
+            raise InvalidInputError(f"eta needs {n} values, got {self.eta.tolist()}")
+        self.data = robot.create_data()
+        q0 = robot.q_ref if q0 is None else q0
+        self.estimator = PlatformEstimator(robot, q0, eps=self.eps, alpha=self.alpha, attenuate=self.uses_simplified)
+        self.last = {}
+
+    def reset(self, q0):
+        self.estimator.reset(q0)
+
+    def sigma(self, delta: float) -> float:
+        if not self.uses_simplified:
+            return 0.0
+        return 1.0 - transition(abs(delta), self.eps, self.alpha)
+
+    def step(self, t: float, q_a, qd_a) -> np.ndarray:
+        """Motor torques (n,) at time t from the measured q_a, qd_a (n,)."""
+        robot = self.robot
+        q_a = np.asarray(q_a, dtype=float)
+        qd_a = np.asarray(qd_a, dtype=float)
+        if q_a.shape != (robot.n,) or qd_a.shape != (robot.n,):
+            raise InvalidInputError(f"measurements need {robot.n} positions and {robot.n} velocities")
+        if not (np.all(np.isfinite(q_a)) and np.all(np.isfinite(qd_a))):
+            raise InvalidInputError(f"non-finite measurement: q_a={q_a.tolist()}, qd_a={qd_a.tolist()}")
+        qd, qdd_d_ref, qdd_d, xd_d, xdd_d = None, None, None, None, None
+        q_d, qd_d, qdd_d, xd_d, xdd_d = self.reference.at(t)
+        q, v, kin = self.estimator.estimate(q_a, qd_a, xd_d)
+        e = q_a - q_d
+        ed = qd_a - qd_d
+        u = qdd_d - self.kv * ed - self.kp * e
+        sig = self.sigma(kin.delta)
+        tau = np.zeros(robot.n)
+        G = None
+        if sig < 1.0:
+            gm = general_model(robot, self.data, q, v=v, kin=kin)
+            tau += (1.0 - sig) * gm.torque(u)
+        if sig > 0.0:
+            sm = simplified_model(robot, self.data, q, v, xdd_d, kin=kin)
+            tau_s = sm.torque(u)
+            if self.uses_G:
+                G = projector_G(robot, kin, self.eps, self.alpha)
+                tau_s = G @ tau_s
+            tau += sig * tau_s
+        if self.uses_eta:
+            if G is None:
+                G = projector_G(robot, kin, self.eps, self.alpha)
+            tau += (np.eye(robot.n) - G) @ self.eta
+        if not np.all(np.isfinite(tau)):
+            raise SingularityError(f"{self.name}: non-finite torque at t={t:.4f} s (delta={kin.delta:.3e})")
+        self.last = {"sigma": sig, "delta": kin.delta, "q": q, "v": v, "u": u, "error": e,
+                     "assembly_mode": kin.assembly_mode}
+        return tau
+
+
+class CTC(Controller):
+    """Computed-torque control (20) with the general model (17) everywhere (degenerates at Type 2)."""
+
+    name = "ctc"
+
+
+class MultiModel(Controller):
+    """Multi-model CTC (24): general model far, simplified model (21) near Type 2."""
+
+    name = "multi_model"
+    uses_simplified = True
+
+
+class OverconstraintFree(Controller):
+    """(27): the multi-model law with the simplified torque projected by G (zero overconstraint)."""
+
+    name = "overconstraint_free"
+    uses_simplified = True
+    uses_G = True
+
+
+class OverconstraintEta(Controller):
+    """(27) + (I - G) eta: a solution (12) with overconstraint eta (the paper's Fig. 7 experiment)."""
+
+    name = "overconstraint_eta"
+    uses_simplified = True
+    uses_G = True
+    uses_eta = True
+
+
+CONTROLLERS = {c.name: c for c in (CTC, MultiModel, OverconstraintFree, OverconstraintEta)}
+
+
+def make_controller(name, robot, reference, config, q0=None) -> Controller:
+    """Controller by name: one of ``ctc``, ``multi_model``, ``overconstraint_free``, ``overconstraint_eta``."""
+    try:
+        cls = CONTROLLERS[name]
+    except KeyError:
+        raise InvalidInputError(f"unknown controller '{name}'; valid: {sorted(CONTROLLERS)}") from None
+    return cls(robot, reference, config, q0)

@@ -1,0 +1,405 @@
+"""Closed-loop simulation: a rigid "true" robot under a sampled controller.
+
+The plant integrates Pinocchio's constrained forward dynamics
+(``pin.constraintDynamics``) of the virtual tree with the loop closures as rigid
+constraints (Baumgarte stabilisation inside, plus a projection of q and v onto the
+closure manifold after every control period), semi-implicit Euler with a fixed step
+(default 0.1 ms), the motor torques held constant over the control period (default
+1 ms, zero-order hold) and saturated at the motor limits.
+
+Model/plant mismatch: the true robot is a copy of the controller's with its inertial
+parameters scaled by ``inertia_scale`` and its joint friction by ``friction_scale``.
+Pinocchio's constrained dynamics needs a positive-definite tree mass matrix, so joints
+with zero inertia (the DexTAR's massless distal links) get a regularising armature
+(``armature``, default 1e-9 kg m^2, i.e. 1e-7 of the proximal inertia).
+
+Physical options that matter for the overconstraint:
+
+- ``passive_friction`` (mu, -) and ``pin_radius`` (r, m): Coulomb friction in every
+  passive joint and every cut joint, of magnitude ``mu r |F|`` with F the closure force
+  transmitted by that leg (exact for massless distal links), opposing the joint rate;
+- Coulomb friction everywhere is regularised as ``F v / sqrt(v^2 + v_s^2)`` with
+  ``coulomb_velocity`` v_s (default 0.02 rad/s), smooth enough for the explicit step;
+- encoder quantisation (``encoder_resolution``, rad) and Gaussian noise
+  (``encoder_noise``, rad; velocities by finite differences of the measured positions
+  when noise or quantisation is on).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .control import Controller
+from .dynamics import friction_forces, pinocchio_constraints
+from .errors import InvalidInputError, ParallelCtcError, SingularityError
+from .geometry import closure_residual_and_jacobian, solve_closure
+from .kinematics import analyze
+
+__all__ = ["PlantConfig", "Plant", "SimulationResult", "simulate", "perturbed_model"]
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Settings of the simulated true robot (see the module docstring; SI units)."""
+
+    dt: float = 1e-4
+    control_period: float = 1e-3
+    torque_limit: tuple | None = None  # (n,), default: the robot's actuator_limits
+    inertia_scale: float = 1.05
+    friction_scale: float = 0.90
+    armature: float = 1e-9
+    baumgarte: tuple = (400.0, 40.0)  # (Kp 1/s^2, Kd 1/s) of the closure error
+    passive_friction: float = 0.0
+    pin_radius: float = 0.005
+    coulomb_velocity: float = 0.02
+    encoder_resolution: float | None = None
+    encoder_noise: float = 0.0
+    seed: int = 0
+
+
+def perturbed_model(robot, inertia_scale=1.0, friction_scale=1.0, armature=1e-9):
+    """Copy of the robot's model with scaled inertias and friction, and a regularising armature."""
+    model = pin.Model(robot.model)
+    for j in range(1, model.njoints):
+        I = model.inertias[j]
+        model.inertias[j] = pin.Inertia(I.mass * inertia_scale, I.lever, I.inertia * inertia_scale)
+    model.friction = robot.model.friction * friction_scale
+    model.damping = robot.model.damping * friction_scale
+    d = model.createData()
+    M = pin.crba(model, d, robot.q_ref if robot.q_ref is not None else pin.neutral(model))
+    arm = model.armature.copy()
+    arm[np.diag(M) < 1e-12] = armature
+    model.armature = arm
+    return model
+
+
+class Plant:
+    """The true robot: rigid constrained dynamics, motor saturation, passive friction, encoders."""
+
+    def __init__(self, robot, config: PlantConfig = PlantConfig(), q0=None):
+        self.robot = robot
+        self.config = config
+        n = robot.n
+        lim = config.torque_limit if config.torque_limit is not None else robot.actuator_limits
+        self.torque_limit = None if lim is None else np.asarray(lim, dtype=float)
+        if self.torque_limit is not None and self.torque_limit.shape != (n,):
+            raise InvalidInputError(f"torque_limit needs {n} values, got {self.torque_limit.tolist()}")
+        self.model = perturbed_model(robot, config.inertia_scale, config.friction_scale, config.armature)
+        self.pdata = self.model.createData()
+        self.cms, self.cds = pinocchio_constraints(robot, self.model)
+        for cm in self.cms:
+            bp = cm.m_baumgarte_parameters
+            bp.Kp = np.full(np.size(bp.Kp), float(config.baumgarte[0])) if np.ndim(bp.Kp) else float(config.baumgarte[0])
+            bp.Kd = np.full(np.size(bp.Kd), float(config.baumgarte[1])) if np.ndim(bp.Kd) else float(config.baumgarte[1])
+            cm.setBaumgarteCorrectorParameters(bp)
+        pin.initConstraintDynamics(self.model, self.pdata, self.cms, self.cds)
+        self.prox = pin.ProximalSettings(1e-12, 1e-10, 20)
+        self.kdata = robot.create_data()
+        self.rng = np.random.default_rng(config.seed)
+        self.nsub = int(round(config.control_period / config.dt))
+        if abs(self.nsub * config.dt - config.control_period) > 1e-12 or self.nsub < 1:
+            raise InvalidInputError("control_period must be a whole multiple of dt")
+        # per closure: force rows in lambda_c and the passive joints of its leg
+        self._lam_rows, o = [], 0
+        for cm in self.cms:
+            self._lam_rows.append(slice(o, o + cm.residualSize()))
+            o += cm.residualSize()
+        pas = set(int(i) for i in robot.idx_d)
+        self._leg_passive = [np.array([j for j in c.leg_joints if j in pas], dtype=int) for c in robot.closures]
+        self.reset(robot.q_ref if q0 is None else q0)
+
+    def reset(self, q0, v0=None):
+        self.q = np.array(q0, dtype=float)
+        self.v = np.zeros(self.model.nv) if v0 is None else np.array(v0, dtype=float)
+        self.lam = np.zeros(sum(cm.residualSize() for cm in self.cms))
+        self.t = 0.0
+        self.max_residual = 0.0
+        self._q_meas_prev = self.q[self.robot.idx_qa].copy()
+
+    def saturate(self, tau):
+        if self.torque_limit is None:
+            return np.asarray(tau, dtype=float).copy(), False
+        sat = np.clip(tau, -self.torque_limit, self.torque_limit)
+        return sat, bool(np.any(np.abs(tau) > self.torque_limit))
+
+    def _passive_friction(self):
+        cfg = self.config
+        f = np.zeros(self.model.nv)
+        if cfg.passive_friction <= 0:
+            return f
+        vs = cfg.coulomb_velocity
+        robot = self.robot
+        pin.computeJointJacobians(self.model, self.pdata, self.q)
+        for k, c in enumerate(robot.closures):
+            F = float(np.linalg.norm(self.lam[self._lam_rows[k]][:3]))
+            mag = cfg.passive_friction * cfg.pin_radius * F
+            if mag == 0:
+                continue
+            js = self._leg_passive[k]
+            if len(js):
+                w = self.v[js]
+                f[js] -= mag * w / np.sqrt(w * w + vs * vs)
+            # the cut joint: relative rotation of the two closure frames
+            J1 = pin.getFrameJacobian(self.model, self.pdata, c.frame1_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[3:]
+            J2 = pin.getFrameJacobian(self.model, self.pdata, c.frame2_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[3:]
+            Jr = J1 - J2
+            w = Jr @ self.v
+            m = -mag * w / math.sqrt(float(w @ w) + vs * vs)
+            f += Jr.T @ m
+        return f
+
+    def step(self, tau_applied):
+        """Advance one control period with the (already saturated) motor torques held constant."""
+        robot, model, cfg = self.robot, self.model, self.config
+        vs = cfg.coulomb_velocity
+        for _ in range(self.nsub):
+            tau = np.zeros(model.nv)
+            tau[robot.idx_a] = tau_applied
+            fr = model.friction * self.v / np.sqrt(self.v * self.v + vs * vs) + model.damping * self.v
+            tau -= fr
+            tau += self._passive_friction()
+            a = pin.constraintDynamics(model, self.pdata, self.q, self.v, tau, self.cms, self.cds, self.prox)
+            if not np.all(np.isfinite(a)):
+                raise SingularityError(f"plant: non-finite acceleration at t={self.t:.4f} s")
+            self.lam = self.pdata.lambda_c.copy()
+            self.v = self.v + cfg.dt * a
+            self.q = pin.integrate(model, self.q, cfg.dt * self.v)
+            self.t += cfg.dt
+        self._project()
+
+    def _project(self):
+        """Project q, then v, onto the closure manifold (minimum-norm Gauss-Newton); track drift."""
+        robot = self.robot
+        phi, K = closure_residual_and_jacobian(robot, self.kdata, self.q)
+        r = float(np.max(np.abs(phi)))
+        self.max_residual = max(self.max_residual, r)
+        if r > 1e-13:
+            dq = -np.linalg.lstsq(K, phi, rcond=1e-12)[0]
+            self.q = pin.integrate(self.model, self.q, dq)
+            phi, K = closure_residual_and_jacobian(robot, self.kdata, self.q)
+        self.v = self.v - np.linalg.lstsq(K, K @ self.v, rcond=1e-12)[0]
+
+    def measure(self):
+        """Encoder readings (q_a, qd_a) with optional quantisation and noise."""
+        robot, cfg = self.robot, self.config
+        q_a = self.q[robot.idx_qa].copy()
+        qd_a = self.v[robot.idx_a].copy()
+        if cfg.encoder_resolution or cfg.encoder_noise:
+            if cfg.encoder_noise:
+                q_a = q_a + self.rng.normal(0.0, cfg.encoder_noise, q_a.shape)
+            if cfg.encoder_resolution:
+                q_a = np.round(q_a / cfg.encoder_resolution) * cfg.encoder_resolution
+            qd_a = (q_a - self._q_meas_prev) / cfg.control_period
+            self._q_meas_prev = q_a.copy()
+        return q_a, qd_a
+
+    def closure_forces(self):
+        """Closure forces lambda (nc,) in the kept rows of each closure (N; N m for frame rows)."""
+        rows = []
+        for c, sl in zip(self.robot.closures, self._lam_rows):
+            rows.append(self.lam[sl][list(c.rows)])
+        return np.concatenate(rows)
+
+    def internal_force(self, kin):
+        """(internal, |lambda|): the overconstraint force and the norm of all closure forces (N).
+
+        With massless legs lambda = N^T mu and A^T mu = w_p; the part of mu along the left
+        singular vector u of A for its smallest singular value is the force the legs exert
+        on each other without acting on the platform (the overconstraint, eq. 12). Its sign
+        follows N's row orientation. Meaningful near a Type-2 singularity only.
+        """
+        lam = self.closure_forces()
+        mu = kin.N @ lam
+        U, s, _ = np.linalg.svd(kin.A)
+        return float(U[:, -1] @ mu), float(np.linalg.norm(lam))
+
+
+@dataclass
+class SimulationResult:
+    """Logged closed-loop run, one row per control period.
+
+    time (N,) s; q (N, nq) true tree configuration; q_a, qd_a, q_a_desired, qd_a_desired,
+    error (N, n) rad or m; platform, platform_desired (N, n); tau_commanded,
+    tau_applied (N, n) N m; sigma, delta (N,) true proximity, delta_estimated (N,);
+    assembly_mode, assembly_mode_estimated (N,) sign of delta; closure_force (N,) |lambda|,
+    internal_force (N,) signed overconstraint force (N, see Plant.internal_force); closure_residual (N,); saturated (N,) bool. ``failure`` holds
+    the reason a run stopped early (or None); ``meta`` the settings.
+    """
+
+    robot_name: str
+    controller: str
+    time: np.ndarray
+    q: np.ndarray
+    q_a: np.ndarray
+    qd_a: np.ndarray
+    q_a_desired: np.ndarray
+    qd_a_desired: np.ndarray
+    error: np.ndarray
+    platform: np.ndarray
+    platform_desired: np.ndarray
+    tau_commanded: np.ndarray
+    tau_applied: np.ndarray
+    sigma: np.ndarray
+    delta: np.ndarray
+    delta_estimated: np.ndarray
+    assembly_mode: np.ndarray
+    assembly_mode_estimated: np.ndarray
+    closure_force: np.ndarray
+    internal_force: np.ndarray
+    closure_residual: np.ndarray
+    saturated: np.ndarray
+    failure: str | None = None
+    meta: dict = field(default_factory=dict)
+
+    # ---------------------------------------------------------------- metrics
+    def mode_sequence(self, modes=None) -> list:
+        """Run-length compressed sequence of assembly modes (zeros ignored)."""
+        seq = []
+        for m in (self.assembly_mode if modes is None else modes):
+            m = int(m)
+            if m != 0 and (not seq or seq[-1] != m):
+                seq.append(m)
+        return seq
+
+    def summary(self, targets=None, tolerance=2e-3) -> dict:
+        """Outcome metrics. ``targets``: list of (time, x) the platform must reach within
+        ``tolerance`` (m) at some instant within 20 ms of time (and the last one at the end)."""
+        desired_seq = self.mode_sequence(np.sign(self.meta.get("desired_delta", self.delta)))
+        seq = self.mode_sequence()
+        crossed = self.failure is None and seq == desired_seq and len(seq) > 1
+        reached = []
+        for (tt, x) in (targets or []):
+            mask = np.abs(self.time - tt) <= 0.02
+            d = np.linalg.norm(self.platform[mask] - np.asarray(x), axis=1) if np.any(mask) else np.array([np.inf])
+            reached.append(bool(d.min() <= tolerance))
+        end_err = float(np.linalg.norm(self.platform[-1] - self.platform_desired[-1])) if len(self.time) else math.inf
+        returned = bool(crossed and all(reached) and end_err <= tolerance)
+        return {
+            "controller": self.controller,
+            "crossed": bool(crossed),
+            "returned": returned,
+            "assembly_modes": seq,
+            "desired_assembly_modes": desired_seq,
+            "reached_targets": reached,
+            "final_error_m": end_err,
+            "max_error_deg": float(np.degrees(np.max(np.abs(self.error)))) if len(self.time) else None,
+            "max_torque": float(np.max(np.abs(self.tau_applied))) if len(self.time) else None,
+            "max_commanded_torque": float(np.max(np.abs(self.tau_commanded))) if len(self.time) else None,
+            "saturated_steps": int(np.sum(self.saturated)),
+            "saturated_time_s": float(np.sum(self.saturated) * self.meta.get("control_period", 1e-3)),
+            "peak_internal_force": self._peak_internal(),
+            "peak_closure_force": float(np.max(self.closure_force)) if len(self.time) else None,
+            "max_closure_residual": float(self.meta.get("max_closure_residual", np.max(self.closure_residual) if len(self.time) else 0.0)),
+            "estimator_mode_errors": int(np.sum((self.assembly_mode != self.assembly_mode_estimated) & (self.assembly_mode != 0))),
+            "failure": self.failure,
+        }
+
+    def _peak_internal(self):
+        """Peak |overconstraint force| inside the singular zone |delta| < eps (where the plan makes w_p ~ 0)."""
+        if not len(self.time):
+            return None
+        zone = np.abs(self.delta) < self.meta.get("eps", 0.03)
+        return float(np.max(np.abs(self.internal_force[zone]))) if np.any(zone) else 0.0
+
+    def save(self, path) -> Path:
+        """Save all arrays to ``path`` (.npz) and the summary/meta beside it (.json)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {k: v for k, v in self.__dict__.items() if isinstance(v, np.ndarray)}
+        np.savez_compressed(path.with_suffix(".npz"), **arrays)
+        from .cli import jsonable
+
+        path.with_suffix(".json").write_text(json.dumps(jsonable({"summary": self.summary(self.meta.get("targets")), "meta": {k: v for k, v in self.meta.items() if k != "desired_delta"}}), indent=2))
+        return path.with_suffix(".npz")
+
+    def plot(self, path=None, title=None):
+        """Torques and joint tracking errors against time (the paper's Figs. 6-7); PNG if path."""
+        from .plots import plot_run
+
+        return plot_run(self, path=path, title=title)
+
+
+def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant | None = None,
+             config: PlantConfig = PlantConfig(), duration=None, targets=None) -> SimulationResult:
+    """Run ``controller`` on the plant from the plan's start at rest; returns the log.
+
+    ``plan_or_reference`` is a :class:`~parallel_ctc.planning.JointTrajectory` (desired
+    states on the control grid). A controller or plant error (e.g. CTC undefined at the
+    singularity) ends the run early with ``failure`` set.
+    """
+    ref = plan_or_reference
+    plant = plant or Plant(robot, config, q0=ref.q[0])
+    plant.reset(ref.q[0])
+    controller.reset(ref.q[0])
+    dtc = plant.config.control_period
+    T = ref.time[-1] if duration is None else duration
+    N = int(round(T / dtc)) + 1
+    n, nq = robot.n, robot.model.nq
+    log = {k: [] for k in ("time", "q", "q_a", "qd_a", "q_a_d", "qd_a_d", "x", "x_d", "tau_c", "tau_a", "sigma", "delta",
+                            "delta_est", "mode", "mode_est", "lam", "lam_int", "res", "sat")}
+    failure = None
+    kdata = robot.create_data()
+    x_des = ref.x
+    for k in range(N):
+        t = k * dtc
+        q_a, qd_a = plant.measure()
+        kin = analyze(robot, kdata, plant.q)
+        try:
+            tau_c = controller.step(t, q_a, qd_a)
+        except ParallelCtcError as exc:
+            failure = f"controller stopped at t={t:.3f} s: {exc}"
+            break
+        tau_a, sat = plant.saturate(tau_c)
+        qd_ref = controller.reference.at(t)
+        ki = min(int(round(t / (ref.time[1] - ref.time[0]))), len(ref.time) - 1)
+        lam_int, lam_n = plant.internal_force(kin)
+        log["time"].append(t)
+        log["q"].append(plant.q.copy())
+        log["q_a"].append(q_a)
+        log["qd_a"].append(qd_a)
+        log["q_a_d"].append(qd_ref[0])
+        log["qd_a_d"].append(qd_ref[1])
+        log["x"].append(robot.platform_coordinates(plant.q))
+        log["x_d"].append(x_des[ki])
+        log["tau_c"].append(tau_c)
+        log["tau_a"].append(tau_a)
+        log["sigma"].append(controller.last.get("sigma", 0.0))
+        log["delta"].append(kin.delta)
+        log["delta_est"].append(controller.last.get("delta", np.nan))
+        log["mode"].append(kin.assembly_mode)
+        log["mode_est"].append(controller.last.get("assembly_mode", 0))
+        log["lam"].append(lam_n)
+        log["lam_int"].append(lam_int)
+        log["res"].append(plant.max_residual)
+        log["sat"].append(sat)
+        if k == N - 1:
+            break
+        try:
+            plant.step(tau_a)
+        except ParallelCtcError as exc:
+            failure = f"plant stopped at t={t:.3f} s: {exc}"
+            break
+    arr = {k: np.asarray(v) for k, v in log.items()}
+    empty = (0, n)
+    def A(key, shape=empty):
+        return arr[key] if len(arr[key]) else np.zeros(shape)
+    res = SimulationResult(
+        robot_name=robot.name, controller=controller.name, time=A("time", (0,)), q=A("q", (0, nq)),
+        q_a=A("q_a"), qd_a=A("qd_a"), q_a_desired=A("q_a_d"), qd_a_desired=A("qd_a_d"),
+        error=A("q_a") - A("q_a_d"), platform=A("x"), platform_desired=A("x_d"),
+        tau_commanded=A("tau_c"), tau_applied=A("tau_a"), sigma=A("sigma", (0,)), delta=A("delta", (0,)),
+        delta_estimated=A("delta_est", (0,)), assembly_mode=A("mode", (0,)).astype(int),
+        assembly_mode_estimated=A("mode_est", (0,)).astype(int), closure_force=A("lam", (0,)),
+        internal_force=A("lam_int", (0,)), closure_residual=A("res", (0,)), saturated=A("sat", (0,)).astype(bool),
+        failure=failure,
+        meta={"control_period": dtc, "dt": plant.config.dt, "plant": asdict(plant.config),
+              "controller_config": asdict(controller.config), "eps": controller.eps, "alpha": controller.alpha,
+              "desired_delta": ref.delta, "max_closure_residual": plant.max_residual, "targets": targets},
+    )
+    return res
