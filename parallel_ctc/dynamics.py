@@ -99,45 +99,67 @@ def _solve_square(M, rhs, what):
     return x
 
 
+def _inverse_checked(H, what):
+    """H^-1 of a small square H, or SingularityError when H is singular to RANK_TOL.
+
+    ``np.linalg.solve`` only fails on an exactly singular matrix: at a (numerically)
+    singular configuration it returns finite values of order 1e12 and more. The 1-norm
+    condition number (within a factor n of the 2-norm one) is compared with 1 / RANK_TOL.
+    """
+    try:
+        Hi = np.linalg.inv(H)
+    except np.linalg.LinAlgError:
+        raise SingularityError(f"{what}: the matrix is singular") from None
+    cond = np.linalg.norm(H, 1) * np.linalg.norm(Hi, 1)
+    if not np.isfinite(cond) or cond * RANK_TOL > 1.0:
+        raise SingularityError(f"{what}: the matrix is singular (condition number {cond:.1e})")
+    return Hi
+
+
 def state_from_platform(robot, data, q, xd, xdd):
     """Closed velocity and acceleration (v, a) (nv,) from platform rates (xd, xdd) (n,) at closed q.
 
     Solves ``[K_a K_d] [qd_a; qd_d] = -K_x xd`` and the second-order relation
     ``K a + Kdot v = 0`` (eq. 16) for the actuated and passive parts. Defined through
     Type-2 singularities (only ``[K_a K_d]``, which is singular at Type-1 / leg
-    singularities, is inverted).
+    singularities, is inverted). Raises :class:`SingularityError` where ``[K_a K_d]`` is
+    singular (condition number above 1 / ``RANK_TOL``).
     """
     xd = _vec(xd, robot.n, "platform velocity xd")
     xdd = _vec(xdd, robot.n, "platform acceleration xdd")
     _, K = closure_residual_and_jacobian(robot, data, q)
     K = K.copy()
     ad = np.concatenate([robot.idx_a, robot.idx_d])
-    H = K[:, ad]
+    Hi = _inverse_checked(K[:, ad], "velocity from the platform (Type-1 or leg singularity)")
     v = np.zeros(robot.model.nv)
     v[robot.idx_x] = xd
-    v[ad] = _solve_square(H, -K[:, robot.idx_x] @ xd, "velocity from the platform (Type-1 or leg singularity)")
+    v[ad] = Hi @ (-K[:, robot.idx_x] @ xd)
     gamma = closure_drift(robot, data, q, v)
     a = np.zeros(robot.model.nv)
     a[robot.idx_x] = xdd
-    a[ad] = _solve_square(H, -K[:, robot.idx_x] @ xdd - gamma, "acceleration from the platform")
+    a[ad] = Hi @ (-K[:, robot.idx_x] @ xdd - gamma)
     return v, a
 
 
 def state_from_actuated(robot, data, q, qd_a, qdd_a):
-    """Closed (v, a) (nv,) from actuated rates (qd_a, qdd_a) (n,) at closed q (undefined at Type 2)."""
+    """Closed (v, a) (nv,) from actuated rates (qd_a, qdd_a) (n,) at closed q.
+
+    Undefined at a Type-2 singularity, where ``[K_d K_x]`` is singular: raises
+    :class:`SingularityError` (condition number above 1 / ``RANK_TOL``).
+    """
     qd_a = _vec(qd_a, robot.n, "actuated velocity qd_a")
     qdd_a = _vec(qdd_a, robot.n, "actuated acceleration qdd_a")
     _, K = closure_residual_and_jacobian(robot, data, q)
     K = K.copy()
     dx = np.concatenate([robot.idx_d, robot.idx_x])
-    H = K[:, dx]
+    Hi = _inverse_checked(K[:, dx], "velocity from the actuators (Type-2 singularity)")
     v = np.zeros(robot.model.nv)
     v[robot.idx_a] = qd_a
-    v[dx] = _solve_square(H, -K[:, robot.idx_a] @ qd_a, "velocity from the actuators (Type-2 singularity)")
+    v[dx] = Hi @ (-K[:, robot.idx_a] @ qd_a)
     gamma = closure_drift(robot, data, q, v)
     a = np.zeros(robot.model.nv)
     a[robot.idx_a] = qdd_a
-    a[dx] = _solve_square(H, -K[:, robot.idx_a] @ qdd_a - gamma, "acceleration from the actuators (Type-2 singularity)")
+    a[dx] = Hi @ (-K[:, robot.idx_a] @ qdd_a - gamma)
     return v, a
 
 
