@@ -169,6 +169,7 @@ def _modes(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     # late imports register the commands defined in other modules
     from . import cli_extra  # noqa: F401
+    from . import cli_sim  # noqa: F401  (its demo replaces the stub of cli_extra)
     try:
         from . import cli_viz  # noqa: F401
     except ImportError:  # pragma: no cover - module written by the viz layer

@@ -1,0 +1,82 @@
+"""The paper's DexTAR experiment and the overconstraint study, reproduced in simulation.
+
+Documented setting of :func:`paper_experiment` (the "demo" plant):
+
+- trajectory: :func:`parallel_ctc.planning.paper_trajectory` (P0 = (0, 0.15) m -> Pf =
+  (0, 0.02) m -> P0, 0.8 s, crossings of the Type-2 point (0, 0.084493) m at 0.3 s and 0.5 s);
+- controllers: gains critically damped at omega = 40 rad/s (kp = 1600 1/s^2, kv = 80 1/s),
+  the robot's eps = 0.03 and alpha = 4 (sigma = 1 within about 2.7 mm of the singular
+  point, 0 beyond about 11 mm), eta = [-2, 2] N m for the overconstrained run;
+- plant: true inertias +5 %, true Coulomb friction -10 % with respect to the controller's
+  identified model (the paper's identification errors are 0.5-1.4 %; its model predicts
+  the torques within 10 %), rigid closures, saturation +-8 N m, 0.1 ms step, 1 ms
+  zero-order hold, no passive-joint friction unless asked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from .control import CONTROLLERS, ControllerConfig, Reference, make_controller
+from .planning import paper_trajectory
+from .simulation import PlantConfig, simulate
+
+__all__ = ["DEMO_PLANT", "demo_config", "paper_experiment", "overconstraint_study", "PAPER_TARGETS"]
+
+DEMO_PLANT = PlantConfig(inertia_scale=1.05, friction_scale=0.90)
+PAPER_ETA = (-2.0, 2.0)
+
+
+def demo_config(robot, omega=40.0, eta=PAPER_ETA) -> ControllerConfig:
+    return ControllerConfig.critically_damped(robot.n, omega, eta=tuple(eta),
+                                              torque_limit=None if robot.actuator_limits is None else tuple(robot.actuator_limits))
+
+
+def PAPER_TARGETS(duration=0.8):
+    s = duration / 0.8
+    return [(0.4 * s, [0.0, 0.02]), (0.8 * s, [0.0, 0.15])]
+
+
+def paper_experiment(robot, *, controllers=None, duration=0.8, plant=DEMO_PLANT, config=None, eta=PAPER_ETA,
+                     plan=None, reference=None):
+    """Run the controllers on the paper's trajectory; returns (plan, reference, {name: SimulationResult})."""
+    plan = plan or paper_trajectory(robot, duration=duration)
+    js = reference or plan.sample(np.arange(0.0, plan.trajectory.times[-1] + 1e-9, plant.control_period))
+    ref = Reference.from_joint_trajectory(js)
+    cfg = config or demo_config(robot, eta=eta)
+    out = {}
+    for name in controllers or list(CONTROLLERS):
+        ctrl = make_controller(name, robot, ref, cfg, q0=js.q[0])
+        out[name] = simulate(robot, ctrl, js, config=plant, targets=PAPER_TARGETS(duration))
+    return plan, js, out
+
+
+def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1), frictions=(0.0, 0.2),
+                         pin_radius=0.005, eta=PAPER_ETA, progress=None):
+    """Sweep (27) and (27) + (I - G) eta over eta's sign, the duration and passive friction.
+
+    Returns a list of row dicts: duration, crossing speed, passive friction mu, controller,
+    eta, crossed, returned, max error (deg), max |tau|, saturated steps, peak internal force.
+    """
+    rows = []
+    for T in durations:
+        plan = paper_trajectory(robot, duration=T)
+        js = plan.sample(np.arange(0.0, plan.trajectory.times[-1] + 1e-9, 1e-3))
+        speed = float(abs(plan.info["crossing_velocity"][0][1]))
+        for mu in frictions:
+            plant = replace(DEMO_PLANT, passive_friction=mu, pin_radius=pin_radius)
+            runs = [("overconstraint_free", (0.0, 0.0))] + [("overconstraint_eta", tuple(s * e for e in eta)) for s in eta_signs]
+            for name, e in runs:
+                _, _, res = paper_experiment(robot, controllers=[name], duration=T, plant=plant,
+                                             config=demo_config(robot, eta=e), plan=plan, reference=js)
+                s = res[name].summary(res[name].meta["targets"])
+                row = {"duration_s": T, "crossing_speed_m_s": speed, "passive_friction_mu": mu, "controller": name,
+                       "eta": list(e) if name == "overconstraint_eta" else None, **{k: s[k] for k in (
+                           "crossed", "returned", "assembly_modes", "max_error_deg", "max_torque", "saturated_steps",
+                           "peak_internal_force", "failure")}}
+                rows.append(row)
+                if progress:
+                    progress(row)
+    return rows
