@@ -19,7 +19,9 @@ Physical options that matter for the overconstraint:
   passive joint and every cut joint, of magnitude ``mu r |F|`` with F the closure force
   transmitted by that leg (exact for massless distal links), opposing the joint rate;
 - Coulomb friction everywhere is regularised as ``F v / sqrt(v^2 + v_s^2)`` with
-  ``coulomb_velocity`` v_s (default 0.02 rad/s), smooth enough for the explicit step;
+  ``coulomb_velocity`` v_s (default 1e-3 rad/s); the motor-joint friction is integrated
+  linearly implicitly (its velocity derivative times dt is added to the joint inertia
+  for the step) so that this stiff law stays stable at the 0.1 ms step;
 - encoder quantisation (``encoder_resolution``, rad) and Gaussian noise
   (``encoder_noise``, rad; velocities by finite differences of the measured positions
   when noise or quantisation is on).
@@ -57,7 +59,7 @@ class PlantConfig:
     baumgarte: tuple = (400.0, 40.0)  # (Kp 1/s^2, Kd 1/s) of the closure error
     passive_friction: float = 0.0
     pin_radius: float = 0.005
-    coulomb_velocity: float = 0.02
+    coulomb_velocity: float = 1e-3
     encoder_resolution: float | None = None
     encoder_noise: float = 0.0
     seed: int = 0
@@ -100,6 +102,7 @@ class Plant:
             cm.setBaumgarteCorrectorParameters(bp)
         pin.initConstraintDynamics(self.model, self.pdata, self.cms, self.cds)
         self.prox = pin.ProximalSettings(1e-12, 1e-10, 20)
+        self._armature0 = self.model.armature.copy()
         self.kdata = robot.create_data()
         self.rng = np.random.default_rng(config.seed)
         self.nsub = int(round(config.control_period / config.dt))
@@ -161,8 +164,12 @@ class Plant:
         for _ in range(self.nsub):
             tau = np.zeros(model.nv)
             tau[robot.idx_a] = tau_applied
-            fr = model.friction * self.v / np.sqrt(self.v * self.v + vs * vs) + model.damping * self.v
+            root = np.sqrt(self.v * self.v + vs * vs)
+            fr = model.friction * self.v / root + model.damping * self.v
             tau -= fr
+            # linearly implicit friction: (M + dt dF/dv) a = tau - F(v) + K^T lambda, so that a
+            # small regularisation velocity v_s stays stable with the explicit step
+            model.armature = self._armature0 + cfg.dt * (model.friction * vs * vs / root**3 + model.damping)
             tau += self._passive_friction()
             a = pin.constraintDynamics(model, self.pdata, self.q, self.v, tau, self.cms, self.cds, self.prox)
             if not np.all(np.isfinite(a)):
