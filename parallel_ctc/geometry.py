@@ -22,6 +22,7 @@ on SE(3)):
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -46,21 +47,56 @@ __all__ = [
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-def _frames(robot):
-    """Unique frame ids used by the closures (cached on the robot)."""
-    cache = getattr(robot, "_closure_frames", None)
-    if cache is None:
-        ids = []
+class _ClosurePlan:
+    """Precomputed index arrays of the stacked closure residual (one per robot, cached).
+
+    ``ids``: the distinct frame ids used; ``i1``/``i2``: for each closure, the position of
+    its frame 1 / frame 2 in ``ids``; ``flat``: the kept rows as indices into the
+    (n_closures * 6) array of full residuals ``[p1 - p2, log3(R1 R2^T)]``; ``frame``: the
+    closures whose rotation rows are used.
+    """
+
+    __slots__ = ("ids", "i1", "i2", "flat", "flat3", "frame", "point_only")
+
+    def __init__(self, robot):
+        ids: list[int] = []
         for c in robot.closures:
             for f in (c.frame1_id, c.frame2_id):
                 if f not in ids:
                     ids.append(f)
-        plan = []
-        for c, rows in zip(robot.closures, robot.closure_rows):
-            plan.append((c, rows, np.array(c.rows), c.kind == "frame"))
+        self.ids = ids
+        self.i1 = np.array([ids.index(c.frame1_id) for c in robot.closures], dtype=int)
+        self.i2 = np.array([ids.index(c.frame2_id) for c in robot.closures], dtype=int)
+        self.flat = np.array([6 * k + r for k, c in enumerate(robot.closures) for r in c.rows], dtype=int)
+        self.frame = [(k, c.frame1_id, c.frame2_id) for k, c in enumerate(robot.closures)
+                      if c.kind == "frame" and any(r >= 3 for r in c.rows)]
+        self.point_only = not self.frame
+        # the same rows as indices into the (n_closures * 3) translation residuals
+        self.flat3 = (self.flat // 6) * 3 + self.flat % 6 if self.point_only else None
+
+
+def _frames(robot):
+    """Unique frame ids used by the closures and a per-closure plan (cached on the robot).
+
+    Returns ``(ids, plan)`` with ``plan`` a list of ``(closure, rows, sel, is_frame)``:
+    the closure, its rows in the stacked residual, its kept rows and whether it is a
+    frame closure. Kept for the modules built on it; the hot path uses :func:`_plan`.
+    """
+    cache = getattr(robot, "_closure_frames", None)
+    if cache is None:
+        ids = list(_plan(robot).ids)
+        plan = [(c, rows, np.array(c.rows), c.kind == "frame") for c, rows in zip(robot.closures, robot.closure_rows)]
         cache = (ids, plan)
         robot._closure_frames = cache
     return cache
+
+
+def _plan(robot) -> _ClosurePlan:
+    plan = getattr(robot, "_closure_plan", None)
+    if plan is None:
+        plan = _ClosurePlan(robot)
+        robot._closure_plan = plan
+    return plan
 
 
 def _fk(robot, data, q):
@@ -71,15 +107,17 @@ def _fk(robot, data, q):
 
 def _residual_from_data(robot, data, out):
     d = data.pin_data
-    _, plan = _frames(robot)
-    for c, rows, sel, is_frame in plan:
-        M1 = d.oMf[c.frame1_id]
-        M2 = d.oMf[c.frame2_id]
-        if is_frame:
-            r = np.concatenate([M1.translation - M2.translation, pin.log3(M1.rotation @ M2.rotation.T)])
-        else:
-            r = M1.translation - M2.translation
-        out[rows] = r[sel]
+    plan = _plan(robot)
+    oMf = d.oMf
+    T = np.array([oMf[f].translation for f in plan.ids])
+    if plan.point_only:
+        out[:] = (T[plan.i1] - T[plan.i2]).ravel()[plan.flat3]
+        return out
+    full = np.zeros((len(plan.i1), 6))
+    full[:, :3] = T[plan.i1] - T[plan.i2]
+    for k, f1, f2 in plan.frame:
+        full[k, 3:] = pin.log3(oMf[f1].rotation @ oMf[f2].rotation.T)
+    out[:] = full.ravel()[plan.flat]
     return out
 
 
@@ -91,10 +129,12 @@ def closure_residual(robot, data, q) -> np.ndarray:
 
 def _jacobian_from_data(robot, data, out):
     model, d = robot.model, data.pin_data
-    ids, plan = _frames(robot)
-    J = {f: pin.getFrameJacobian(model, d, f, LWA) for f in ids}
-    for c, rows, sel, _ in plan:
-        out[rows, :] = (J[c.frame1_id] - J[c.frame2_id])[sel, :]
+    plan = _plan(robot)
+    J = np.array([pin.getFrameJacobian(model, d, f, LWA) for f in plan.ids])  # (nf, 6, nv)
+    if plan.point_only:
+        out[:] = (J[plan.i1, :3] - J[plan.i2, :3]).reshape(-1, model.nv)[plan.flat3]
+    else:
+        out[:] = (J[plan.i1] - J[plan.i2]).reshape(-1, model.nv)[plan.flat]
     return out
 
 
@@ -152,23 +192,30 @@ def solve_closure(robot, data, q0, free="passive_platform", *, tol=1e-11, max_it
     dv = np.zeros(nv)
     square = len(idx) == robot.nc
     r = np.inf
+    model, pd = robot.model, data.pin_data
+    phi = data.phi
     for it in range(max_iter):
-        phi, K = closure_residual_and_jacobian(robot, data, q)
-        r = float(np.max(np.abs(phi)))
+        # residual first (forward kinematics only); the Jacobian only if a step is needed
+        pin.forwardKinematics(model, pd, q)
+        pin.updateFramePlacements(model, pd)
+        _residual_from_data(robot, data, phi)
+        r = float(np.abs(phi).max())
         if r < tol:
             return q
+        pin.computeJointJacobians(model, pd, q)
+        K = _jacobian_from_data(robot, data, data.K_full)
         J = K[:, idx]
         step = None
+        s = math.nan
         if square:
             try:
                 step = np.linalg.solve(J, -phi)
-                if not np.all(np.isfinite(step)):
-                    step = None
+                s = float(np.abs(step).max())
             except np.linalg.LinAlgError:
                 step = None
-        if step is None:
+        if step is None or not math.isfinite(s):
             step = np.linalg.lstsq(J, -phi, rcond=1e-12)[0]
-        s = float(np.max(np.abs(step)))
+            s = float(np.abs(step).max())
         if s > max_step:
             step *= max_step / s
         dv[idx] = step
@@ -231,8 +278,10 @@ def forward_geometry(robot, data, q_a, guess=None, *, assembly_mode=None, tol=1e
     returned, searching the assembly modes if the guess leads to the other one.
     """
     q_a = _check_vec(q_a, robot.n, "actuated coordinates q_a", robot.actuated_joints)
-    q0 = robot.q_ref if guess is None else np.asarray(guess, dtype=float)
-    q0 = robot.set_actuated(q0, q_a)
+    q0 = np.array(robot.q_ref if guess is None else guess, dtype=float)
+    if q0.shape != (robot.model.nq,):
+        raise InvalidInputError(f"guess must have nq={robot.model.nq} entries, got shape {q0.shape}")
+    q0[robot.idx_qa] = q_a
     q = solve_closure(robot, data, q0, "passive_platform", tol=tol, max_iter=max_iter)
     if assembly_mode is None:
         return q

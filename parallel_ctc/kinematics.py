@@ -101,6 +101,82 @@ def split_jacobian(robot, K):
     return K[:, robot.idx_a], K[:, robot.idx_d], K[:, robot.idx_x]
 
 
+def _split_views(robot, K):
+    """(K_a, K_d, K_x) as column blocks of one permuted copy of K (one gather, cached perm)."""
+    perm = getattr(robot, "_adx_perm", None)
+    if perm is None:
+        perm = np.concatenate([robot.idx_a, robot.idx_d, robot.idx_x]).astype(int)
+        robot._adx_perm = perm
+    Kp = K[:, perm]
+    n, m = robot.n, robot.m
+    return Kp[:, :n], Kp[:, n : n + m], Kp[:, n + m :]
+
+
+def _sv2(a, b, c, d):
+    """Singular values (s_max, s_min) of the 2x2 matrix [[a, b], [c, d]] (closed form)."""
+    p, r, t = a * a + c * c, a * b + c * d, b * b + d * d
+    half = 0.5 * (p + t)
+    disc = math.sqrt(max(0.25 * (p - t) ** 2 + r * r, 0.0))
+    s_max = math.sqrt(half + disc)
+    det = abs(a * d - b * c)
+    s_min = det / s_max if s_max > 0 else 0.0  # s_max s_min = |det|, exact near rank loss
+    return s_max, s_min
+
+
+def _analyze_2(robot, q, K_a, K_d, K_x, N, A, B, leg) -> "KinematicsReport":
+    """:func:`analyze` for n = 2 with closed-form 2x2 algebra (same results, no LAPACK calls)."""
+    a11, a12, a21, a22 = A.ravel().tolist()
+    b11, b12, b21, b22 = B.ravel().tolist()
+    sA = _sv2(a11, a12, a21, a22)
+    sB = _sv2(b11, b12, b21, b22)
+    cond_A = sA[0] / sA[1] if sA[1] > 0 else math.inf
+    cond_B = sB[0] / sB[1] if sB[1] > 0 else math.inf
+    type1 = sB[1] <= RANK_TOL * max(sB[0], 1e-300)
+    typeA = sA[1] <= RANK_TOL * max(sA[0], 1e-300)
+    s_a, s_x_inv = _scales(robot)
+    if type1:
+        J_inv = None
+        delta = 0.0
+        s = np.zeros(2)
+        _, sv, Vt = np.linalg.svd(A)
+        t = Vt[-1]
+        rank_loss = int(np.sum(sv <= RANK_TOL * max(sv[0], 1e-300)))
+        cond_J = math.inf
+    else:
+        detB = b11 * b22 - b12 * b21
+        # J_inv = -B^-1 A
+        j11 = -(b22 * a11 - b12 * a21) / detB
+        j12 = -(b22 * a12 - b12 * a22) / detB
+        j21 = -(-b21 * a11 + b11 * a21) / detB
+        j22 = -(-b21 * a12 + b11 * a22) / detB
+        J_inv = np.array([[j11, j12], [j21, j22]])
+        sa0, sa1 = float(s_a[0]), float(s_a[1])
+        sx0, sx1 = float(s_x_inv[0]), float(s_x_inv[1])
+        J_h = np.array([[sa0 * j11 * sx0, sa0 * j12 * sx1], [sa1 * j21 * sx0, sa1 * j22 * sx1]])
+        s, V = _svd_small(J_h)
+        s0, s1 = float(s[0]), float(s[1])
+        rank_loss = int(s1 <= RANK_TOL * max(s0, 1e-300))
+        t = s_x_inv * V[:, -1]
+        det = j11 * j22 - j12 * j21
+        ratio = s1 / s0 if s0 > 0 else 0.0
+        delta = math.copysign(ratio, det) if det != 0 else 0.0
+        cond_J = s0 / s1 if s1 > 0 else math.inf
+    t = t / math.sqrt(float(t @ t))
+    if abs(t[1]) > abs(t[0]):
+        if t[1] < 0:
+            t = -t
+    elif t[0] < 0:
+        t = -t
+    type2 = rank_loss > 0 or typeA
+    rank_loss = max(rank_loss, int(typeA))
+    sing = "leg" if leg else ("type2" if type2 else ("type1" if type1 else "none"))
+    return KinematicsReport(
+        q=q.copy(), K_a=K_a, K_d=K_d, K_x=K_x, N=N, A=A, B=B, J_inv=J_inv, delta=float(delta), t_s=t,
+        rank_loss=rank_loss, singularity=sing, type1=bool(type1), type2=bool(type2), leg=leg,
+        cond_A=float(cond_A), cond_B=float(cond_B), cond_J=float(cond_J), singular_values=s,
+    )
+
+
 def _block_plan(robot):
     """Per-closure block structure of K_d, if any (cached).
 
@@ -126,33 +202,74 @@ def _block_plan(robot):
     return plan
 
 
+def _null_plan(robot):
+    """Index arrays of the closed-form left null space (cached), or None.
+
+    Groups the K_d blocks of :func:`_block_plan` by size: 1 row (no passive column), 2
+    rows (1 column: the perpendicular) and 3 rows (2 columns: the cross product).
+    """
+    plan = getattr(robot, "_null_plan_cache", "unset")
+    if plan != "unset":
+        return plan
+    blocks = _block_plan(robot)
+    if blocks is None:
+        plan = None
+    else:
+        g1 = [(i, rows[0]) for i, (rows, cols) in enumerate(blocks) if len(rows) == 1]
+        g2 = [(i, rows[0], rows[1], cols[0]) for i, (rows, cols) in enumerate(blocks) if len(rows) == 2]
+        g3 = [(i, *rows, *cols) for i, (rows, cols) in enumerate(blocks) if len(rows) == 3]
+
+        def cols_of(g, k):
+            return np.array([t[k] for t in g], dtype=int)
+
+        plan = {
+            "g1": tuple(cols_of(g1, k) for k in range(2)) if g1 else None,
+            "g2": tuple(cols_of(g2, k) for k in range(4)) if g2 else None,
+            "g3": tuple(cols_of(g3, k) for k in range(6)) if g3 else None,
+            "ncols": max([len(c) for _, c in blocks] + [0]),
+        }
+    robot._null_plan_cache = plan
+    return plan
+
+
 def left_null_space(robot, K_d):
     """Orthonormal basis N (n, nc) of the left null space of K_d (N K_d = 0).
 
     Uses a closed form (perpendicular / cross product) when K_d is block diagonal by
     closure with one more row than columns per block (legs of the five-bar, 3-RRR,
     6-UPS); otherwise the SVD. Returns (N, leg_singular) where leg_singular is True when
-    K_d loses column rank.
+    K_d loses column rank (a leg singularity).
     """
-    plan = _block_plan(robot)
+    plan = _null_plan(robot)
     nc, m = K_d.shape
     if plan is not None:
         N = np.zeros((robot.n, nc))
-        scale = float(np.max(np.abs(K_d))) if K_d.size else 1.0
+        scale = max(float(max(K_d.max(), -K_d.min())), 1e-300) if K_d.size else 1.0
         leg_sing = False
-        for i, (rows, cols) in enumerate(plan):
-            blk = K_d[np.ix_(rows, cols)]
-            if len(rows) == 1:
-                nvec = np.array([1.0])
-            elif len(rows) == 2:
-                nvec = np.array([-blk[1, 0], blk[0, 0]])
-            else:
-                nvec = np.cross(blk[:, 0], blk[:, 1])
-            nn = math.sqrt(float(nvec @ nvec))
-            if nn <= RANK_TOL * max(scale, 1e-300) ** len(cols):
+        if plan["g1"] is not None:
+            i, r0 = plan["g1"]
+            N[i, r0] = 1.0
+        if plan["g2"] is not None:
+            i, r0, r1, c = plan["g2"]
+            u, w = -K_d[r1, c], K_d[r0, c]
+            nn = np.sqrt(u * u + w * w)
+            if nn.min() <= RANK_TOL * scale:
                 leg_sing = True
-                nn = 1.0
-            N[i, rows] = nvec / nn
+                nn = np.where(nn <= RANK_TOL * scale, 1.0, nn)
+            N[i, r0] = u / nn
+            N[i, r1] = w / nn
+        if plan["g3"] is not None:
+            i, r0, r1, r2, c0, c1 = plan["g3"]
+            a0, a1, a2 = K_d[r0, c0], K_d[r1, c0], K_d[r2, c0]
+            b0, b1, b2 = K_d[r0, c1], K_d[r1, c1], K_d[r2, c1]
+            x, y, z = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+            nn = np.sqrt(x * x + y * y + z * z)
+            if nn.min() <= RANK_TOL * scale * scale:
+                leg_sing = True
+                nn = np.where(nn <= RANK_TOL * scale * scale, 1.0, nn)
+            N[i, r0] = x / nn
+            N[i, r1] = y / nn
+            N[i, r2] = z / nn
         return N, leg_sing
     if m == 0:
         return np.eye(nc), False
@@ -175,20 +292,24 @@ def _scales(robot):
 def _svd_small(M):
     """Singular values (descending) and right singular vectors (columns) of a small square M."""
     if M.shape == (2, 2):
-        a, b, c, d = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
+        a, b, c, d = np.asarray(M, dtype=float).ravel().tolist()
         # M^T M = [[p, r], [r, s]]
         p, r, s = a * a + c * c, a * b + c * d, b * b + d * d
-        tr, det = p + s, p * s - r * r
-        disc = math.sqrt(max(tr * tr / 4 - det, 0.0))
-        l1, l2 = tr / 2 + disc, max(tr / 2 - disc, 0.0)
+        tr = p + s
+        disc = math.sqrt(max(0.25 * (p - s) ** 2 + r * r, 0.0))
+        l1 = tr / 2 + disc
+        # smallest eigenvalue from det(M)^2 / l1 (no cancellation near rank loss; tr/2 - disc
+        # would leave sigma_min with an absolute error of sqrt(eps) sigma_max)
+        dm = a * d - b * c
+        l2 = dm * dm / l1 if l1 > 0 else 0.0
         # eigenvector of the smallest eigenvalue l2
         if abs(r) > 1e-300 * max(tr, 1e-300):
-            v2 = np.array([r, l2 - p]) if abs(l2 - p) > abs(l2 - s) else np.array([l2 - s, r])
+            x, y = (r, l2 - p) if abs(l2 - p) > abs(l2 - s) else (l2 - s, r)
         else:
-            v2 = np.array([1.0, 0.0]) if p <= s else np.array([0.0, 1.0])
-        v2 = v2 / math.sqrt(float(v2 @ v2))
-        v1 = np.array([-v2[1], v2[0]])
-        return np.array([math.sqrt(l1), math.sqrt(l2)]), np.column_stack([v1, v2])
+            x, y = (1.0, 0.0) if p <= s else (0.0, 1.0)
+        nv2 = math.sqrt(x * x + y * y)
+        x, y = x / nv2, y / nv2
+        return np.array([math.sqrt(l1), math.sqrt(l2)]), np.array([[-y, x], [x, y]])
     _, s, Vt = np.linalg.svd(M)
     return s, Vt.T
 
@@ -205,7 +326,7 @@ def analyze(robot, data, q, *, K=None, N=None) -> KinematicsReport:
         raise InvalidInputError(f"configuration must have nq={robot.model.nq} entries, got shape {q.shape}")
     if K is None:
         K = closure_jacobian(robot, data, q)
-    K_a, K_d, K_x = split_jacobian(robot, K)
+    K_a, K_d, K_x = _split_views(robot, K)
     if N is None:
         N, leg = left_null_space(robot, K_d)
     else:
@@ -214,6 +335,8 @@ def analyze(robot, data, q, *, K=None, N=None) -> KinematicsReport:
     A = N @ K_x
     B = N @ K_a
     n = robot.n
+    if n == 2:
+        return _analyze_2(robot, q, K_a, K_d, K_x, N, A, B, leg)
     sB = np.linalg.svd(B, compute_uv=False)
     sA = np.linalg.svd(A, compute_uv=False)
     cond_B = sB[0] / sB[-1] if sB[-1] > 0 else math.inf
