@@ -79,6 +79,20 @@ def test_fivebar_delta_changes_sign_across_the_type2_point(fivebar):
     assert d2 / d1 == pytest.approx(2.0, rel=0.01)
 
 
+@pytest.mark.parametrize("dy", [1e-7, 1e-9, -1e-8])
+def test_fivebar_delta_is_accurate_very_near_the_type2_point(fivebar, dy):
+    """|delta| = sigma_min / sigma_max of J_h to full relative precision even at 1e-9 m from
+    the singularity (a 2x2 formula sqrt(tr/2 - disc) would leave an absolute error of
+    sqrt(eps) ~ 1e-8 on it)."""
+    data = fivebar.create_data()
+    q = pc.inverse_geometry(fivebar, data, [0.0, Y_S + dy])
+    rep = pc.analyze(fivebar, data, q)
+    J, _, _ = fivebar_closed_form(fivebar.actuated(q), fivebar.platform_coordinates(q))
+    s = np.linalg.svd(L_5 * J, compute_uv=False)
+    assert abs(rep.delta) == pytest.approx(s[-1] / s[0], rel=1e-5)
+    assert abs(rep.delta) > 0 and np.sign(rep.delta) == (-1 if dy > 0 else 1)
+
+
 def test_fivebar_delta_is_dimensionless(fivebar):
     """Scaling the robot (lengths and characteristic length) leaves delta unchanged."""
     data = fivebar.create_data()
