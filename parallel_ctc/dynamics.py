@@ -89,6 +89,20 @@ def closure_drift(robot, data, q, v) -> np.ndarray:
     return out
 
 
+def _tree_mass_matrix(robot, data, q):
+    """M_t(q) (nv, nv), symmetric: crba fills the upper triangle, mirrored here.
+
+    Same values as ``np.triu(M) + np.triu(M, 1).T`` at a fraction of the cost.
+    """
+    Mt = pin.crba(robot.model, data.pin_data, q).copy()
+    il = getattr(robot, "_dyn_tril", None)
+    if il is None or len(il[0]) != robot.model.nv * (robot.model.nv - 1) // 2:
+        il = np.tril_indices(robot.model.nv, -1)
+        robot._dyn_tril = il
+    Mt[il] = Mt.T[il]
+    return Mt
+
+
 def _solve_square(M, rhs, what):
     try:
         x = np.linalg.solve(M, rhs)
@@ -195,7 +209,7 @@ def wrenches(robot, data, q, v, a, *, kin: KinematicsReport | None = None) -> Wr
         kin = analyze(robot, data, q)
     f = tree_forces(robot, data, q, v, a)
     f_d = f[robot.idx_d]
-    if robot.m:
+    if robot.m and f_d.any():
         # lambda_d = K_d^{T+} f_d = K_d (K_d^T K_d)^-1 f_d
         Kd = kin.K_d
         lam = Kd @ np.linalg.solve(Kd.T @ Kd, f_d)
@@ -270,8 +284,7 @@ def general_model(robot, data, q, qd_a=None, *, v=None, kin=None) -> GeneralMode
     a0 = np.zeros(nv)
     a0[dx] = _solve_square(H, -gamma, "drift acceleration (Type-2 singularity)")
     d = data.pin_data
-    Mt = pin.crba(model, d, q)
-    Mt = np.triu(Mt) + np.triu(Mt, 1).T
+    Mt = _tree_mass_matrix(robot, data, q)
     h = pin.rnea(model, d, q, v, np.zeros(nv)) + friction_forces(robot, v)
     M = W.T @ Mt @ W
     c = W.T @ (Mt @ a0 + h)
@@ -306,8 +319,12 @@ def simplified_model(robot, data, q, v, xdd_plan=None, *, kin=None) -> Simplifie
     xdd = np.zeros(n) if xdd_plan is None else _vec(xdd_plan, n, "planned platform acceleration")
     gamma = closure_drift(robot, data, q, v)
     Kd = kin.K_d
-    E = np.zeros((nv, n))
-    E[robot.idx_a, :] = np.eye(n)
+    E0 = getattr(robot, "_dyn_E0", None)
+    if E0 is None or E0.shape != (nv, n):
+        E0 = np.zeros((nv, n))
+        E0[robot.idx_a, :] = np.eye(n)
+        robot._dyn_E0 = E0
+    E = E0.copy()
     a_c = np.zeros(nv)
     a_c[robot.idx_x] = xdd
     if robot.m:
@@ -318,8 +335,7 @@ def simplified_model(robot, data, q, v, xdd_plan=None, *, kin=None) -> Simplifie
     else:
         P_d = np.zeros((n, 0))
     d = data.pin_data
-    Mt = pin.crba(model, d, q)
-    Mt = np.triu(Mt) + np.triu(Mt, 1).T
+    Mt = _tree_mass_matrix(robot, data, q)
     h = pin.rnea(model, d, q, v, np.zeros(nv)) + friction_forces(robot, v)
     MtE = Mt @ E
     f_c = Mt @ a_c + h
@@ -375,6 +391,10 @@ def projector_G(robot, kin: KinematicsReport, eps=None, alpha=None) -> np.ndarra
     n = robot.n
     if kin.J_inv is None:
         raise SingularityError("G is undefined at a Type-1 singularity (J_inv does not exist)")
+    delta = getattr(kin, "delta", None)
+    if delta is not None and abs(delta) >= alpha * eps and eps > 0 and alpha > 1:
+        # every ratio s_i / s_max >= |delta| >= alpha eps: every g_i is 1 (fast path, same result)
+        return np.eye(n)
     s_a, s_x_inv = _scales(robot)
     J_h = (s_a[:, None] * kin.J_inv) * s_x_inv[None, :]
     s, U = _svd_small(J_h.T)  # right singular vectors of J_h^T = left singular vectors of J_h
