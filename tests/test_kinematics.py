@@ -216,6 +216,8 @@ def test_gough_stewart_type2_rotation_about_the_vertical(gough):
         return pc.analyze(gough, data, q).delta
 
     yaw_s = brentq(delta, path[k][5], path[k + 1][5], xtol=1e-14, rtol=1e-14)
+    # the classic singularity of the symmetric (semi-regular hexagon) layout: yaw = 90 deg
+    assert yaw_s == pytest.approx(math.pi / 2, abs=1e-9)
     q = pc.inverse_geometry(gough, data, [0, 0, z, 0, 0, yaw_s], guess=qs[k])
     rep = pc.analyze(gough, data, q)
     assert rep.singularity == "type2"
