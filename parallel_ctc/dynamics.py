@@ -427,6 +427,8 @@ def torque_family(robot, data, q, v, a, eta, *, kin=None) -> np.ndarray:
     eta = _vec(eta, robot.n, "overconstraint eta")
     w = wrenches(robot, data, q, v, a, kin=kin)
     J = w.kin.J_inv
+    if J is None:
+        raise SingularityError("the family (12) is undefined at a Type-1 singularity")
     JTp = np.linalg.pinv(J.T, rcond=RANK_TOL)
     G = JTp @ J.T
     return G @ w.w_b + JTp @ w.w_p + (np.eye(robot.n) - G) @ eta

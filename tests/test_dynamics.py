@@ -692,3 +692,27 @@ def test_bad_inputs_are_reported(robots):
     q_in = q.copy()
     dy.general_model(r, d, q_in, [1.0, 2.0])
     assert np.array_equal(q_in, q)
+
+
+def test_type1_is_reported_by_the_torque_solutions(robots):
+    """Both elbows stretched (proximal and distal links aligned): Type-1, J_inv does not exist."""
+    r = robots["fivebar"]
+    d = r.create_data()
+    A1, A2 = np.array([-A_BASE / 2, 0.0]), np.array([A_BASE / 2, 0.0])
+    C = A1 + 2 * L_LINK * np.array([math.cos(1.2), math.sin(1.2)])  # leg 1 stretched
+    # leg 2: elbow B2 on the circles (A2, l) and (C, l), the one on the outer side
+    mid, dist = 0.5 * (A2 + C), np.linalg.norm(C - A2)
+    B2 = mid - math.sqrt(L_LINK**2 - (dist / 2) ** 2) * (E_ROT @ ((C - A2) / dist))
+    q2 = math.atan2(*(B2 - A2)[::-1])
+    d2 = math.atan2(*(C - B2)[::-1]) - q2
+    q1 = r.set_platform(r.set_actuated(r.q_ref, [1.2, q2]), C)
+    q1[r.idx_qd] = [0.0, d2]
+    assert np.max(np.abs(closure_residual(r, d, q1))) < 1e-12
+    kin = analyze(r, d, q1)
+    assert kin.type1 and kin.J_inv is None
+    v = np.zeros(r.model.nv)
+    for fn in (dy.minimum_norm_torque, lambda *a, kin=None: dy.torque_family(*a, np.zeros(2), kin=kin)):
+        with pytest.raises(SingularityError, match="Type-1"):
+            fn(r, d, q1, v, v, kin=kin)
+    with pytest.raises(SingularityError, match="Type-1"):
+        dy.projector_G(r, kin)
