@@ -25,8 +25,13 @@ from .simulation import PlantConfig, simulate
 
 __all__ = ["DEMO_PLANT", "demo_config", "paper_experiment", "overconstraint_study", "PAPER_TARGETS"]
 
-DEMO_PLANT = PlantConfig(inertia_scale=1.05, friction_scale=0.90)
-PAPER_ETA = (-2.0, 2.0)
+from .planning import reference_instance
+
+_REF = reference_instance()
+#: the documented demo plant (see the module docstring)
+DEMO_PLANT = PlantConfig(inertia_scale=1.05, friction_scale=0.90, control_period=float(_REF["control"]["period"]),
+                         torque_limit=tuple(_REF["control"]["torque_limit"]))
+PAPER_ETA = tuple(float(e) for e in _REF["control"]["eta"])
 
 
 def demo_config(robot, omega=40.0, eta=PAPER_ETA) -> ControllerConfig:
@@ -35,8 +40,11 @@ def demo_config(robot, omega=40.0, eta=PAPER_ETA) -> ControllerConfig:
 
 
 def PAPER_TARGETS(duration=0.8):
-    s = duration / 0.8
-    return [(0.4 * s, [0.0, 0.02]), (0.8 * s, [0.0, 0.15])]
+    """(time, platform point) pairs the paper's trajectory must reach: Pf at half time, P0 at the end."""
+    tr = _REF["trajectory"]
+    s = duration / float(tr["duration"])
+    t_half = 0.5 * sum(tr["crossing_times"]) * s
+    return [(t_half, list(tr["Pf"])), (float(tr["duration"]) * s, list(tr["P0"]))]
 
 
 def paper_experiment(robot, *, controllers=None, duration=0.8, plant=DEMO_PLANT, config=None, eta=PAPER_ETA,

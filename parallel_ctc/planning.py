@@ -38,7 +38,7 @@ from .errors import ClosureError, InvalidInputError
 from .geometry import continuation, inverse_geometry
 from .kinematics import analyze
 
-__all__ = ["Waypoint", "PiecewiseTrajectory", "CrossingPlan", "plan_crossing", "paper_trajectory",
+__all__ = ["reference_instance", "Waypoint", "PiecewiseTrajectory", "CrossingPlan", "plan_crossing", "paper_trajectory",
            "find_singularity_on_line", "JointTrajectory"]
 
 _FACT = [math.factorial(k) for k in range(12)]
@@ -370,6 +370,15 @@ def _report(plan, data):
     return plan
 
 
+def reference_instance() -> dict:
+    """The reference instance ``robots/fivebar/reference.yaml`` (what the paper specifies)."""
+    import yaml
+
+    from .description import robots_dir
+
+    return yaml.safe_load((robots_dir() / "fivebar" / "reference.yaml").read_text())
+
+
 def paper_trajectory(robot, *, duration=0.8, data=None, dwell=0.2) -> CrossingPlan:
     """The paper's DexTAR trajectory (section 4.2): P0 = (0, 0.15) m -> Pf = (0, 0.02) m and back,
     crossing the Type-2 point on the y axis at 3/8 and 5/8 of ``duration`` (0.3 s and 0.5 s
@@ -386,13 +395,16 @@ def paper_trajectory(robot, *, duration=0.8, data=None, dwell=0.2) -> CrossingPl
     """
     if robot.n != 2:
         raise InvalidInputError(f"the paper's trajectory is for the five-bar (n=2), robot '{robot.name}' has n={robot.n}")
-    s = duration / 0.8
+    spec = reference_instance()["trajectory"]
+    T0 = float(spec["duration"])
+    s = duration / T0
     dw = dwell * s
-    P0, Ps, Pf = np.array([0.0, 0.15]), np.array([0.0, 0.084]), np.array([0.0, 0.02])
+    P0, Ps, Pf = (np.asarray(spec[k], dtype=float) for k in ("P0", "Ps", "Pf"))
+    t1, t2 = (float(t) * s for t in spec["crossing_times"])
     wps = [(0.0, P0, "rest")]
     if dw > 0:
         wps.append((dw, P0, "rest"))
-    wps += [(0.3 * s, Ps, "cross"), (0.4 * s, Pf, "rest"), (0.5 * s, Ps, "cross"), (0.8 * s - dw, P0, "rest")]
+    wps += [(t1, Ps, "cross"), (0.5 * (t1 + t2), Pf, "rest"), (t2, Ps, "cross"), (T0 * s - dw, P0, "rest")]
     if dw > 0:
-        wps.append((0.8 * s, P0, "rest"))
+        wps.append((T0 * s, P0, "rest"))
     return plan_crossing(robot, wps, criterion="acceleration", data=data)
