@@ -46,6 +46,7 @@ __all__ = [
     "SimplifiedModel",
     "simplified_model",
     "criterion",
+    "criterion_along",
     "smooth_step",
     "transition",
     "sigma_function",
@@ -349,6 +350,18 @@ def criterion(robot, data, q, v, a, *, kin=None) -> float:
     """Degeneracy criterion (9): t_s^T w_p (N or N m), which must vanish at a Type-2 crossing."""
     w = wrenches(robot, data, q, v, a, kin=kin)
     return float(w.kin.t_s @ w.w_p)
+
+
+def criterion_along(robot, data, Q, V, A) -> np.ndarray:
+    """Criterion (9) t_s^T w_p (N,) along sampled closed states Q (N, nq), V and A (N, nv).
+
+    :meth:`parallel_ctc.planning.CrossingPlan.sample` gives such states for a planned
+    trajectory (its ``criterion`` field is this function's result).
+    """
+    Q, V, A = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (Q, V, A))
+    if not (len(Q) == len(V) == len(A)):
+        raise InvalidInputError(f"Q, V, A need the same number of samples, got {len(Q)}, {len(V)}, {len(A)}")
+    return np.array([criterion(robot, data, q, v, a) for q, v, a in zip(Q, V, A)])
 
 
 # ------------------------------------------------------------------------------ section 3.3

@@ -245,3 +245,16 @@ def test_3rrr_crossing_with_overconstraint_free_control():
     s = res.summary(res.meta["targets"])
     assert s["crossed"] and s["returned"] and s["assembly_modes"] == [-1, 1], s
     assert np.max(res.sigma) == 1.0  # the simplified model was used through the singularity
+
+
+def test_criterion_along_matches_the_sampled_plan(fivebar, paper):
+    from parallel_ctc.dynamics import criterion_along
+
+    _, js = paper
+    sl = slice(280, 320, 3)
+    crit = criterion_along(fivebar, fivebar.create_data(), js.q[sl], js.v[sl], js.a[sl])
+    np.testing.assert_allclose(crit, js.criterion[sl], atol=1e-12)
+    # with the point-mass platform the criterion is m_R ydd (t_s = (0, 1))
+    np.testing.assert_allclose(crit, 0.51 * js.xdd[sl, 1], atol=1e-9)
+    with pytest.raises(InvalidInputError, match="same number"):
+        criterion_along(fivebar, fivebar.create_data(), js.q[:3], js.v[:2], js.a[:3])
