@@ -179,6 +179,7 @@ def _setup_study(p):
     p.add_argument("--durations", nargs="+", type=float, default=[0.8, 1.6, 2.4], help="trajectory durations (s)")
     p.add_argument("--frictions", nargs="+", type=float, default=[0.0, 0.2], help="passive-joint friction coefficients mu")
     p.add_argument("--pin-radius", type=float, default=0.005, help="pin radius r (m)")
+    p.add_argument("--eta-scales", nargs="+", type=float, default=[1.0], help="multiples of the paper's eta = [-2, 2] N m")
     p.add_argument("--json", action="store_true")
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
 
@@ -190,6 +191,7 @@ def _study(args) -> int:
 
     robot = load_robot("fivebar")
     rows = overconstraint_study(robot, durations=args.durations, frictions=args.frictions, pin_radius=args.pin_radius,
+                                eta_scales=args.eta_scales,
                                 progress=None if args.json else (lambda r: print(".", end="", flush=True, file=sys.stderr)))
     if args.json:
         _print_json({"rows": rows})

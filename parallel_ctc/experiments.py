@@ -62,7 +62,7 @@ def paper_experiment(robot, *, controllers=None, duration=0.8, plant=DEMO_PLANT,
 
 
 def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1), frictions=(0.0, 0.2),
-                         pin_radius=0.005, eta=PAPER_ETA, progress=None):
+                         pin_radius=0.005, eta=PAPER_ETA, eta_scales=(1.0,), progress=None):
     """Sweep (27) and (27) + (I - G) eta over eta's sign, the duration and passive friction.
 
     Returns a list of row dicts: duration, crossing speed, passive friction mu, controller,
@@ -75,7 +75,8 @@ def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1),
         speed = float(abs(plan.info["crossing_velocity"][0][1]))
         for mu in frictions:
             plant = replace(DEMO_PLANT, passive_friction=mu, pin_radius=pin_radius)
-            runs = [("overconstraint_free", (0.0, 0.0))] + [("overconstraint_eta", tuple(s * e for e in eta)) for s in eta_signs]
+            runs = [("overconstraint_free", (0.0, 0.0))] + [
+                ("overconstraint_eta", tuple(k * s * e for e in eta)) for k in eta_scales for s in eta_signs]
             for name, e in runs:
                 _, _, res = paper_experiment(robot, controllers=[name], duration=T, plant=plant,
                                              config=demo_config(robot, eta=e), plan=plan, reference=js)
