@@ -380,7 +380,7 @@ class RobotViewer:
     """
 
     def __init__(self, robot, *, server: bool = False, zmq_url: str | None = None,
-                 camera: str | None = "auto", locus: bool = True, locus_resolution: int = 61):
+                 camera: str | None = "auto", locus: bool = True, locus_resolution: int = 49):
         meshcat = _require_meshcat()
         from pinocchio.visualize import MeshcatVisualizer
 
@@ -593,11 +593,12 @@ class RobotViewer:
             out[viz.getViewerNodeName(g, pin.GeometryType.VISUAL)] = applyScalingOnHomegeneousTransform(Tg, g.meshScale)
         return out
 
-    def display(self, q) -> Any:
+    def display(self, q, *, reframe: bool = True) -> Any:
         """Show the robot at the tree configuration q (nq,) with its singularity overlays.
 
         q should be closed (e.g. from :func:`~parallel_ctc.geometry.inverse_geometry`);
-        returns the :class:`~parallel_ctc.kinematics.KinematicsReport` at q.
+        returns the :class:`~parallel_ctc.kinematics.KinematicsReport` at q. With
+        ``camera="auto"`` the view is reframed on q unless ``reframe=False``.
         """
         q = np.asarray(q, dtype=float)
         if q.shape != (self.robot.model.nq,) or not np.all(np.isfinite(q)):
@@ -612,7 +613,7 @@ class RobotViewer:
         self._set_platform_marker(mk["color"])
         if self._want_locus:
             self._draw_locus(self.robot.platform_coordinates(q))
-        if self._camera == "auto":
+        if self._camera == "auto" and reframe:
             self.set_camera_auto(q)
         return mk["report"]
 
@@ -652,7 +653,7 @@ class RobotViewer:
         if self.planar:
             P = P.copy()
             P[:, 2] = self.overlay_z + (1e-4 if name == "platform" else 0.0)
-            w = 0.025 * self.robot.characteristic_length if width is None else width
+            w = 0.03 * self.robot.characteristic_length if width is None else width
             node.set_object(_ribbon(P, w), mg.MeshBasicMaterial(color=_hex(color)))
         else:
             node.set_object(mg.Line(mg.PointsGeometry(P.T.astype(np.float32)), mg.LineBasicMaterial(color=_hex(color), linewidth=3)))
@@ -697,10 +698,19 @@ class RobotViewer:
             self.set_camera(c, c + d * direction / np.linalg.norm(direction))
 
     def _scene_points(self, q) -> np.ndarray:
-        pts = list(np.vstack(self._geometry_corners(q)))
-        for line in self.locus:
-            pts.extend(line)
-        return np.array(pts)
+        robot_pts = np.vstack(self._geometry_corners(q))
+        # the overlays around the platform (delta disc, t_s arrows reach 0.82 L from it)
+        pin.forwardKinematics(self.robot.model, self.data.pin_data, q)
+        p = self.data.pin_data.oMi[self.robot.platform_joint_ids[-1]].translation
+        r = 0.9 * self.robot.characteristic_length
+        robot_pts = np.vstack([robot_pts, p + r * np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]])])
+        lo, hi = robot_pts.min(axis=0), robot_pts.max(axis=0)
+        pad = 0.5 * (hi - lo)
+        pts = [robot_pts]
+        for line in self.locus:  # the locus where it is near the robot (zoom out for the rest)
+            near = np.all((line >= lo - pad) & (line <= hi + pad), axis=1)
+            pts.append(line[near])
+        return np.vstack(pts)
 
     # ------------------------------------------------------------------ output
     def static_html(self) -> str:
@@ -713,6 +723,29 @@ class RobotViewer:
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_text(self.static_html(), encoding="utf-8")
         return p
+
+    def draw_result_paths(self, result) -> None:
+        """Draw the platform path of ``result`` (black) and its desired path (grey, wider, under it).
+
+        ``result`` as in :func:`animate`; with ``camera="auto"`` the view is reframed on
+        the whole motion (robot at a few of its poses plus the paths).
+        """
+        robot = self.robot
+        Q = np.asarray(result.q, dtype=float)
+        plat = getattr(result, "platform", None)
+        if plat is None:
+            plat = np.array([robot.platform_coordinates(qk) for qk in Q])
+        desired = getattr(result, "platform_desired", None)
+        L = robot.characteristic_length
+        if desired is not None:
+            self.draw_path("desired", _platform_points(self, np.asarray(desired, dtype=float), Q[0]),
+                           MARKER_COLORS["desired"], width=0.09 * L if self.planar else None)
+        plat_pts = _platform_points(self, np.asarray(plat, dtype=float), Q[0])
+        self.draw_path("platform", plat_pts, MARKER_COLORS["path"])
+        if self._camera == "auto":
+            sub = Q[:: max(1, len(Q) // 8)]
+            extra = [plat_pts] + [np.vstack(self._geometry_corners(qk)) for qk in list(sub) + [Q[-1]]]
+            self.set_camera_auto(self.q, extra_points=np.vstack(extra))
 
     def animate(self, result, *, fps: float = 30.0, play: bool = True, repetitions: int = 1000) -> Any:
         """Meshcat animation of a logged motion; see :func:`animate`."""
@@ -829,22 +862,7 @@ def animate(viewer: RobotViewer, result, *, fps: float = 30.0, play: bool = True
     if not np.isfinite(fps) or fps <= 0:
         raise InvalidInputError(f"fps must be positive, got {fps}")
     viewer.display(Q[0])
-    plat = getattr(result, "platform", None)
-    if plat is None:
-        plat = np.array([robot.platform_coordinates(qk) for qk in Q])
-    desired = getattr(result, "platform_desired", None)
-    L = robot.characteristic_length
-    if desired is not None:
-        desired = np.asarray(desired, dtype=float)
-        viewer.draw_path("desired", _platform_points(viewer, desired, Q[0]), MARKER_COLORS["desired"],
-                         width=0.06 * L if viewer.planar else None)
-    plat_pts = _platform_points(viewer, np.asarray(plat, dtype=float), Q[0])
-    viewer.draw_path("platform", plat_pts, MARKER_COLORS["path"])
-    if viewer._camera == "auto":  # frame the whole motion, not only its first pose
-        sub = Q[:: max(1, len(Q) // 8)]
-        extra = [plat_pts] + [np.vstack(viewer._geometry_corners(qk)) for qk in list(sub) + [Q[-1]]]
-        viewer.set_camera_auto(Q[0], extra_points=np.vstack(extra))
-
+    viewer.draw_result_paths(result)
     n_frames = int(math.floor((t[-1] - t[0]) * fps + 1e-9)) + 1
     anim = Animation(default_framerate=int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps)
     for k in range(n_frames):

@@ -292,7 +292,7 @@ def test_browser_3rrr(chromium, tmp_path):
 
 @pytest.mark.browser
 def test_browser_animation_page(chromium, fivebar, tmp_path):
-    res = viz.kinematic_crossing(fivebar, duration=1.0, rate=60.0)
+    res = viz.kinematic_crossing(fivebar, duration=0.5, rate=60.0)
     page = viz.write_demo_page(tmp_path, res)
     img, hsv = _shot(chromium, page, tmp_path, "crossing")
     _not_blank(img)
