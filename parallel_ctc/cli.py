@@ -199,4 +199,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # run through the package module so that the commands registered by cli_extra/cli_sim/cli_viz
+    # (which import parallel_ctc.cli, not __main__) are seen
+    from parallel_ctc.cli import main as _main
+
+    sys.exit(_main())

@@ -103,6 +103,8 @@ class Plant:
         pin.initConstraintDynamics(self.model, self.pdata, self.cms, self.cds)
         self.prox = pin.ProximalSettings(1e-12, 1e-10, 20)
         self._armature0 = self.model.armature.copy()
+        self._friction = self.model.friction.copy()  # Pinocchio returns a copy on every access
+        self._damping = self.model.damping.copy()
         self.kdata = robot.create_data()
         self.rng = np.random.default_rng(config.seed)
         self.nsub = int(round(config.control_period / config.dt))
@@ -160,37 +162,46 @@ class Plant:
     def step(self, tau_applied):
         """Advance one control period with the (already saturated) motor torques held constant."""
         robot, model, cfg = self.robot, self.model, self.config
-        vs = cfg.coulomb_velocity
+        vs2 = cfg.coulomb_velocity**2
+        dt = cfg.dt
+        fs, fv, arm0 = self._friction, self._damping, self._armature0
+        tau_motor = np.zeros(model.nv)
+        tau_motor[robot.idx_a] = tau_applied
+        passive = cfg.passive_friction > 0
+        q, v = self.q, self.v
         for _ in range(self.nsub):
-            tau = np.zeros(model.nv)
-            tau[robot.idx_a] = tau_applied
-            root = np.sqrt(self.v * self.v + vs * vs)
-            fr = model.friction * self.v / root + model.damping * self.v
-            tau -= fr
+            root = np.sqrt(v * v + vs2)
+            tau = tau_motor - fs * v / root - fv * v
             # linearly implicit friction: (M + dt dF/dv) a = tau - F(v) + K^T lambda, so that a
             # small regularisation velocity v_s stays stable with the explicit step
-            model.armature = self._armature0 + cfg.dt * (model.friction * vs * vs / root**3 + model.damping)
-            tau += self._passive_friction()
-            a = pin.constraintDynamics(model, self.pdata, self.q, self.v, tau, self.cms, self.cds, self.prox)
-            if not np.all(np.isfinite(a)):
-                raise SingularityError(f"plant: non-finite acceleration at t={self.t:.4f} s")
+            model.armature = arm0 + dt * (fs * vs2 / (root * root * root) + fv)
+            if passive:
+                self.q, self.v = q, v
+                tau += self._passive_friction()
+            a = pin.constraintDynamics(model, self.pdata, q, v, tau, self.cms, self.cds, self.prox)
             self.lam = self.pdata.lambda_c.copy()
-            self.v = self.v + cfg.dt * a
-            self.q = pin.integrate(model, self.q, cfg.dt * self.v)
-            self.t += cfg.dt
+            v = v + dt * a
+            q = pin.integrate(model, q, dt * v)
+        self.t += self.nsub * dt
+        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(q))):
+            raise SingularityError(f"plant: non-finite state at t={self.t:.4f} s")
+        self.q, self.v = q, v
         self._project()
 
     def _project(self):
-        """Project q, then v, onto the closure manifold (minimum-norm Gauss-Newton); track drift."""
+        """Project q, then v, onto the closure manifold (minimum-norm Gauss-Newton); track drift.
+
+        K has full row rank away from leg singularities, so K^+ = K^T (K K^T)^-1.
+        """
         robot = self.robot
         phi, K = closure_residual_and_jacobian(robot, self.kdata, self.q)
         r = float(np.max(np.abs(phi)))
         self.max_residual = max(self.max_residual, r)
         if r > 1e-13:
-            dq = -np.linalg.lstsq(K, phi, rcond=1e-12)[0]
+            dq = -K.T @ np.linalg.solve(K @ K.T, phi)
             self.q = pin.integrate(self.model, self.q, dq)
             phi, K = closure_residual_and_jacobian(robot, self.kdata, self.q)
-        self.v = self.v - np.linalg.lstsq(K, K @ self.v, rcond=1e-12)[0]
+        self.v = self.v - K.T @ np.linalg.solve(K @ K.T, K @ self.v)
 
     def measure(self):
         """Encoder readings (q_a, qd_a) with optional quantisation and noise."""
