@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -61,7 +62,11 @@ class ControllerConfig:
     kp (n,) in 1/s^2, kv (n,) in 1/s (positive; see the module docstring for the sign
     convention); eps, alpha: thresholds of sigma on |delta| (default: the robot's);
     eta (n,) N m: overconstraint of :class:`OverconstraintEta`; torque_limit (n,):
-    motor limits used to flag saturation (the controller does not clip; the plant does).
+    motor limits used to flag saturation (the controller does not clip; the plant does);
+    sigma: the switching function ``sigma(delta, eps, alpha) -> [0, 1]`` of (24)/(27)
+    (default :func:`parallel_ctc.dynamics.sigma_function`, 1 for |delta| < eps, 0 for
+    |delta| >= alpha eps, C-infinity and monotonic between). A custom one must return 1
+    wherever the general model must not be evaluated; values are checked to lie in [0, 1].
     """
 
     kp: tuple
@@ -70,6 +75,7 @@ class ControllerConfig:
     alpha: float | None = None
     eta: tuple | None = None
     torque_limit: tuple | None = None
+    sigma: Callable[[float, float, float], float] | None = None
 
     @staticmethod
     def critically_damped(n: int, omega: float = 40.0, **kw) -> "ControllerConfig":
@@ -200,9 +206,16 @@ class Controller:
         self.estimator.reset(q0)
 
     def sigma(self, delta: float) -> float:
+        """Switching value at the proximity delta (0 for CTC, which never switches)."""
         if not self.uses_simplified:
             return 0.0
-        return 1.0 - transition(abs(delta), self.eps, self.alpha)
+        fn = self.config.sigma
+        if fn is None:
+            return 1.0 - transition(abs(delta), self.eps, self.alpha)
+        val = float(fn(delta, self.eps, self.alpha))
+        if not (0.0 <= val <= 1.0):
+            raise InvalidInputError(f"{self.name}: the sigma function returned {val} at delta={delta:.3e}; it must lie in [0, 1]")
+        return val
 
     def step(self, t: float, q_a, qd_a) -> np.ndarray:
         """Motor torques (n,) at time t from the measured q_a, qd_a (n,)."""

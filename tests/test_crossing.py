@@ -258,3 +258,16 @@ def test_criterion_along_matches_the_sampled_plan(fivebar, paper):
     np.testing.assert_allclose(crit, 0.51 * js.xdd[sl, 1], atol=1e-9)
     with pytest.raises(InvalidInputError, match="same number"):
         criterion_along(fivebar, fivebar.create_data(), js.q[:3], js.v[:2], js.a[:3])
+
+
+def test_custom_sigma_function_is_used_and_checked(fivebar, paper):
+    _, js = paper
+    ref = Reference.from_joint_trajectory(js)
+    hard = ControllerConfig.critically_damped(2, 40.0, sigma=lambda d, e, a: 1.0 if abs(d) < 2 * e else 0.0)
+    ctrl = make_controller("multi_model", fivebar, ref, hard)
+    assert ctrl.sigma(0.05) == 1.0 and ctrl.sigma(0.07) == 0.0
+    bad = make_controller("multi_model", fivebar, ref, ControllerConfig.critically_damped(2, 40.0, sigma=lambda d, e, a: 2.0))
+    with pytest.raises(InvalidInputError, match=r"\[0, 1\]"):
+        bad.sigma(0.0)
+    # CTC never switches, whatever the function
+    assert make_controller("ctc", fivebar, ref, hard).sigma(0.0) == 0.0
