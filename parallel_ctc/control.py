@@ -46,6 +46,7 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
+from ._linalg import solve as _solve
 from .dynamics import general_model, projector_G, simplified_model, transition
 from .errors import InvalidInputError, SingularityError
 from .geometry import closure_residual_and_jacobian, solve_closure
@@ -149,7 +150,8 @@ class PlatformEstimator:
         v[robot.idx_a] = qd_a
         s_a, s_x_inv = _scales(robot)
         J_h = (s_a[:, None] * kin.J_inv) * s_x_inv[None, :]
-        if self.attenuate:
+        far = abs(kin.delta) >= self.alpha * self.eps and kin.singular_values[-1] >= self.alpha * self.eps * kin.singular_values[0]
+        if self.attenuate and not far:
             s, V = _svd_small(J_h)  # J_h = U S V^T; right singular vectors V
             Us = J_h @ V  # columns U_i s_i
             g = np.array([transition(si / s[0], self.eps, self.alpha) for si in s])
@@ -158,12 +160,12 @@ class PlatformEstimator:
             Jp_h = (V * coef[None, :]) @ Us.T  # V diag(g/s) U^T
             xd_h = Jp_h @ (s_a * qd_a) + (np.eye(robot.n) - Jp_h @ J_h) @ (np.asarray(xd_des) / s_x_inv)
             xd = xd_h * s_x_inv
-        else:
-            xd = np.linalg.solve(kin.J_inv, qd_a)
+        else:  # every attenuation factor is 1: the exact J_inv^-1 qd_a
+            xd = _solve(kin.J_inv, qd_a)
         v[robot.idx_x] = xd
         Kd = kin.K_d
         if robot.m:
-            v[robot.idx_d] = -np.linalg.solve(Kd.T @ Kd, Kd.T @ (kin.K_a @ qd_a + kin.K_x @ xd))
+            v[robot.idx_d] = -_solve(Kd.T @ Kd, Kd.T @ (kin.K_a @ qd_a + kin.K_x @ xd))
         self.q_prev, self.q = self.q, q
         return q, v, kin
 

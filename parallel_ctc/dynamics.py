@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ._linalg import solve as _solve
 from .errors import InvalidInputError, SingularityError
 from .geometry import LWA, _frames, closure_residual_and_jacobian
 from .kinematics import KinematicsReport, RANK_TOL, _scales, _svd_small, analyze
@@ -106,7 +107,7 @@ def _tree_mass_matrix(robot, data, q):
 
 def _solve_square(M, rhs, what):
     try:
-        x = np.linalg.solve(M, rhs)
+        x = _solve(M, rhs)
     except np.linalg.LinAlgError:
         raise SingularityError(f"{what}: the matrix is singular") from None
     if not np.all(np.isfinite(x)):
@@ -213,7 +214,7 @@ def wrenches(robot, data, q, v, a, *, kin: KinematicsReport | None = None) -> Wr
     if robot.m and f_d.any():
         # lambda_d = K_d^{T+} f_d = K_d (K_d^T K_d)^-1 f_d
         Kd = kin.K_d
-        lam = Kd @ np.linalg.solve(Kd.T @ Kd, f_d)
+        lam = Kd @ _solve(Kd.T @ Kd, f_d)
     else:
         lam = np.zeros(robot.nc)
     w_b = f[robot.idx_a] - kin.K_a.T @ lam
@@ -259,6 +260,14 @@ class GeneralModel:
         return self.M @ np.asarray(qdd_a, dtype=float) + self.c
 
 
+def _dx_index(robot):
+    idx = getattr(robot, "_dx_idx", None)
+    if idx is None:
+        idx = np.concatenate([robot.idx_d, robot.idx_x])
+        robot._dx_idx = idx
+    return idx
+
+
 def general_model(robot, data, q, qd_a=None, *, v=None, kin=None) -> GeneralModel:
     """The general model (17) at closed q with actuated velocity qd_a (or full closed v).
 
@@ -270,20 +279,22 @@ def general_model(robot, data, q, qd_a=None, *, v=None, kin=None) -> GeneralMode
         raise SingularityError("the general model (17) is undefined at a Type-2 (or Type-1) singularity")
     model = robot.model
     nv, n = model.nv, robot.n
-    K = np.empty((robot.nc, nv))
-    K[:, robot.idx_a] = kin.K_a
-    K[:, robot.idx_d] = kin.K_d
-    K[:, robot.idx_x] = kin.K_x
-    dx = np.concatenate([robot.idx_d, robot.idx_x])
-    H = K[:, dx]
+    dx = _dx_index(robot)
+    H = np.hstack((kin.K_d, kin.K_x))  # columns in the order of dx = (idx_d, idx_x)
     W = np.zeros((nv, n))
     W[robot.idx_a, :] = np.eye(n)
-    W[dx, :] = _solve_square(H, -kin.K_a, "admissible velocities (Type-2 singularity)")
-    if v is None:
-        v = W @ _vec(qd_a, n, "actuated velocity qd_a")
-    gamma = closure_drift(robot, data, q, v)
     a0 = np.zeros(nv)
-    a0[dx] = _solve_square(H, -gamma, "drift acceleration (Type-2 singularity)")
+    if v is None:
+        W[dx, :] = _solve_square(H, -kin.K_a, "admissible velocities (Type-2 singularity)")
+        v = W @ _vec(qd_a, n, "actuated velocity qd_a")
+        gamma = closure_drift(robot, data, q, v)
+        a0[dx] = _solve_square(H, -gamma, "drift acceleration (Type-2 singularity)")
+    else:
+        # one factorisation for both right-hand sides
+        gamma = closure_drift(robot, data, q, v)
+        sol = _solve_square(H, -np.column_stack((kin.K_a, gamma)), "admissible velocities (Type-2 singularity)")
+        W[dx, :] = sol[:, :n]
+        a0[dx] = sol[:, n]
     d = data.pin_data
     Mt = _tree_mass_matrix(robot, data, q)
     h = pin.rnea(model, d, q, v, np.zeros(nv)) + friction_forces(robot, v)
@@ -329,7 +340,7 @@ def simplified_model(robot, data, q, v, xdd_plan=None, *, kin=None) -> Simplifie
     a_c = np.zeros(nv)
     a_c[robot.idx_x] = xdd
     if robot.m:
-        Kd_pinv = np.linalg.solve(Kd.T @ Kd, Kd.T)  # (m, nc) left inverse
+        Kd_pinv = _solve(Kd.T @ Kd, Kd.T)  # (m, nc) left inverse
         E[robot.idx_d, :] = -Kd_pinv @ kin.K_a
         a_c[robot.idx_d] = -Kd_pinv @ (kin.K_x @ xdd + gamma)
         P_d = -kin.K_a.T @ Kd_pinv.T  # (n, m): w_b = f_a + P_d f_d

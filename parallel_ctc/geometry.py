@@ -28,6 +28,7 @@ from typing import Sequence
 import numpy as np
 import pinocchio as pin
 
+from ._linalg import solve as _solve
 from .errors import ClosureError, ConvergenceError, InvalidInputError
 
 __all__ = [
@@ -209,7 +210,7 @@ def solve_closure(robot, data, q0, free="passive_platform", *, tol=1e-11, max_it
         s = math.nan
         if square:
             try:
-                step = np.linalg.solve(J, -phi)
+                step = _solve(J, -phi)
                 s = float(np.abs(step).max())
             except np.linalg.LinAlgError:
                 step = None

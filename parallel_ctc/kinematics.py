@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._linalg import solve as _solve
 from .errors import InvalidInputError
 from .geometry import closure_jacobian
 
@@ -353,7 +354,7 @@ def analyze(robot, data, q, *, K=None, N=None) -> KinematicsReport:
         rank_loss = int(np.sum(sv <= RANK_TOL * max(sv[0], 1e-300)))
         cond_J = math.inf
     else:
-        J_inv = -np.linalg.solve(B, A)
+        J_inv = -_solve(B, A)
         J_h = (s_a[:, None] * J_inv) * s_x_inv[None, :]
         s, V = _svd_small(J_h)
         rank_loss = int(np.sum(s <= RANK_TOL * max(s[0], 1e-300)))

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ._linalg import solve as _solve
 from .control import Controller
 from .dynamics import friction_forces, pinocchio_constraints
 from .errors import InvalidInputError, ParallelCtcError, SingularityError
@@ -198,10 +199,10 @@ class Plant:
         r = float(np.max(np.abs(phi)))
         self.max_residual = max(self.max_residual, r)
         if r > 1e-13:
-            dq = -K.T @ np.linalg.solve(K @ K.T, phi)
+            dq = -K.T @ _solve(K @ K.T, phi)
             self.q = pin.integrate(self.model, self.q, dq)
             phi, K = closure_residual_and_jacobian(robot, self.kdata, self.q)
-        self.v = self.v - K.T @ np.linalg.solve(K @ K.T, K @ self.v)
+        self.v = self.v - K.T @ _solve(K @ K.T, K @ self.v)
 
     def measure(self):
         """Encoder readings (q_a, qd_a) with optional quantisation and noise."""
