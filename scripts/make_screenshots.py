@@ -8,9 +8,10 @@ extra and Debian's ``chromium``). Each image is a static page written by
 - ``docs/img/fivebar.png``: the five-bar at its reference pose (0, 0.15) m;
 - ``docs/img/fivebar_singular.png``: at its Type-2 point (0, 0.084493) m;
 - ``docs/img/3rrr.png``, ``docs/img/gough_stewart.png``: the other robots at their reference pose;
-- ``docs/img/crossing_<k>.png``: four frames (t = 0, 0.95, 1.0, 2.0 s) of the five-bar crossing
-  replayed by :func:`parallel_ctc.viz.kinematic_crossing`, each with the platform path and
-  the desired path drawn as in the animated page (``docs/img/crossing.html`` is not kept).
+- ``docs/img/crossing_<ms>.png``: four frames (t = 0.25, 0.30, 0.40, 0.50 s) of the paper's
+  experiment *simulated* with the overconstraint-free controller (27) on the demo plant
+  (:func:`parallel_ctc.experiments.paper_experiment`), each with the simulated and the
+  desired platform paths drawn as in the animated page of ``parallel-ctc demo fivebar --out``.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import numpy as np
 
 from parallel_ctc import load_robot
 from parallel_ctc import viz
+from parallel_ctc.experiments import paper_experiment
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -45,14 +47,15 @@ def main(argv=None) -> int:
             "gough_stewart": viz.write_html(load_robot("gough_stewart"), tmp / "gough_stewart.html"),
         }
         robot = load_robot("fivebar")
-        res = viz.kinematic_crossing(robot)
+        _, _, runs = paper_experiment(robot, controllers=["overconstraint_free"])
+        res = runs["overconstraint_free"]
         with viz.RobotViewer(robot) as v:
             v.display(res.q[0])
             v.draw_result_paths(res)  # paths, locus and camera framing as in the animated page
-            for t_k in (0.0, 0.95, 1.0, 2.0):
+            for t_k in (0.25, 0.30, 0.40, 0.50):
                 i = int(np.argmin(np.abs(res.time - t_k)))
                 v.display(res.q[i], reframe=False)
-                pages[f"crossing_{int(round(t_k * 100)):03d}"] = v.write_html(tmp / f"crossing_{t_k}.html")
+                pages[f"crossing_{int(round(t_k * 1000)):03d}"] = v.write_html(tmp / f"crossing_{t_k}.html")
         for name, page in pages.items():
             png = viz.screenshot(page, out / f"{name}.png", width=w, height=h)
             print(f"wrote {png.relative_to(ROOT) if png.is_relative_to(ROOT) else png}")
