@@ -65,6 +65,9 @@ def _setup_demo(p):
     p.add_argument("--json", action="store_true", help="print JSON (key 'runs', one entry per controller)")
     p.add_argument("--out", default=None, help="folder for the PNG plots, logs and the HTML page")
     p.add_argument("--duration", type=float, default=0.8, help="trajectory duration (s), default the paper's 0.8")
+    p.add_argument("--plant-friction", type=float, default=0.0,
+                   help="passive-joint friction coefficient mu of the plant (mu r |F|), default 0 (rigid, frictionless joints)")
+    p.add_argument("--pin-radius", type=float, default=0.005, help="joint pin radius r (m) of mu r |F|")
 
 
 @command("demo", "the paper's DexTAR experiment: four controllers crossing the Type-2 singularity and back")(_setup_demo)
@@ -72,12 +75,18 @@ def _demo(args) -> int:
     from . import load_robot
     from .experiments import paper_experiment
 
+    from dataclasses import replace
+
+    from .experiments import DEMO_PLANT
+
     robot = load_robot("fivebar")
+    plant = replace(DEMO_PLANT, passive_friction=args.plant_friction, pin_radius=args.pin_radius)
     if not args.json:
         print("DexTAR five-bar (paper section 4): P0=(0, 0.15) -> Pf=(0, 0.02) -> P0 in "
               f"{args.duration} s, Type-2 crossings at 3/8 and 5/8 of it; plant: inertia +5 %, friction -10 %, "
-              "saturation +-8 N m, 0.1 ms step, 1 ms control")
-    plan, js, results = paper_experiment(robot, duration=args.duration)
+              "saturation +-8 N m, 0.1 ms step, 1 ms control"
+              + (f", passive-joint friction mu={args.plant_friction} r={args.pin_radius} m" if args.plant_friction else ""))
+    plan, js, results = paper_experiment(robot, duration=args.duration, plant=plant)
     runs = []
     for name, res in results.items():
         s = res.summary(res.meta["targets"])

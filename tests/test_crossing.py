@@ -271,3 +271,22 @@ def test_custom_sigma_function_is_used_and_checked(fivebar, paper):
         bad.sigma(0.0)
     # CTC never switches, whatever the function
     assert make_controller("ctc", fivebar, ref, hard).sigma(0.0) == 0.0
+
+
+@pytest.mark.slow
+def test_overconstraint_blocks_the_robot_with_load_dependent_joint_friction(fivebar):
+    """docs/experiments.md: with passive-joint friction mu r |F| (mu = 0.5, r = 10 mm) and the
+    1.6 s trajectory, (27) crosses twice and returns while (27) + (I - G) eta with the paper's
+    eta = [-2, 2] N m stays blocked just past the singularity with saturated torques."""
+    plant = replace(DEMO_PLANT, passive_friction=0.5, pin_radius=0.01)
+    _, _, free = paper_experiment(fivebar, controllers=["overconstraint_free"], duration=1.6, plant=plant)
+    s = free["overconstraint_free"].summary(free["overconstraint_free"].meta["targets"])
+    assert s["crossed"] and s["returned"] and s["assembly_modes"] == [-1, 1, -1], s
+    _, _, eta = paper_experiment(fivebar, controllers=["overconstraint_eta"], duration=1.6, plant=plant)
+    res = eta["overconstraint_eta"]
+    s = res.summary(res.meta["targets"])
+    assert not s["crossed"] and not s["returned"], s
+    assert s["max_error_deg"] > 10.0 and s["saturated_steps"] > 100, s
+    # blocked next to the singular line, on the far side (0.07 < delta < 0.12: inside the switching band)
+    late = res.time > 0.8
+    assert np.all(np.abs(res.platform[late, 1] - Y_S) < 0.01)
