@@ -93,12 +93,22 @@ def _check(args) -> int:
 
 
 # ------------------------------------------------------------------------------ kinematics
-def _setup_kin(p):
+def add_working_mode_arg(p):
+    p.add_argument("--working-mode", nargs="+", type=int, default=None, metavar="S",
+                   help="working-mode label: one +1/-1 per leg (default: the reference working mode)")
+
+
+def add_pose_args(p, working_mode=True):
+    """The ROBOT argument, --platform X... and (optionally) --working-mode, shared by commands."""
     p.add_argument("robot", help="robot name or path")
     p.add_argument("--platform", nargs="+", type=float, required=True, metavar="X",
                    help="platform coordinates x (m, rad; free-flyer: x y z roll pitch yaw)")
-    p.add_argument("--working-mode", nargs="+", type=int, default=None, metavar="S",
-                   help="working-mode label: one +1/-1 per leg (default: the reference working mode)")
+    if working_mode:
+        add_working_mode_arg(p)
+
+
+def _setup_kin(p):
+    add_pose_args(p)
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -193,6 +203,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args._fn(args) or 0)
+    except BrokenPipeError:  # output piped into e.g. head: not an error
+        sys.stderr.close()
+        return 0
     except ParallelCtcError as exc:
         print(f"parallel-ctc {args.command}: error: {exc}", file=sys.stderr)
         return 2

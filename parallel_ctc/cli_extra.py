@@ -1,43 +1,20 @@
-"""Sub-commands built on the dynamics, control and simulation layers (demo, dynamics, ...)."""
+"""Sub-commands of the dynamics layer (dynamics); demo/simulate/study are in cli_sim."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .cli import _fmt, command
-
-
-def _setup_demo(p):
-    p.add_argument("robot", choices=["fivebar"], help="the reference instance (fivebar)")
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.add_argument("--out", default=None, help="folder for plots and the HTML page")
-
-
-@command("demo", "the reference instance: the paper's DexTAR five-bar experiment")(_setup_demo)
-def _demo(args) -> int:
-    from . import analyze, inverse_geometry, load_robot
-
-    robot = load_robot("fivebar")
-    data = robot.create_data()
-    y_s = float(np.sqrt(0.09**2 - (0.09 - 0.059) ** 2))
-    q = inverse_geometry(robot, data, [0.0, y_s])
-    rep = analyze(robot, data, q)
-    print(robot.summary())
-    print(f"Type-2 point on the y axis: y = {y_s:.6f} m, singularity {rep.singularity}, t_s = {_fmt(rep.t_s)}")
-    return 0
+from .cli import _fmt, add_pose_args, add_working_mode_arg, command
 
 
 # ------------------------------------------------------------------------------ dynamics
 def _setup_dynamics(p):
-    p.add_argument("robot", help="robot name or path")
-    p.add_argument("--platform", nargs="+", type=float, required=True, metavar="X",
-                   help="platform coordinates x (m, rad; free-flyer: x y z roll pitch yaw)")
+    add_pose_args(p, working_mode=False)
     p.add_argument("--platform-velocity", nargs="+", type=float, required=True, metavar="XD",
                    help="platform velocity xd (m/s, rad/s; free-flyer: Pinocchio's local twist, linear then angular)")
     p.add_argument("--platform-acceleration", nargs="+", type=float, required=True, metavar="XDD",
                    help="platform acceleration xdd (m/s^2, rad/s^2), the planned one for the simplified model")
-    p.add_argument("--working-mode", nargs="+", type=int, default=None, metavar="S",
-                   help="working-mode label: one +1/-1 per leg (default: the reference working mode)")
+    add_working_mode_arg(p)
     p.add_argument("--eps", type=float, default=None, help="singularity threshold eps of G (default: the robot's)")
     p.add_argument("--alpha", type=float, default=None, help="transition factor alpha of G (default: the robot's)")
     p.add_argument("--json", action="store_true", help="print JSON")

@@ -132,6 +132,24 @@ def _inverse_checked(H, what):
     return Hi
 
 
+def _closed_state(robot, data, q, known, rate, acc, what):
+    """(v, a) with the ``known`` velocity coordinates set to (rate, acc), the others from
+    K v = 0 and K a + Kdot v = 0 (one inverse of the other columns of K, condition-checked)."""
+    _, K = closure_residual_and_jacobian(robot, data, q)
+    K = K.copy()
+    other = np.setdiff1d(np.arange(robot.model.nv), known)
+    Hi = _inverse_checked(K[:, other], what)
+    Kk = K[:, known]
+    v = np.zeros(robot.model.nv)
+    v[known] = rate
+    v[other] = Hi @ (-Kk @ rate)
+    gamma = closure_drift(robot, data, q, v)
+    a = np.zeros(robot.model.nv)
+    a[known] = acc
+    a[other] = Hi @ (-Kk @ acc - gamma)
+    return v, a
+
+
 def state_from_platform(robot, data, q, xd, xdd):
     """Closed velocity and acceleration (v, a) (nv,) from platform rates (xd, xdd) (n,) at closed q.
 
@@ -143,18 +161,8 @@ def state_from_platform(robot, data, q, xd, xdd):
     """
     xd = _vec(xd, robot.n, "platform velocity xd")
     xdd = _vec(xdd, robot.n, "platform acceleration xdd")
-    _, K = closure_residual_and_jacobian(robot, data, q)
-    K = K.copy()
-    ad = np.concatenate([robot.idx_a, robot.idx_d])
-    Hi = _inverse_checked(K[:, ad], "velocity from the platform (Type-1 or leg singularity)")
-    v = np.zeros(robot.model.nv)
-    v[robot.idx_x] = xd
-    v[ad] = Hi @ (-K[:, robot.idx_x] @ xd)
-    gamma = closure_drift(robot, data, q, v)
-    a = np.zeros(robot.model.nv)
-    a[robot.idx_x] = xdd
-    a[ad] = Hi @ (-K[:, robot.idx_x] @ xdd - gamma)
-    return v, a
+    return _closed_state(robot, data, q, robot.idx_x, xd, xdd,
+                         "velocity from the platform (Type-1 or leg singularity)")
 
 
 def state_from_actuated(robot, data, q, qd_a, qdd_a):
@@ -165,18 +173,8 @@ def state_from_actuated(robot, data, q, qd_a, qdd_a):
     """
     qd_a = _vec(qd_a, robot.n, "actuated velocity qd_a")
     qdd_a = _vec(qdd_a, robot.n, "actuated acceleration qdd_a")
-    _, K = closure_residual_and_jacobian(robot, data, q)
-    K = K.copy()
-    dx = np.concatenate([robot.idx_d, robot.idx_x])
-    Hi = _inverse_checked(K[:, dx], "velocity from the actuators (Type-2 singularity)")
-    v = np.zeros(robot.model.nv)
-    v[robot.idx_a] = qd_a
-    v[dx] = Hi @ (-K[:, robot.idx_a] @ qd_a)
-    gamma = closure_drift(robot, data, q, v)
-    a = np.zeros(robot.model.nv)
-    a[robot.idx_a] = qdd_a
-    a[dx] = Hi @ (-K[:, robot.idx_a] @ qdd_a - gamma)
-    return v, a
+    return _closed_state(robot, data, q, robot.idx_a, qd_a, qdd_a,
+                         "velocity from the actuators (Type-2 singularity)")
 
 
 def _vec(x, n, what):
@@ -430,6 +428,17 @@ def projector_G(robot, kin: KinematicsReport, eps=None, alpha=None) -> np.ndarra
     return (G_h / s_a[None, :]) * s_a[:, None] if not np.all(s_a == s_a[0]) else G_h
 
 
+def _exact_solution(robot, data, q, v, a, kin, what):
+    """(tau* of (13), the exact projector G = J_inv^{T+} J_inv^T) at a consistent state."""
+    w = wrenches(robot, data, q, v, a, kin=kin)
+    J = w.kin.J_inv
+    if J is None:
+        raise SingularityError(f"{what} is undefined at a Type-1 singularity")
+    JTp = np.linalg.pinv(J.T, rcond=RANK_TOL)
+    G = JTp @ J.T
+    return G @ w.w_b + JTp @ w.w_p, G
+
+
 def minimum_norm_torque(robot, data, q, v, a, *, kin=None) -> np.ndarray:
     """tau* = G w_b + J_inv^{T+} w_p (13), the exact solution with zero overconstraint.
 
@@ -437,25 +446,14 @@ def minimum_norm_torque(robot, data, q, v, a, *, kin=None) -> np.ndarray:
     ``RANK_TOL`` relative are dropped); (13) is exact at a Type-2 singularity when the
     criterion (9) holds and equals (6) away from it.
     """
-    w = wrenches(robot, data, q, v, a, kin=kin)
-    J = w.kin.J_inv
-    if J is None:
-        raise SingularityError("tau* (13) is undefined at a Type-1 singularity")
-    JTp = np.linalg.pinv(J.T, rcond=RANK_TOL)
-    G = JTp @ J.T
-    return G @ w.w_b + JTp @ w.w_p
+    return _exact_solution(robot, data, q, v, a, kin, "tau* (13)")[0]
 
 
 def torque_family(robot, data, q, v, a, eta, *, kin=None) -> np.ndarray:
     """All exact solutions (12): tau* + (I - G) eta, with the overconstraint eta (n,)."""
     eta = _vec(eta, robot.n, "overconstraint eta")
-    w = wrenches(robot, data, q, v, a, kin=kin)
-    J = w.kin.J_inv
-    if J is None:
-        raise SingularityError("the family (12) is undefined at a Type-1 singularity")
-    JTp = np.linalg.pinv(J.T, rcond=RANK_TOL)
-    G = JTp @ J.T
-    return G @ w.w_b + JTp @ w.w_p + (np.eye(robot.n) - G) @ eta
+    tau, G = _exact_solution(robot, data, q, v, a, kin, "the family (12)")
+    return tau + (np.eye(robot.n) - G) @ eta
 
 
 # ------------------------------------------------------------------------------ Pinocchio constraints
