@@ -162,8 +162,9 @@ def _simulate(args) -> int:
 
     robot = load_robot(args.robot)
     plan = paper_trajectory(robot, duration=args.duration) if args.paper else load_trajectory_file(robot, args.trajectory)
+    # the robot's own actuator limits (its YAML 'actuator_limits'), not the DexTAR's
     plant = replace(DEMO_PLANT, passive_friction=args.plant_friction, pin_radius=args.pin_radius,
-                    inertia_scale=args.inertia_scale, friction_scale=args.friction_scale)
+                    inertia_scale=args.inertia_scale, friction_scale=args.friction_scale, torque_limit=None)
     js = plan.sample(np.arange(0.0, plan.trajectory.times[-1] + 1e-9, plant.control_period))
     eta = tuple(args.eta) if args.eta is not None else ((-2.0, 2.0) if robot.n == 2 else (0.0,) * robot.n)
     cfg = ControllerConfig.critically_damped(robot.n, args.omega, eta=eta)
