@@ -98,6 +98,13 @@ def _demo(args) -> int:
                      "crossing_speed": plan.info["crossing_velocity"][0], "peak_acceleration": plan.info["peak_acceleration"],
                      "runs": runs, "files": [str(f) for f in files]})
         return 0
+    from . import analyze, inverse_geometry
+
+    data = robot.create_data()
+    rep = analyze(robot, data, inverse_geometry(robot, data, plan.info["crossing_points"][0]))
+    print(robot.summary())
+    print(f"Type-2 point on the path: {np.round(plan.info['crossing_points'][0], 6).tolist()} m, singularity {rep.singularity}, "
+          f"t_s = {np.round(rep.t_s, 6).tolist()}, rank loss {rep.rank_loss}")
     print(f"crossing point {np.round(plan.info['crossing_points'][0], 6).tolist()} m at "
           f"{np.linalg.norm(plan.info['crossing_velocity'][0]):.3f} m/s, peak platform acceleration {plan.info['peak_acceleration']:.1f} m/s^2")
     print(_table(runs, list(RUN_KEYS) + ["saturated_time_s"]))

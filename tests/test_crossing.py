@@ -290,3 +290,18 @@ def test_overconstraint_blocks_the_robot_with_load_dependent_joint_friction(five
     # blocked next to the singular line, on the far side (0.07 < delta < 0.12: inside the switching band)
     late = res.time > 0.8
     assert np.all(np.abs(res.platform[late, 1] - Y_S) < 0.01)
+
+
+def test_encoder_quantisation_and_noise(fivebar):
+    res_rad = 2 * np.pi / 2**16
+    plant = Plant(fivebar, PlantConfig(encoder_resolution=res_rad, encoder_noise=1e-5, seed=3))
+    d = fivebar.create_data()
+    q0 = pc.inverse_geometry(fivebar, d, [0.0, 0.13])
+    v0, _ = state_from_platform(fivebar, d, q0, [0.0, -0.3], [0.0, 0.0])
+    plant.reset(q0, v0)
+    q_prev, _ = plant.measure()
+    plant.step(np.zeros(2))
+    q_a, qd_a = plant.measure()
+    np.testing.assert_allclose(q_a / res_rad, np.round(q_a / res_rad), atol=1e-9)  # on the encoder grid
+    np.testing.assert_allclose(qd_a, (q_a - q_prev) / 1e-3, atol=1e-12)  # velocities by differences
+    assert np.max(np.abs(q_a - plant.q[fivebar.idx_qa])) < res_rad + 6e-5  # within a count + noise
