@@ -7,6 +7,7 @@ gives A, B, J_inv and the singularity report (eq. 3, 7 of Bouzid/Briot et al.,
 """
 
 from .description import ParallelRobot, RobotData, builtin_robots, load_robot
+from . import errors
 from .errors import *  # noqa: F401,F403
 from .geometry import (
     assembly_modes,
@@ -19,5 +20,11 @@ from .geometry import (
     working_modes,
 )
 from .kinematics import KinematicsReport, analyze
+
+__all__ = [
+    "ParallelRobot", "RobotData", "builtin_robots", "load_robot",
+    "assembly_modes", "closure_jacobian", "closure_residual", "continuation", "forward_geometry",
+    "inverse_geometry", "working_mode", "working_modes", "KinematicsReport", "analyze",
+] + errors.__all__
 
 __version__ = "0.1.0"

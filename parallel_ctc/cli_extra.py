@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 
 from .cli import _fmt, add_pose_args, add_working_mode_arg, command
 

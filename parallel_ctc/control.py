@@ -39,8 +39,7 @@ singular values are attenuated by the same transition as G, the unobservable par
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -228,7 +227,6 @@ class Controller:
             raise InvalidInputError(f"measurements need {robot.n} positions and {robot.n} velocities")
         if not (np.all(np.isfinite(q_a)) and np.all(np.isfinite(qd_a))):
             raise InvalidInputError(f"non-finite measurement: q_a={q_a.tolist()}, qd_a={qd_a.tolist()}")
-        qd, qdd_d_ref, qdd_d, xd_d, xdd_d = None, None, None, None, None
         q_d, qd_d, qdd_d, xd_d, xdd_d = self.reference.at(t)
         q, v, kin = self.estimator.estimate(q_a, qd_a, xd_d)
         e = q_a - q_d

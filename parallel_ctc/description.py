@@ -14,8 +14,6 @@ are accepted too.
 
 from __future__ import annotations
 
-import math
-import re
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path

@@ -23,7 +23,6 @@ on SE(3)):
 from __future__ import annotations
 
 import math
-from typing import Sequence
 
 import numpy as np
 import pinocchio as pin

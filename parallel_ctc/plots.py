@@ -25,7 +25,6 @@ def plot_run(res, path=None, title=None):
         ax[0].plot(t, res.tau_applied[:, j], label=f"tau_{j + 1} applied")
         ax[0].plot(t, res.tau_commanded[:, j], "--", lw=0.8, label=f"tau_{j + 1} commanded")
         ax[1].plot(t, np.degrees(res.error[:, j]), label=f"e_{j + 1}")
-    lim = res.meta.get("plant", {}).get("torque_limit")
     ax[0].set_ylabel("torque [N m]")
     ax[0].legend(fontsize=7, ncol=2)
     ax[1].set_ylabel("tracking error [deg]")

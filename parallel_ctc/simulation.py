@@ -39,9 +39,9 @@ import pinocchio as pin
 
 from ._linalg import solve as _solve
 from .control import Controller
-from .dynamics import friction_forces, pinocchio_constraints
+from .dynamics import pinocchio_constraints
 from .errors import InvalidInputError, ParallelCtcError, SingularityError
-from .geometry import closure_residual_and_jacobian, solve_closure
+from .geometry import closure_residual_and_jacobian
 from .kinematics import analyze
 
 __all__ = ["PlantConfig", "Plant", "SimulationResult", "simulate", "perturbed_model"]
