@@ -30,7 +30,7 @@ def _table(rows, keys, fmt=None) -> str:
 
 
 def _write_outputs(robot, results, plan, out: Path, html=True):
-    from .plots import plot_workspace, type2_locus
+    from .plots import plot_workspace
 
     out.mkdir(parents=True, exist_ok=True)
     files = []
@@ -39,11 +39,12 @@ def _write_outputs(robot, results, plan, out: Path, html=True):
         res.plot(files[-1], title=f"{robot.name}, {name}: torques and tracking errors")
         res.save(out / f"{name}.npz")
     if robot.n >= 2 and not robot.free_flyer:
-        lo = robot.workspace_lower if robot.workspace_lower is not None else np.array([-0.2, -0.2])
-        hi = robot.workspace_upper if robot.workspace_upper is not None else np.array([0.2, 0.2])
-        try:
-            locus = type2_locus(robot, lo[:2], hi[:2], resolution=81)
-        except Exception:  # pragma: no cover - plotting aid only
+        from .errors import ParallelCtcError
+        from .viz import _cached_locus
+
+        try:  # the Type-2 locus of the workspace slice through the start pose (world x, y)
+            locus = [seg[:, :2] for seg in _cached_locus(robot, robot.platform_coordinates(next(iter(results.values())).q[0]), 61)]
+        except ParallelCtcError:  # no workspace box in the closure file: no locus drawn
             locus = None
         files.append(out / "workspace.png")
         plot_workspace(robot, list(results.values()), files[-1], locus=locus)
@@ -52,7 +53,11 @@ def _write_outputs(robot, results, plan, out: Path, html=True):
             from .viz import write_demo_page
 
             key = "overconstraint_free" if "overconstraint_free" in results else next(iter(results))
-            files.append(Path(write_demo_page(out, results[key], robot=robot)))
+            files.append(Path(write_demo_page(out, results[key], robot=robot)))  # crossing.html
+            if len(results) > 1:  # one page per controller, to compare them in the browser
+                for name, res in results.items():
+                    if len(res.time):
+                        files.append(Path(write_demo_page(out, res, robot=robot, name=f"crossing_{name}.html")))
         except ImportError as exc:
             print(f"note: no HTML page ({exc})", file=sys.stderr)
     return files

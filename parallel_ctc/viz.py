@@ -256,6 +256,17 @@ def _is_planar(robot) -> bool:
 
 
 # ============================================================================ Type-2 locus
+def _cached_locus(robot, x, resolution):
+    """type2_locus memoised on the (immutable) robot for a slice and a resolution."""
+    cache = robot.__dict__.setdefault("_locus_cache", {})
+    # the slice depends only on the non-translational coordinates (the grid spans the others)
+    rot = None if x is None else tuple(np.round(np.asarray(x, dtype=float)[robot.platform_is_rotation], 12))
+    key = (rot, int(resolution))
+    if key not in cache:
+        cache[key] = type2_locus(robot, x, resolution=resolution, data=robot.create_data())
+    return [seg.copy() for seg in cache[key]]
+
+
 def type2_locus(robot, x_shown=None, *, resolution: int = 61, data=None) -> list[np.ndarray]:
     """Type-2 locus (``delta = 0``) of the planar workspace slice through ``x_shown``.
 
@@ -631,7 +642,7 @@ class RobotViewer:
         if key == self._locus_key:
             return
         self._locus_key = key
-        self.locus = type2_locus(self.robot, x, resolution=self._locus_resolution, data=self.robot.create_data())
+        self.locus = _cached_locus(self.robot, x, self._locus_resolution)
         node = self.vis["parallel_ctc/locus"]
         node.delete()
         L = self.robot.characteristic_length
