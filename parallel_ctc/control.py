@@ -139,9 +139,9 @@ class PlatformEstimator:
         model = robot.model
         guess = pin.integrate(model, self.q, pin.difference(model, self.q_prev, self.q))
         guess[robot.idx_qa] = q_a
-        q = solve_closure(robot, self.data, guess, "passive_platform", tol=1e-11, max_iter=60)
-        _, K = closure_residual_and_jacobian(robot, self.data, q)
-        K = K.copy()
+        q = solve_closure(robot, self.data, guess, "passive_platform", tol=1e-11, max_iter=60,
+                          jacobian_at_solution=True)
+        K = self.data.K_full.copy()  # K at q (see solve_closure)
         kin = analyze(robot, self.data, q, K=K)
         if kin.J_inv is None:
             raise SingularityError("Type-1 singularity: the platform velocity cannot be estimated")

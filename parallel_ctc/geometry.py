@@ -173,14 +173,18 @@ def _free_index(robot, free):
     return idx
 
 
-def solve_closure(robot, data, q0, free="passive_platform", *, tol=1e-11, max_iter=60, max_step=0.5):
+def solve_closure(robot, data, q0, free="passive_platform", *, tol=1e-11, max_iter=60, max_step=0.5,
+                  jacobian_at_solution=False):
     """Newton solve of Phi(q) = 0 over the ``free`` velocity coordinates, from q0.
 
     ``free``: ``"passive_platform"`` (FGM), ``"actuated_passive"`` (IGM), ``"passive"``
     or ``"all"`` (least-squares Gauss-Newton when the system is not square). Steps are
     capped at ``max_step`` (rad or m, infinity norm) and taken with ``pin.integrate``.
     Returns the closed configuration (a new array); raises
-    :class:`~parallel_ctc.errors.ConvergenceError` with the residual reached.
+    :class:`~parallel_ctc.errors.ConvergenceError` with the residual reached. With
+    ``jacobian_at_solution`` every iteration evaluates the residual and the Jacobian in one
+    kinematics pass, so that on return ``data.phi`` and ``data.K_full`` hold Phi and K at
+    the solution (cheaper than a separate evaluation when the caller needs K there).
     """
     idx = _free_index(robot, free)
     q = np.array(q0, dtype=float)
@@ -195,15 +199,24 @@ def solve_closure(robot, data, q0, free="passive_platform", *, tol=1e-11, max_it
     model, pd = robot.model, data.pin_data
     phi = data.phi
     for it in range(max_iter):
-        # residual first (forward kinematics only); the Jacobian only if a step is needed
-        pin.forwardKinematics(model, pd, q)
-        pin.updateFramePlacements(model, pd)
-        _residual_from_data(robot, data, phi)
-        r = float(np.abs(phi).max())
-        if r < tol:
-            return q
-        pin.computeJointJacobians(model, pd, q)
-        K = _jacobian_from_data(robot, data, data.K_full)
+        if jacobian_at_solution:
+            pin.computeJointJacobians(model, pd, q)  # includes the forward kinematics
+            pin.updateFramePlacements(model, pd)
+            _residual_from_data(robot, data, phi)
+            K = _jacobian_from_data(robot, data, data.K_full)
+            r = float(np.abs(phi).max())
+            if r < tol:
+                return q
+        else:
+            # residual first (forward kinematics only); the Jacobian only if a step is needed
+            pin.forwardKinematics(model, pd, q)
+            pin.updateFramePlacements(model, pd)
+            _residual_from_data(robot, data, phi)
+            r = float(np.abs(phi).max())
+            if r < tol:
+                return q
+            pin.computeJointJacobians(model, pd, q)
+            K = _jacobian_from_data(robot, data, data.K_full)
         J = K[:, idx]
         step = None
         s = math.nan

@@ -226,3 +226,18 @@ def test_gough_stewart_dedupes_opposite_quaternions(gough):
     i = gough.idx_qx
     q2[i[3:7]] *= -1
     assert len(_dedupe(gough, [q, q2], lambda v: _platform_key(gough, v))) == 1
+
+
+def test_solve_closure_can_leave_the_jacobian_at_the_solution():
+    import pinocchio as pin
+
+    from parallel_ctc.geometry import closure_jacobian, solve_closure
+
+    robot = pc.load_robot("fivebar")
+    data = robot.create_data()
+    q0 = robot.q_ref.copy()
+    q0[robot.idx_qa] += [0.01, -0.02]
+    q = solve_closure(robot, data, q0, "passive_platform", jacobian_at_solution=True)
+    np.testing.assert_allclose(data.K_full, closure_jacobian(robot, robot.create_data(), q), atol=1e-14)
+    q_plain = solve_closure(robot, robot.create_data(), q0, "passive_platform")
+    np.testing.assert_allclose(pin.difference(robot.model, q_plain, q), 0.0, atol=1e-12)
