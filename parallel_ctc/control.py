@@ -48,7 +48,7 @@ import pinocchio as pin
 from ._linalg import solve as _solve
 from .dynamics import general_model, projector_G, simplified_model, transition
 from .errors import InvalidInputError, SingularityError
-from .geometry import closure_residual_and_jacobian, solve_closure
+from .geometry import solve_closure
 from .kinematics import _scales, _svd_small, analyze
 
 __all__ = ["ControllerConfig", "PlatformEstimator", "Controller", "CTC", "MultiModel",
