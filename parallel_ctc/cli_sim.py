@@ -72,6 +72,8 @@ def _setup_demo(p):
     p.add_argument("--plant-friction", type=float, default=0.0,
                    help="passive-joint friction coefficient mu of the plant (mu r |F|), default 0 (rigid, frictionless joints)")
     p.add_argument("--pin-radius", type=float, default=0.005, help="joint pin radius r (m) of mu r |F|")
+    p.add_argument("--closure-stiffness", type=float, default=None, help="elastic closures: stiffness k (N/m); default rigid")
+    p.add_argument("--closure-damping", type=float, default=0.0, help="damping c (N s/m) of the elastic closures")
 
 
 @command("demo", "the paper's DexTAR experiment: four controllers crossing the Type-2 singularity and back")(_setup_demo)
@@ -84,12 +86,14 @@ def _demo(args) -> int:
     from .experiments import DEMO_PLANT
 
     robot = load_robot("fivebar")
-    plant = replace(DEMO_PLANT, passive_friction=args.plant_friction, pin_radius=args.pin_radius)
+    plant = replace(DEMO_PLANT, passive_friction=args.plant_friction, pin_radius=args.pin_radius,
+                    closure_stiffness=args.closure_stiffness, closure_damping=args.closure_damping)
     if not args.json:
         print("DexTAR five-bar (paper section 4): P0=(0, 0.15) -> Pf=(0, 0.02) -> P0 in "
               f"{args.duration} s, Type-2 crossings at 3/8 and 5/8 of it; plant: inertia +5 %, friction -10 %, "
               "saturation +-8 N m, 0.1 ms step, 1 ms control"
-              + (f", passive-joint friction mu={args.plant_friction} r={args.pin_radius} m" if args.plant_friction else ""))
+              + (f", passive-joint friction mu={args.plant_friction} r={args.pin_radius} m" if args.plant_friction else "")
+              + (f", elastic closures k={args.closure_stiffness:g} N/m c={args.closure_damping:g} N s/m" if args.closure_stiffness else ""))
     plan, js, results = paper_experiment(robot, duration=args.duration, plant=plant)
     runs = []
     for name, res in results.items():
@@ -131,6 +135,8 @@ def _setup_sim(p):
     p.add_argument("--omega", type=float, default=40.0, help="PD bandwidth: kp = omega^2, kv = 2 omega (rad/s)")
     p.add_argument("--plant-friction", type=float, default=0.0, help="passive-joint friction coefficient mu (-)")
     p.add_argument("--pin-radius", type=float, default=0.005, help="joint pin radius r (m) of mu r |F|")
+    p.add_argument("--closure-stiffness", type=float, default=None, help="elastic closures: stiffness k (N/m); default rigid")
+    p.add_argument("--closure-damping", type=float, default=0.0, help="damping c (N s/m) of the elastic closures")
     p.add_argument("--inertia-scale", type=float, default=1.05, help="true / model inertia ratio")
     p.add_argument("--friction-scale", type=float, default=0.90, help="true / model joint friction ratio")
     p.add_argument("--json", action="store_true")
@@ -175,7 +181,8 @@ def _simulate(args) -> int:
     plan = paper_trajectory(robot, duration=args.duration) if args.paper else load_trajectory_file(robot, args.trajectory)
     # the robot's own actuator limits (its YAML 'actuator_limits'), not the DexTAR's
     plant = replace(DEMO_PLANT, passive_friction=args.plant_friction, pin_radius=args.pin_radius,
-                    inertia_scale=args.inertia_scale, friction_scale=args.friction_scale, torque_limit=None)
+                    inertia_scale=args.inertia_scale, friction_scale=args.friction_scale, torque_limit=None,
+                    closure_stiffness=args.closure_stiffness, closure_damping=args.closure_damping)
     js = plan.sample(np.arange(0.0, plan.trajectory.times[-1] + 1e-9, plant.control_period))
     eta = tuple(args.eta) if args.eta is not None else ((-2.0, 2.0) if robot.n == 2 else (0.0,) * robot.n)
     cfg = ControllerConfig.critically_damped(robot.n, args.omega, eta=eta)
@@ -201,6 +208,10 @@ def _setup_study(p):
     p.add_argument("--frictions", nargs="+", type=float, default=[0.0, 0.2], help="passive-joint friction coefficients mu")
     p.add_argument("--pin-radius", type=float, default=0.005, help="pin radius r (m)")
     p.add_argument("--eta-scales", nargs="+", type=float, default=[1.0], help="multiples of the paper's eta = [-2, 2] N m")
+    p.add_argument("--stiffnesses", nargs="+", type=float, default=[0.0],
+                   help="closure stiffnesses k (N/m) to sweep; 0 = rigid closures (default)")
+    p.add_argument("--damping-ratio", type=float, default=0.5,
+                   help="damping of the elastic closures as a ratio of 2 sqrt(k m_R) (default 0.5)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
 
@@ -212,12 +223,12 @@ def _study(args) -> int:
 
     robot = load_robot("fivebar")
     rows = overconstraint_study(robot, durations=args.durations, frictions=args.frictions, pin_radius=args.pin_radius,
-                                eta_scales=args.eta_scales,
+                                eta_scales=args.eta_scales, stiffnesses=args.stiffnesses, damping_ratio=args.damping_ratio,
                                 progress=None if args.json else (lambda r: print(".", end="", flush=True, file=sys.stderr)))
     if args.json:
         _print_json({"rows": rows})
         return 0
-    keys = ["duration_s", "crossing_speed_m_s", "passive_friction_mu", "controller", "eta", "crossed", "returned",
+    keys = ["duration_s", "crossing_speed_m_s", "passive_friction_mu", "closure_stiffness", "controller", "eta", "crossed", "returned",
             "max_error_deg", "max_torque", "saturated_steps", "peak_internal_force"]
     print()
     if args.markdown:

@@ -62,7 +62,8 @@ def paper_experiment(robot, *, controllers=None, duration=0.8, plant=DEMO_PLANT,
 
 
 def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1), frictions=(0.0, 0.2),
-                         pin_radius=0.005, eta=PAPER_ETA, eta_scales=(1.0,), progress=None):
+                         pin_radius=0.005, eta=PAPER_ETA, eta_scales=(1.0,), stiffnesses=(0.0,), damping_ratio=0.5,
+                         progress=None):
     """Sweep (27) and (27) + (I - G) eta over eta's sign, the duration and passive friction.
 
     Returns a list of row dicts: duration, crossing speed, passive friction mu, controller,
@@ -73,15 +74,18 @@ def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1),
         plan = paper_trajectory(robot, duration=T)
         js = plan.sample(np.arange(0.0, plan.trajectory.times[-1] + 1e-9, 1e-3))
         speed = float(abs(plan.info["crossing_velocity"][0][1]))
-        for mu in frictions:
-            plant = replace(DEMO_PLANT, passive_friction=mu, pin_radius=pin_radius)
+        for mu, k in ((mu, k) for mu in frictions for k in stiffnesses):
+            m_R = float(_REF["identified_model"]["m_R"]["value"])
+            plant = replace(DEMO_PLANT, passive_friction=mu, pin_radius=pin_radius,
+                            closure_stiffness=(k or None), closure_damping=2 * damping_ratio * float(np.sqrt(k * m_R)))
             runs = [("overconstraint_free", (0.0, 0.0))] + [
                 ("overconstraint_eta", tuple(k * s * e for e in eta)) for k in eta_scales for s in eta_signs]
             for name, e in runs:
                 _, _, res = paper_experiment(robot, controllers=[name], duration=T, plant=plant,
                                              config=demo_config(robot, eta=e), plan=plan, reference=js)
                 s = res[name].summary(res[name].meta["targets"])
-                row = {"duration_s": T, "crossing_speed_m_s": speed, "passive_friction_mu": mu, "controller": name,
+                row = {"duration_s": T, "crossing_speed_m_s": speed, "passive_friction_mu": mu,
+                       "closure_stiffness": k or None, "controller": name,
                        "eta": list(e) if name == "overconstraint_eta" else None, **{k: s[k] for k in (
                            "crossed", "returned", "assembly_modes", "max_error_deg", "max_torque", "saturated_steps",
                            "peak_internal_force", "failure")}}

@@ -22,6 +22,11 @@ Physical options that matter for the overconstraint:
   ``coulomb_velocity`` v_s (default 1e-3 rad/s); the motor-joint friction is integrated
   linearly implicitly (its velocity derivative times dt is added to the joint inertia
   for the step) so that this stiff law stays stable at the 0.1 ms step;
+- ``closure_stiffness`` k (N/m) and ``closure_damping`` c (N s/m): elastic closures (the cut
+  joints and the links' axial compliance lumped at the closures) with forces
+  ``lambda = -(k Phi + c dPhi/dt)``, integrated linearly implicitly (stable at any k);
+  the deflection Phi is then physical, reported as ``max_closure_residual``, and not
+  projected away;
 - encoder quantisation (``encoder_resolution``, rad) and Gaussian noise
   (``encoder_noise``, rad; velocities by finite differences of the measured positions
   when noise or quantisation is on).
@@ -61,6 +66,8 @@ class PlantConfig:
     passive_friction: float = 0.0
     pin_radius: float = 0.005
     coulomb_velocity: float = 1e-3
+    closure_stiffness: float | None = None  # N/m (N m/rad for frame rows); None: rigid closures
+    closure_damping: float = 0.0  # N s/m
     encoder_resolution: float | None = None
     encoder_noise: float = 0.0
     seed: int = 0
@@ -160,8 +167,52 @@ class Plant:
             f += Jr.T @ m
         return f
 
+    def _step_compliant(self, tau_applied):
+        """One control period with elastic closures: lambda = -(k Phi + c dPhi/dt), linearly implicit.
+
+        Backward-Euler in the closure spring and the motor friction:
+        (M + dt dF/dv + dt (k dt + c) K^T K) dv = dt (tau - h - F - K^T (k Phi + (k dt + c) K v)),
+        stable for any stiffness; the closure deflection Phi is physical and not projected away.
+        """
+        robot, model, cfg = self.robot, self.model, self.config
+        k, c = float(cfg.closure_stiffness), float(cfg.closure_damping)
+        dt = cfg.dt
+        vs2 = cfg.coulomb_velocity**2
+        fs, fv, arm0 = self._friction, self._damping, self._armature0
+        tau_motor = np.zeros(model.nv)
+        tau_motor[robot.idx_a] = tau_applied
+        passive = cfg.passive_friction > 0
+        kc = k * dt + c
+        q, v = self.q, self.v
+        for _ in range(self.nsub):
+            root = np.sqrt(v * v + vs2)
+            tau = tau_motor - fs * v / root - fv * v
+            if passive:
+                self.q, self.v = q, v
+                tau += self._passive_friction()
+            phi, K = closure_residual_and_jacobian(robot, self.kdata, q)
+            self.max_residual = max(self.max_residual, float(np.max(np.abs(phi))))
+            model.armature = arm0 + dt * (fs * vs2 / (root * root * root) + fv)
+            M = pin.crba(model, self.pdata, q)
+            M = np.triu(M) + np.triu(M, 1).T
+            h = pin.nonLinearEffects(model, self.pdata, q, v)
+            Kv = K @ v
+            rhs = dt * (tau - h - K.T @ (k * phi + kc * Kv))
+            v = v + _solve(M + (dt * kc) * (K.T @ K), rhs)
+            lam = -(k * (phi + dt * (K @ v)) + c * (K @ v))
+            for kk, (cl, sl) in enumerate(zip(robot.closures, self._lam_rows)):
+                self.lam[sl] = 0.0
+                self.lam[sl][list(cl.rows)] = lam[robot.closure_rows[kk]]
+            q = pin.integrate(model, q, dt * v)
+        self.t += self.nsub * dt
+        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(q))):
+            raise SingularityError(f"plant: non-finite state at t={self.t:.4f} s")
+        self.q, self.v = q, v
+
     def step(self, tau_applied):
         """Advance one control period with the (already saturated) motor torques held constant."""
+        if self.config.closure_stiffness is not None:
+            return self._step_compliant(tau_applied)
         robot, model, cfg = self.robot, self.model, self.config
         vs2 = cfg.coulomb_velocity**2
         dt = cfg.dt

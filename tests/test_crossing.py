@@ -305,3 +305,45 @@ def test_encoder_quantisation_and_noise(fivebar):
     np.testing.assert_allclose(q_a / res_rad, np.round(q_a / res_rad), atol=1e-9)  # on the encoder grid
     np.testing.assert_allclose(qd_a, (q_a - q_prev) / 1e-3, atol=1e-12)  # velocities by differences
     assert np.max(np.abs(q_a - plant.q[fivebar.idx_qa])) < res_rad + 6e-5  # within a count + noise
+
+
+def test_compliant_closures_agree_with_the_rigid_plant_when_stiff(fivebar):
+    d = fivebar.create_data()
+    q0 = pc.inverse_geometry(fivebar, d, [0.01, 0.13])
+    v0, _ = state_from_platform(fivebar, d, q0, [0.3, -0.2], [0.0, 0.0])
+    taus = [np.array([0.2 * np.sin(3 * k), -0.15 * np.cos(2 * k)]) for k in range(100)]
+    finals = {}
+    for k in (None, 1e8):
+        plant = Plant(fivebar, PlantConfig(closure_stiffness=k, closure_damping=0.0 if k is None else 2e3))
+        plant.reset(q0, v0)
+        for tau in taus:
+            plant.step(tau)
+        finals[k] = (plant.q.copy(), plant.max_residual)
+    np.testing.assert_allclose(finals[1e8][0], finals[None][0], atol=2e-4)
+    assert finals[1e8][1] < 1e-6  # deflection of a 1e8 N/m closure under ~1 N
+
+
+def test_compliant_closures_deflect_by_load_over_stiffness_under_gravity():
+    """Gough-Stewart held at rest against gravity by the torques of (6): the elastic closures
+    carry the same static forces as the rigid ones and deflect by |lambda| / k."""
+    from parallel_ctc.dynamics import inverse_dynamics
+
+    robot = pc.load_robot("gough_stewart")
+    d = robot.create_data()
+    q0 = robot.q_ref
+    zero = np.zeros(robot.model.nv)
+    tau = inverse_dynamics(robot, d, q0, zero, zero)
+    k = 1e6
+    loads = {}
+    for stiff in (None, k):
+        cfg = PlantConfig(inertia_scale=1.0, friction_scale=1.0, closure_stiffness=stiff, closure_damping=0.0 if stiff is None else 2e4,
+                          torque_limit=(1e4,) * 6)
+        plant = Plant(robot, cfg)
+        plant.reset(q0)
+        for _ in range(100):
+            plant.step(tau)
+        loads[stiff] = plant.closure_forces()
+        if stiff is not None:
+            phi = pc.closure_residual(robot, d, plant.q)
+    np.testing.assert_allclose(loads[k], loads[None], rtol=0.02, atol=0.5)
+    np.testing.assert_allclose(np.abs(phi), np.abs(loads[k]) / k, rtol=0.05, atol=1e-7)
