@@ -30,7 +30,12 @@ singularity the two FGM branches meet; the branch is chosen by the side of the
 predicted pose, i.e. the platform is assumed to keep moving through the singular
 zone as it did the step before (rather than "closest to the last solution", which
 picks the branch the platform just left once the branches are closer than one
-step). The platform velocity is ``xd = J^+_g qd_a + (I - J^+_g J_inv) xd_d``: the
+step). Where the measured q_a admit no exact solution near the prediction (just beyond
+the fold of the FGM at the singularity, from encoder noise or elastic closures) the
+closest configuration (Levenberg-Marquardt) is taken if its residual is below
+``accept_residual`` (default 1e-3 m, about 1 % of the DexTAR's links; the residual is
+logged as ``estimate_residual``), else a :class:`~parallel_ctc.errors.ClosureError`
+says the encoders are inconsistent with the closure model. The platform velocity is ``xd = J^+_g qd_a + (I - J^+_g J_inv) xd_d``: the
 observable part from the encoders through the pseudo-inverse of J_inv whose smallest
 singular values are attenuated by the same transition as G, the unobservable part
 (along t_s near the singularity) from the plan. Far from singularity this is exactly
@@ -47,8 +52,8 @@ import pinocchio as pin
 
 from ._linalg import solve as _solve
 from .dynamics import general_model, projector_G, simplified_model, transition
-from .errors import InvalidInputError, SingularityError
-from .geometry import solve_closure
+from .errors import ClosureError, ConvergenceError, InvalidInputError, SingularityError
+from .geometry import least_squares_closure, solve_closure
 from .kinematics import _scales, _svd_small, analyze
 
 __all__ = ["ControllerConfig", "PlatformEstimator", "Controller", "CTC", "MultiModel",
@@ -122,8 +127,10 @@ class Reference:
 class PlatformEstimator:
     """Closed tree state (q, v) from the actuated measurements (see the module docstring)."""
 
-    def __init__(self, robot, q0, *, eps=None, alpha=None, attenuate=True):
+    def __init__(self, robot, q0, *, eps=None, alpha=None, attenuate=True, accept_residual=1e-3):
         self.robot = robot
+        self.accept_residual = float(accept_residual)
+        self.residual = 0.0
         self.data = robot.create_data()
         self.eps = robot.eps if eps is None else eps
         self.alpha = robot.alpha if alpha is None else alpha
@@ -139,9 +146,22 @@ class PlatformEstimator:
         model = robot.model
         guess = pin.integrate(model, self.q, pin.difference(model, self.q_prev, self.q))
         guess[robot.idx_qa] = q_a
-        q = solve_closure(robot, self.data, guess, "passive_platform", tol=1e-11, max_iter=60,
-                          jacobian_at_solution=True)
-        K = self.data.K_full.copy()  # K at q (see solve_closure)
+        try:
+            q = solve_closure(robot, self.data, guess, "passive_platform", tol=1e-11, max_iter=25,
+                              jacobian_at_solution=True)
+            self.residual = 0.0
+        except ConvergenceError:
+            # no exact FGM solution near the prediction: the measured q_a lie just beyond the
+            # fold of the FGM at a Type-2 singularity (encoder noise, elastic closures); take
+            # the closest configuration if it is within accept_residual
+            q, self.residual = least_squares_closure(robot, self.data, guess, "passive_platform")
+            if self.residual > self.accept_residual:
+                raise ClosureError(
+                    f"the measured actuated positions {np.asarray(q_a).tolist()} are {self.residual:.2e} m from any closed "
+                    f"configuration near the prediction (accepted: {self.accept_residual:.1e} m); the encoders are "
+                    "inconsistent with the rigid closure model (closure deflection larger than the FGM can absorb)"
+                ) from None
+        K = self.data.K_full.copy()  # K at q (see solve_closure / least_squares_closure)
         kin = analyze(robot, self.data, q, K=K)
         if kin.J_inv is None:
             raise SingularityError("Type-1 singularity: the platform velocity cannot be estimated")
@@ -252,7 +272,7 @@ class Controller:
         if not np.all(np.isfinite(tau)):
             raise SingularityError(f"{self.name}: non-finite torque at t={t:.4f} s (delta={kin.delta:.3e})")
         self.last = {"sigma": sig, "delta": kin.delta, "q": q, "v": v, "u": u, "error": e,
-                     "assembly_mode": kin.assembly_mode}
+                     "assembly_mode": kin.assembly_mode, "estimate_residual": self.estimator.residual}
         return tau
 
 

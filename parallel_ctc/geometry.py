@@ -35,6 +35,7 @@ __all__ = [
     "closure_jacobian",
     "closure_residual_and_jacobian",
     "solve_closure",
+    "least_squares_closure",
     "forward_geometry",
     "inverse_geometry",
     "assembly_modes",
@@ -239,6 +240,52 @@ def solve_closure(robot, data, q0, free="passive_platform", *, tol=1e-11, max_it
         residual=r,
         iterations=max_iter,
     )
+
+
+def least_squares_closure(robot, data, q0, free="passive_platform", *, max_iter=40, tol=1e-14):
+    """Minimise ||Phi(q)|| over the ``free`` coordinates (Levenberg-Marquardt) from q0.
+
+    For inputs with no exact closed configuration nearby, e.g. measured actuator positions
+    just beyond the fold of the FGM at a Type-2 singularity (encoder noise, elastic
+    closures): the result is the closest configuration (at the fold itself). Returns
+    ``(q, residual)`` with the max-norm residual reached; ``data.phi``/``data.K_full`` then
+    hold Phi and K at q.
+    """
+    idx = _free_index(robot, free)
+    model, pd = robot.model, data.pin_data
+    q = np.array(q0, dtype=float)
+    dv = np.zeros(model.nv)
+
+    def evaluate(qq):
+        pin.computeJointJacobians(model, pd, qq)
+        pin.updateFramePlacements(model, pd)
+        _residual_from_data(robot, data, data.phi)
+        _jacobian_from_data(robot, data, data.K_full)
+        return float(data.phi @ data.phi)
+
+    cost = evaluate(q)
+    lam = 1e-9
+    for _ in range(max_iter):
+        if cost <= tol * tol:
+            break
+        J = data.K_full[:, idx]
+        g = J.T @ data.phi
+        H = J.T @ J
+        scale = float(np.trace(H)) / len(idx) or 1.0
+        improved = False
+        for _ in range(12):
+            step = -_solve(H + (lam * scale) * np.eye(len(idx)), g)
+            dv[idx] = step
+            q_try = pin.integrate(model, q, dv)
+            c_try = evaluate(q_try)
+            if c_try < cost:
+                q, cost, lam, improved = q_try, c_try, max(lam / 10.0, 1e-12), True
+                break
+            lam *= 10.0
+        if not improved:
+            break
+    evaluate(q)  # leave Phi and K at q in data
+    return q, float(np.max(np.abs(data.phi)))
 
 
 # ------------------------------------------------------------------------ mode labels

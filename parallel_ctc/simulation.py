@@ -298,7 +298,8 @@ class SimulationResult:
     error (N, n) rad or m; platform, platform_desired (N, n); tau_commanded,
     tau_applied (N, n) N m; sigma, delta (N,) true proximity, delta_estimated (N,);
     assembly_mode, assembly_mode_estimated (N,) sign of delta; closure_force (N,) |lambda|,
-    internal_force (N,) signed overconstraint force (N, see Plant.internal_force); closure_residual (N,); saturated (N,) bool. ``failure`` holds
+    internal_force (N,) signed overconstraint force (N, see Plant.internal_force); closure_residual (N,); saturated (N,) bool;
+    estimate_residual (N,) m, closure residual of the platform estimate (0 when the FGM closed exactly). ``failure`` holds
     the reason a run stopped early (or None); ``meta`` the settings.
     """
 
@@ -324,6 +325,7 @@ class SimulationResult:
     internal_force: np.ndarray
     closure_residual: np.ndarray
     saturated: np.ndarray
+    estimate_residual: np.ndarray = field(default_factory=lambda: np.zeros(0))
     failure: str | None = None
     meta: dict = field(default_factory=dict)
 
@@ -367,6 +369,7 @@ class SimulationResult:
             "peak_closure_force": float(np.max(self.closure_force)) if len(self.time) else None,
             "max_closure_residual": float(self.meta.get("max_closure_residual", np.max(self.closure_residual) if len(self.time) else 0.0)),
             "estimator_mode_errors": int(np.sum((self.assembly_mode != self.assembly_mode_estimated) & (self.assembly_mode != 0))),
+            "max_estimate_residual": float(np.max(self.estimate_residual)) if len(self.estimate_residual) else 0.0,
             "failure": self.failure,
         }
 
@@ -412,7 +415,7 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
     N = int(round(T / dtc)) + 1
     n, nq = robot.n, robot.model.nq
     log = {k: [] for k in ("time", "q", "q_a", "qd_a", "q_a_d", "qd_a_d", "x", "x_d", "tau_c", "tau_a", "sigma", "delta",
-                            "delta_est", "mode", "mode_est", "lam", "lam_int", "res", "sat")}
+                            "delta_est", "mode", "mode_est", "lam", "lam_int", "res", "sat", "est_res")}
     failure = None
     kdata = robot.create_data()
     x_des = ref.x
@@ -448,6 +451,7 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
         log["lam_int"].append(lam_int)
         log["res"].append(plant.max_residual)
         log["sat"].append(sat)
+        log["est_res"].append(controller.last.get("estimate_residual", 0.0))
         if k == N - 1:
             break
         try:
@@ -467,6 +471,7 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
         delta_estimated=A("delta_est", (0,)), assembly_mode=A("mode", (0,)).astype(int),
         assembly_mode_estimated=A("mode_est", (0,)).astype(int), closure_force=A("lam", (0,)),
         internal_force=A("lam_int", (0,)), closure_residual=A("res", (0,)), saturated=A("sat", (0,)).astype(bool),
+        estimate_residual=A("est_res", (0,)),
         failure=failure,
         meta={"control_period": dtc, "dt": plant.config.dt, "plant": asdict(plant.config),
               "controller_config": asdict(controller.config), "eps": controller.eps, "alpha": controller.alpha,
