@@ -371,3 +371,28 @@ def test_estimator_takes_the_closest_configuration_beyond_the_fold(fivebar):
     with pytest.raises(ClosureError, match="inconsistent with the rigid closure model"):
         sign = 1.0 if residuals[0] > 0 else -1.0
         est.estimate(q_s[fivebar.idx_qa] + sign * 2e-3 * n, np.zeros(2), np.zeros(2))
+
+
+def test_general_model_is_not_evaluated_where_sigma_is_one(fivebar, paper, monkeypatch):
+    import parallel_ctc.control as control
+
+    plan, js = paper
+    k = int(np.argmin(np.abs(js.time - 0.3)))
+    calls = []
+    real = control.general_model
+
+    def spy(*a, **kw):
+        calls.append(1)
+        return real(*a, **kw)
+
+    monkeypatch.setattr(control, "general_model", spy)
+    ctrl = make_controller("overconstraint_free", fivebar, Reference.from_joint_trajectory(js),
+                           ControllerConfig.critically_damped(2, 40.0))
+    ctrl.estimator.reset(js.q[k - 1])
+    ctrl.estimator.q_prev = js.q[k - 2]
+    ctrl.step(js.time[k], js.q_a[k], js.qd_a[k])
+    assert ctrl.last["sigma"] == 1.0 and calls == []
+    ctrl.estimator.reset(js.q[99])
+    ctrl.estimator.q_prev = js.q[98]
+    ctrl.step(js.time[100], js.q_a[100], js.qd_a[100])  # far from the singularity
+    assert ctrl.last["sigma"] == 0.0 and calls == [1]
