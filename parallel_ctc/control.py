@@ -24,7 +24,8 @@ Switching. ``sigma = 1 - transition(|delta|, eps, alpha)`` (C-infinity, see
 Where sigma = 1 the general model is not evaluated at all.
 
 Platform estimation (:class:`PlatformEstimator`). The platform pose comes from the
-FGM solved by Newton from a *constant-velocity predictor*
+FGM (closure residual below ``tol`` = 1e-9 m, three orders below what a 16-bit encoder
+resolves at the DexTAR's tip) solved by Newton from a *constant-velocity predictor*
 ``q_guess = q_k (+) (q_k (-) q_{k-1})`` on the configuration manifold. Near a Type-2
 singularity the two FGM branches meet; the branch is chosen by the side of the
 predicted pose, i.e. the platform is assumed to keep moving through the singular
@@ -127,8 +128,9 @@ class Reference:
 class PlatformEstimator:
     """Closed tree state (q, v) from the actuated measurements (see the module docstring)."""
 
-    def __init__(self, robot, q0, *, eps=None, alpha=None, attenuate=True, accept_residual=1e-3):
+    def __init__(self, robot, q0, *, eps=None, alpha=None, attenuate=True, accept_residual=1e-3, tol=1e-9):
         self.robot = robot
+        self.tol = float(tol)  # closure residual of the FGM (m): far below encoder resolution
         self.accept_residual = float(accept_residual)
         self.residual = 0.0
         self.data = robot.create_data()
@@ -147,7 +149,7 @@ class PlatformEstimator:
         guess = pin.integrate(model, self.q, pin.difference(model, self.q_prev, self.q))
         guess[robot.idx_qa] = q_a
         try:
-            q = solve_closure(robot, self.data, guess, "passive_platform", tol=1e-11, max_iter=25,
+            q = solve_closure(robot, self.data, guess, "passive_platform", tol=self.tol, max_iter=25,
                               jacobian_at_solution=True)
             self.residual = 0.0
         except ConvergenceError:
