@@ -52,7 +52,7 @@ import numpy as np
 import pinocchio as pin
 
 from ._linalg import solve as _solve
-from .dynamics import general_model, projector_G, simplified_model, transition
+from .dynamics import general_model, projector_G, simplified_model, transition, tree_terms
 from .errors import ClosureError, ConvergenceError, InvalidInputError, SingularityError
 from .geometry import least_squares_closure, solve_closure
 from .kinematics import _scales, _svd_small, analyze
@@ -257,11 +257,13 @@ class Controller:
         sig = self.sigma(kin.delta)
         tau = np.zeros(robot.n)
         G = None
+        # in the switching band both models are evaluated: share their tree terms
+        terms = tree_terms(robot, self.data, q, v)
         if sig < 1.0:
-            gm = general_model(robot, self.data, q, v=v, kin=kin)
+            gm = general_model(robot, self.data, q, v=v, kin=kin, terms=terms)
             tau += (1.0 - sig) * gm.torque(u)
         if sig > 0.0:
-            sm = simplified_model(robot, self.data, q, v, xdd_d, kin=kin)
+            sm = simplified_model(robot, self.data, q, v, xdd_d, kin=kin, terms=terms)
             tau_s = sm.torque(u)
             if self.uses_G:
                 G = projector_G(robot, kin, self.eps, self.alpha)
@@ -274,6 +276,7 @@ class Controller:
         if not np.all(np.isfinite(tau)):
             raise SingularityError(f"{self.name}: non-finite torque at t={t:.4f} s (delta={kin.delta:.3e})")
         self.last = {"sigma": sig, "delta": kin.delta, "q": q, "v": v, "u": u, "error": e,
+                     "q_a_desired": q_d, "qd_a_desired": qd_d,
                      "assembly_mode": kin.assembly_mode, "estimate_residual": self.estimator.residual}
         return tau
 

@@ -42,6 +42,8 @@ __all__ = [
     "Wrenches",
     "wrenches",
     "inverse_dynamics",
+    "TreeTerms",
+    "tree_terms",
     "GeneralModel",
     "general_model",
     "SimplifiedModel",
@@ -266,15 +268,37 @@ def _dx_index(robot):
     return idx
 
 
-def general_model(robot, data, q, qd_a=None, *, v=None, kin=None) -> GeneralModel:
+@dataclass(frozen=True)
+class TreeTerms:
+    """Tree quantities at a closed state (q, v) shared by the general and simplified models:
+    the closure drift gamma = Kdot v (nc,), M_t (nv, nv) and h = rnea(q, v, 0) + friction (nv,)."""
+
+    gamma: np.ndarray
+    Mt: np.ndarray
+    h: np.ndarray
+
+
+def tree_terms(robot, data, q, v) -> TreeTerms:
+    """Compute :class:`TreeTerms` once, to pass to :func:`general_model` and :func:`simplified_model`."""
+    return TreeTerms(
+        gamma=closure_drift(robot, data, q, v),
+        Mt=_tree_mass_matrix(robot, data, q),
+        h=pin.rnea(robot.model, data.pin_data, q, v, np.zeros(robot.model.nv)) + friction_forces(robot, v),
+    )
+
+
+def general_model(robot, data, q, qd_a=None, *, v=None, kin=None, terms: TreeTerms | None = None) -> GeneralModel:
     """The general model (17) at closed q with actuated velocity qd_a (or full closed v).
 
-    Undefined at a Type-2 singularity (raises :class:`SingularityError`).
+    Undefined at a Type-2 singularity (raises :class:`SingularityError`). ``terms`` (with
+    ``v``): :func:`tree_terms` at the same (q, v), to share them with :func:`simplified_model`.
     """
     if kin is None:
         kin = analyze(robot, data, q)
     if kin.type2 or kin.J_inv is None:
         raise SingularityError("the general model (17) is undefined at a Type-2 (or Type-1) singularity")
+    if terms is not None and v is None:
+        raise InvalidInputError("general_model: 'terms' are evaluated at a velocity, so pass that v too")
     model = robot.model
     nv, n = model.nv, robot.n
     dx = _dx_index(robot)
@@ -289,13 +313,13 @@ def general_model(robot, data, q, qd_a=None, *, v=None, kin=None) -> GeneralMode
         a0[dx] = _solve_square(H, -gamma, "drift acceleration (Type-2 singularity)")
     else:
         # one factorisation for both right-hand sides
-        gamma = closure_drift(robot, data, q, v)
+        gamma = closure_drift(robot, data, q, v) if terms is None else terms.gamma
         sol = _solve_square(H, -np.column_stack((kin.K_a, gamma)), "admissible velocities (Type-2 singularity)")
         W[dx, :] = sol[:, :n]
         a0[dx] = sol[:, n]
-    d = data.pin_data
-    Mt = _tree_mass_matrix(robot, data, q)
-    h = pin.rnea(model, d, q, v, np.zeros(nv)) + friction_forces(robot, v)
+    if terms is None:
+        terms = tree_terms(robot, data, q, v)
+    Mt, h = terms.Mt, terms.h
     M = W.T @ Mt @ W
     c = W.T @ (Mt @ a0 + h)
     return GeneralModel(M=0.5 * (M + M.T), c=c, W=W, a0=a0, b_prime=a0[robot.idx_x].copy(), v=v, kin=kin)
@@ -320,14 +344,19 @@ class SimplifiedModel:
         return self.M_q @ np.asarray(u, dtype=float) + self.c_q
 
 
-def simplified_model(robot, data, q, v, xdd_plan=None, *, kin=None) -> SimplifiedModel:
-    """M_q and c_q of (21) at the closed state (q, v) with the planned platform acceleration."""
+def simplified_model(robot, data, q, v, xdd_plan=None, *, kin=None, terms: TreeTerms | None = None) -> SimplifiedModel:
+    """M_q and c_q of (21) at the closed state (q, v) with the planned platform acceleration.
+
+    ``terms``: :func:`tree_terms` at the same (q, v), to share them with :func:`general_model`.
+    """
     if kin is None:
         kin = analyze(robot, data, q)
     model = robot.model
     nv, n = model.nv, robot.n
     xdd = np.zeros(n) if xdd_plan is None else _vec(xdd_plan, n, "planned platform acceleration")
-    gamma = closure_drift(robot, data, q, v)
+    if terms is None:
+        terms = tree_terms(robot, data, q, v)
+    gamma = terms.gamma
     Kd = kin.K_d
     E0 = getattr(robot, "_dyn_E0", None)
     if E0 is None or E0.shape != (nv, n):
@@ -344,9 +373,7 @@ def simplified_model(robot, data, q, v, xdd_plan=None, *, kin=None) -> Simplifie
         P_d = -kin.K_a.T @ Kd_pinv.T  # (n, m): w_b = f_a + P_d f_d
     else:
         P_d = np.zeros((n, 0))
-    d = data.pin_data
-    Mt = _tree_mass_matrix(robot, data, q)
-    h = pin.rnea(model, d, q, v, np.zeros(nv)) + friction_forces(robot, v)
+    Mt, h = terms.Mt, terms.h
     MtE = Mt @ E
     f_c = Mt @ a_c + h
     M_q = MtE[robot.idx_a] + P_d @ MtE[robot.idx_d]

@@ -429,15 +429,14 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
             failure = f"controller stopped at t={t:.3f} s: {exc}"
             break
         tau_a, sat = plant.saturate(tau_c)
-        qd_ref = controller.reference.at(t)
         ki = min(int(round(t / (ref.time[1] - ref.time[0]))), len(ref.time) - 1)
         lam_int, lam_n = plant.internal_force(kin)
         log["time"].append(t)
         log["q"].append(plant.q.copy())
         log["q_a"].append(q_a)
         log["qd_a"].append(qd_a)
-        log["q_a_d"].append(qd_ref[0])
-        log["qd_a_d"].append(qd_ref[1])
+        log["q_a_d"].append(controller.last["q_a_desired"])  # what the controller tracked at t
+        log["qd_a_d"].append(controller.last["qd_a_desired"])
         log["x"].append(robot.platform_coordinates(plant.q))
         log["x_d"].append(x_des[ki])
         log["tau_c"].append(tau_c)
