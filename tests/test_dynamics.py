@@ -339,6 +339,14 @@ def test_tau_equals_W_transpose_f_and_M_is_spd(robots, name):
         assert np.min(np.linalg.eigvalsh(gm.M)) > 0
 
 
+def _state_on_path(r, d, q0, params, t, guess):
+    """Closed (q, v, a) at time t of the smooth platform path used by the energy tests."""
+    qp, xd, xdd = platform_path(r, q0, t, params)
+    q = closed_on_path(r, d, qp, guess)
+    v, a = dy.state_from_platform(r, d, q, xd, xdd)
+    return q, v, a
+
+
 @pytest.mark.parametrize("name", ROBOTS)
 def test_energy_balance(name):
     """Frictionless: d/dt (0.5 v^T M_t v + V) = tau . qd_a along a smooth motion (central difference)."""
@@ -350,9 +358,7 @@ def test_energy_balance(name):
     params = path_params(r, rng)
 
     def energy(t, guess):
-        qp, xd, xdd = platform_path(r, q0, t, params)
-        q = closed_on_path(r, d, qp, guess)
-        v, a = dy.state_from_platform(r, d, q, xd, xdd)
+        q, v, a = _state_on_path(r, d, q0, params, t, guess)
         return kinetic_energy(r, md, q, v) + pin.computePotentialEnergy(r.model, md, q), q, v, a
 
     for t in (0.0, 0.13, 0.31):
@@ -377,9 +383,7 @@ def test_energy_with_coulomb_friction_dissipation(robots):
     params = path_params(r, rng)
 
     def kinetic(t, guess):
-        qp, xd, xdd = platform_path(r, q0, t, params)
-        q = closed_on_path(r, d, qp, guess)
-        v, a = dy.state_from_platform(r, d, q, xd, xdd)
+        q, v, a = _state_on_path(r, d, q0, params, t, guess)
         return kinetic_energy(r, md, q, v), q, v, a
 
     _, q, v, a = kinetic(0.05, q0)
