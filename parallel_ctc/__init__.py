@@ -14,17 +14,16 @@ from .geometry import (
     closure_jacobian,
     closure_residual,
     continuation,
-    forward_geometry,
     inverse_geometry,
     working_mode,
     working_modes,
 )
-from .kinematics import KinematicsReport, analyze
+from .kinematics import KinematicsReport, analyze, assembly_mode, forward_geometry
 
 __all__ = [
     "IdleMotion", "ParallelRobot", "RobotData", "builtin_robots", "load_robot",
     "assembly_modes", "closure_jacobian", "closure_residual", "continuation", "forward_geometry",
-    "inverse_geometry", "working_mode", "working_modes", "KinematicsReport", "analyze",
+    "inverse_geometry", "working_mode", "working_modes", "KinematicsReport", "analyze", "assembly_mode",
 ] + errors.__all__
 
 __version__ = "0.1.0"

@@ -9,7 +9,7 @@ Every value it quotes is bounded (``validation.bounded_repr``). It also reads ``
 
 The exception class is a parameter: :func:`read_yaml` raises
 :class:`~parallel_ctc.errors.DescriptionError` for a closure file (the default) and
-:func:`parallel_ctc.validation.load_yaml_file` passes
+:func:`load_yaml_file` passes
 :class:`~parallel_ctc.errors.InvalidInputError` for a trajectory file.
 """
 
@@ -22,9 +22,10 @@ from typing import Any
 import yaml
 
 from .errors import DescriptionError
-from .validation import bounded_repr
+from .errors import InvalidInputError
+from .validation import bounded_repr, short_path
 
-__all__ = ["MAX_BYTES", "YAML12_FLOAT", "add_yaml12_floats", "read_yaml", "short"]
+__all__ = ["MAX_BYTES", "YAML12_FLOAT", "add_yaml12_floats", "read_yaml", "load_yaml_file", "short"]
 
 short = bounded_repr
 
@@ -151,3 +152,24 @@ def read_yaml(path: Path, *, label: str | None = None, what: str = "closure file
     finally:
         loader.dispose()
 
+
+# ------------------------------------------------------------------------------ strict YAML files
+#: largest YAML file read by :func:`load_yaml_file` (bytes); trajectory and closure files are a few KB
+MAX_YAML_BYTES = 1_000_000
+
+#: the page documenting each kind of file read by :func:`load_yaml_file` (quoted on a syntax error)
+YAML_DOCS = {"trajectory file": "docs/trajectory-format.md"}
+
+
+def load_yaml_file(path, what: str = "file", *, max_bytes: int = MAX_YAML_BYTES):
+    """Read a small YAML file strictly with the package's one strict reader
+    (:func:`read_yaml`): at most ``max_bytes``, UTF-8 text (no NUL
+    bytes), safe constructors only, ``1e4`` a number (YAML 1.2), no duplicate mapping keys
+    and no anchors/aliases (which is what makes a 1 KB "alias bomb" expand to gigabytes).
+
+    Raises :class:`~parallel_ctc.errors.InvalidInputError` naming ``what`` and the path
+    for every problem (missing file, a folder, too large, not UTF-8, malformed YAML).
+    """
+    p = Path(path)
+    return read_yaml(p, label=f"{what} '{short_path(p)}'", what=what, error=InvalidInputError,
+                     max_bytes=max_bytes, doc=YAML_DOCS.get(what))

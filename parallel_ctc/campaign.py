@@ -184,7 +184,7 @@ def _scaled_plan(robot, plan, duration):
 def sample_plans(robot, *, durations=None, trajectory=None, control_period=1e-3) -> list:
     """One :class:`SampledPlan` per duration: the paper's trajectory (``trajectory=None``, five-bar)
     or a trajectory file (docs/trajectory-format.md) with its times scaled to each duration."""
-    from .experiments import PAPER_TARGETS
+    from .paper import PAPER_TARGETS
     from .planning import paper_trajectory
 
     out = []
@@ -193,7 +193,7 @@ def sample_plans(robot, *, durations=None, trajectory=None, control_period=1e-3)
             plan = paper_trajectory(robot, duration=T)
             out.append((plan, PAPER_TARGETS(T)))
     else:
-        from .cli_sim import load_trajectory_file
+        from .trajectory_file import load_trajectory_file
 
         base = load_trajectory_file(robot, trajectory)
         for T in (durations or (float(base.trajectory.times[-1]),)):
@@ -295,7 +295,7 @@ def run_one(description, plans, controller: str, perturbation: Perturbation, see
     recorded in ``failure`` (``crossed``/``returned`` False), never raised.
     """
     from .control import ControllerConfig, Reference, make_controller
-    from .experiments import PAPER_ETA
+    from .paper import PAPER_ETA
     from .simulation import PlantConfig, simulate
 
     t0 = time.perf_counter()

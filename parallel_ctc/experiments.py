@@ -26,30 +26,15 @@ from .simulation import PlantConfig, simulate
 
 __all__ = ["DEMO_PLANT", "demo_config", "paper_experiment", "overconstraint_study", "PAPER_TARGETS", "STUDY_KEYS"]
 
-from .planning import reference_instance
-
-_REF = reference_instance()
+from .paper import PAPER_ETA, PAPER_TARGETS, REFERENCE as _REF
 #: the documented demo plant (see the module docstring)
 DEMO_PLANT = PlantConfig(inertia_scale=1.05, friction_scale=0.90, control_period=float(_REF["control"]["period"]),
                          torque_limit=tuple(_REF["control"]["torque_limit"]))
-PAPER_ETA = tuple(float(e) for e in _REF["control"]["eta"])
 
 
 def demo_config(robot, omega=40.0, eta=PAPER_ETA) -> ControllerConfig:
     return ControllerConfig.critically_damped(robot.n, omega, eta=tuple(eta),
                                               torque_limit=None if robot.actuator_limits is None else tuple(robot.actuator_limits))
-
-
-def PAPER_TARGETS(duration=0.8):
-    """(time, platform point) pairs the paper's trajectory must reach: Pf at half time, P0 at the end."""
-    from .planning import MAX_DURATION
-    from .validation import check_in_range
-
-    duration = check_in_range("duration", duration, 0.1, MAX_DURATION, fix="the paper's trajectory lasts 0.8 s")
-    tr = _REF["trajectory"]
-    s = duration / float(tr["duration"])
-    t_half = 0.5 * sum(tr["crossing_times"]) * s
-    return [(t_half, list(tr["Pf"])), (float(tr["duration"]) * s, list(tr["P0"]))]
 
 
 def paper_experiment(robot, *, controllers=None, duration=0.8, plant=DEMO_PLANT, config=None, eta=PAPER_ETA,

@@ -29,7 +29,8 @@ For a planar robot (rows ``x, y, rz``) both conventions coincide.
 Solvers are Newton iterations on the residual, stepping on the configuration manifold
 with ``pin.integrate`` (so a free-flyer platform is handled on SE(3)):
 
-- :func:`forward_geometry` (FGM): actuated coordinates q_a fixed, solve for the
+- :func:`close_actuated` (the FGM from a guess; :func:`parallel_ctc.kinematics.forward_geometry`
+  adds the choice of the assembly mode): actuated coordinates q_a fixed, solve for the
   passive and platform coordinates;
 - :func:`inverse_geometry` (IGM): platform coordinates x fixed, solve for q_a and q_d;
 - :func:`assembly_modes` / :func:`working_modes`: the distinct solutions from many seeds
@@ -56,12 +57,11 @@ __all__ = [
     "closure_residual_and_jacobian",
     "solve_closure",
     "least_squares_closure",
-    "forward_geometry",
+    "close_actuated",
     "inverse_geometry",
     "assembly_modes",
     "working_modes",
     "working_mode",
-    "assembly_mode",
     "continuation",
     "joint_range",
     "closure_error",
@@ -463,17 +463,6 @@ def working_mode(robot, data, q, K=None) -> tuple[int, ...]:
     return tuple(out)
 
 
-def assembly_mode(robot, data, q) -> int:
-    """Assembly-mode (aspect) label: sign of det(J_inv), +1 or -1 (0 at a singularity).
-
-    Invariant to the choice of N; it flips when a Type-2 singularity is crossed with the
-    working mode kept (the crossing this package is about).
-    """
-    from .kinematics import analyze
-
-    return analyze(robot, data, q).assembly_mode
-
-
 # ------------------------------------------------------------------------ FGM / IGM
 def _check_vec(v, n, what, names=None):
     if isinstance(v, (str, bytes)):
@@ -492,30 +481,18 @@ def _check_vec(v, n, what, names=None):
     return v
 
 
-def forward_geometry(robot, data, q_a, guess=None, *, assembly_mode=None, tol=1e-11, max_iter=60):
-    """Forward geometric model: the closed configuration q (nq,) with actuated coordinates q_a.
+def close_actuated(robot, data, q_a, guess=None, *, tol=1e-11, max_iter=60):
+    """The closed configuration q (nq,) with actuated coordinates q_a, from ``guess``'s basin.
 
-    ``guess``: a configuration to start from (default: the robot's reference). With
-    ``assembly_mode`` (+1/-1, the sign of det J_inv) the solution of that aspect is
-    returned, searching the assembly modes if the guess leads to the other one.
+    The FGM without the choice of an assembly mode (Newton from ``guess``, default the
+    robot's reference); :func:`parallel_ctc.kinematics.forward_geometry` adds that choice.
     """
     q_a = _check_vec(q_a, robot.n, "actuated coordinates q_a", robot.actuated_joints)
     q0 = np.array(robot.q_ref if guess is None else guess, dtype=float)
     if q0.shape != (robot.model.nq,):
         raise InvalidInputError(f"guess must have nq={robot.model.nq} entries, got shape {q0.shape}")
     q0[robot.idx_qa] = q_a
-    q = solve_closure(robot, data, q0, "passive_platform", tol=tol, max_iter=max_iter)
-    if assembly_mode is None:
-        return q
-    from .kinematics import analyze
-
-    # the solver's own solutions: closed to its tol (the caller's choice), so no second closure check
-    if analyze(robot, data, q, closure_tol=None).assembly_mode == assembly_mode:
-        return q
-    for sol in assembly_modes(robot, q_a):
-        if analyze(robot, data, sol, closure_tol=None).assembly_mode == assembly_mode:
-            return sol
-    raise ClosureError(f"no assembly mode with sign(det J_inv) = {assembly_mode} found for q_a = {q_a.tolist()}")
+    return solve_closure(robot, data, q0, "passive_platform", tol=tol, max_iter=max_iter)
 
 
 def inverse_geometry(robot, data, x, guess=None, *, working_mode=None, tol=1e-11, max_iter=60):
@@ -831,7 +808,7 @@ def continuation(robot, path, q0, *, kind="fgm", data=None, tol=1e-11):
     for k, p in enumerate(path):
         guess = cur if prev is None else pin.integrate(robot.model, cur, pin.difference(robot.model, prev, cur))
         if kind == "fgm":
-            q = forward_geometry(robot, data, p, guess, tol=tol)
+            q = close_actuated(robot, data, p, guess, tol=tol)
         else:
             q = inverse_geometry(robot, data, p, guess, tol=tol)
         prev, cur = cur, q

@@ -69,9 +69,10 @@ import numpy as np
 import pinocchio as pin
 
 from ._linalg import solve as _solve
-from .geometry import CLOSURE_TOL, _jacobian_from_data, check_closed, closure_row_scale
+from .errors import ClosureError
+from .geometry import CLOSURE_TOL, _jacobian_from_data, assembly_modes, check_closed, close_actuated, closure_row_scale
 
-__all__ = ["KinematicsReport", "analyze", "split_jacobian", "left_null_space", "type1_proximity",
+__all__ = ["KinematicsReport", "analyze", "forward_geometry", "assembly_mode", "split_jacobian", "left_null_space", "type1_proximity",
            "locked_motions", "coordinate_weakness", "has_angle_chain", "RANK_TOL", "TYPE1_TOL",
            "COORDINATE_WEAKNESS_TOL", "CLOSURE_TOL", "STATUSES"]
 
@@ -747,3 +748,33 @@ def analyze(robot, data, q, *, K=None, N=None, closure_tol=CLOSURE_TOL) -> Kinem
     rank_loss = max(rank_loss, int(np.sum(sA <= RANK_TOL * max(sA[0], 1e-300))))
     return _finish(robot, data, q, K, K_a, K_d, K_x, N, A, B, leg, orthonormal, J_inv, delta, t, rank_loss,
                    type1, type2, cond_A, cond_B, cond_J, s)
+
+
+# ------------------------------------------------------------------------ FGM with the aspect
+def assembly_mode(robot, data, q) -> int:
+    """Assembly-mode (aspect) label: sign of det(J_inv), +1 or -1 (0 at a singularity).
+
+    Invariant to the choice of N; it flips when a Type-2 singularity is crossed with the
+    working mode kept (the crossing this package is about).
+    """
+    return analyze(robot, data, q).assembly_mode
+
+
+def forward_geometry(robot, data, q_a, guess=None, *, assembly_mode=None, tol=1e-11, max_iter=60):
+    """Forward geometric model: the closed configuration q (nq,) with actuated coordinates q_a.
+
+    ``guess``: a configuration to start from (default: the robot's reference). With
+    ``assembly_mode`` (+1/-1, the sign of det J_inv) the solution of that aspect is
+    returned, searching the assembly modes if the guess leads to the other one.
+    """
+    q = close_actuated(robot, data, q_a, guess, tol=tol, max_iter=max_iter)
+    if assembly_mode is None:
+        return q
+    # the solver's own solutions: closed to its tol (the caller's choice), so no second closure check
+    if analyze(robot, data, q, closure_tol=None).assembly_mode == assembly_mode:
+        return q
+    q_a = q[robot.idx_qa]
+    for sol in assembly_modes(robot, q_a):
+        if analyze(robot, data, sol, closure_tol=None).assembly_mode == assembly_mode:
+            return sol
+    raise ClosureError(f"no assembly mode with sign(det J_inv) = {assembly_mode} found for q_a = {q_a.tolist()}")

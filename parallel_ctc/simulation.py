@@ -577,7 +577,7 @@ class SimulationResult:
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {k: v for k, v in self.__dict__.items() if isinstance(v, np.ndarray)}
         np.savez_compressed(path.with_suffix(".npz"), **arrays)
-        from .cli import jsonable
+        from ._json import jsonable
 
         path.with_suffix(".json").write_text(json.dumps(jsonable({"summary": self.summary(self.meta.get("targets")), "meta": {k: v for k, v in self.meta.items() if k != "desired_delta"}}), indent=2))
         return path.with_suffix(".npz")

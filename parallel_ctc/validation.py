@@ -28,7 +28,6 @@ __all__ = [
     "check_bool",
     "check_choice",
     "check_vector",
-    "load_yaml_file",
     "check_configuration",
 ]
 
@@ -176,32 +175,6 @@ def check_vector(name: str, value: Any, n: int | Sequence[int] | None = None, *,
     if finite and not np.all(np.isfinite(arr)):
         raise _fail(name, value, "finite values (NaN or inf found)", fix)
     return arr
-
-
-# ------------------------------------------------------------------------------ strict YAML files
-#: largest YAML file read by :func:`load_yaml_file` (bytes); trajectory and closure files are a few KB
-MAX_YAML_BYTES = 1_000_000
-
-#: the page documenting each kind of file read by :func:`load_yaml_file` (quoted on a syntax error)
-YAML_DOCS = {"trajectory file": "docs/trajectory-format.md"}
-
-
-def load_yaml_file(path, what: str = "file", *, max_bytes: int = MAX_YAML_BYTES):
-    """Read a small YAML file strictly with the package's one strict reader
-    (:func:`parallel_ctc._yaml.read_yaml`): at most ``max_bytes``, UTF-8 text (no NUL
-    bytes), safe constructors only, ``1e4`` a number (YAML 1.2), no duplicate mapping keys
-    and no anchors/aliases (which is what makes a 1 KB "alias bomb" expand to gigabytes).
-
-    Raises :class:`~parallel_ctc.errors.InvalidInputError` naming ``what`` and the path
-    for every problem (missing file, a folder, too large, not UTF-8, malformed YAML).
-    """
-    from pathlib import Path
-
-    from ._yaml import read_yaml  # _yaml imports this module: import it when first used
-
-    p = Path(path)
-    return read_yaml(p, label=f"{what} '{short_path(p)}'", what=what, error=InvalidInputError,
-                     max_bytes=max_bytes, doc=YAML_DOCS.get(what))
 
 
 # ------------------------------------------------------------------------------ configurations

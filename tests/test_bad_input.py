@@ -331,7 +331,7 @@ def test_simulate_exit_status_3_when_the_run_is_blocked(capsys):
 
 
 def test_run_status_codes():
-    from parallel_ctc.cli_sim import run_status
+    from parallel_ctc.cli.runs import run_status
 
     ok = {"failure": None, "assembly_modes": [-1, 1, -1], "desired_assembly_modes": [-1, 1, -1]}
     assert run_status(ok) == 0
@@ -595,7 +595,7 @@ def test_scientific_notation_in_yaml_files_is_a_number(tmp_path, capsys):
     assert "  eps: 0.03" in src
     (tmp_path / "fivebar.yaml").write_text(src.replace("  eps: 0.03", "  eps: 3e-2"))
     assert pc.load_robot(tmp_path / "fivebar.yaml").eps == 0.03
-    from parallel_ctc.validation import load_yaml_file
+    from parallel_ctc._yaml import load_yaml_file
 
     f = tmp_path / "t.yaml"
     f.write_text("a: 1e4\nb: -2.5E-3\nc: '1e4'\nd: 1e\n")

@@ -158,3 +158,13 @@ def test_load_warnings_are_one_line(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1, err
     assert err[0].startswith("parallel-ctc check: warning: ") and "rod_1.stl" in err[0]
+
+
+@pytest.mark.parametrize("argv,named", [(["demo", "fivebar", "--dur", "0.5"], "--dur"),
+                                        (["demo", "fivebar", "--plant-fric", "0.5"], "--plant-fric"),
+                                        (["check", "fivebar", "--js"], "--js")])
+def test_abbreviated_options_are_errors_naming_them(argv, named, capsys):
+    # argparse's prefix matching used to read --plant as --plant-friction ("invalid float value: 'mujoco'")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "unrecognized arguments" in err and named in err and "invalid float" not in err

@@ -92,7 +92,7 @@ def test_simulate_prints_the_snapped_crossings_and_their_speed(capsys):
 
 def test_crossing_info_matches_the_plan():
     from parallel_ctc import load_robot
-    from parallel_ctc.cli_sim import crossing_info
+    from parallel_ctc.cli.runs import crossing_info
     from parallel_ctc.planning import paper_trajectory
 
     robot = load_robot("fivebar")
@@ -105,7 +105,7 @@ def test_crossing_info_matches_the_plan():
 
 
 def test_demo_table_has_units_and_a_legend():
-    from parallel_ctc.cli_sim import DEMO_COLUMNS, DEMO_LEGEND, _table
+    from parallel_ctc.cli.runs import DEMO_COLUMNS, DEMO_LEGEND, _table
 
     row = {"controller": "ctc", "followed_plan": False, "crossed": False, "returned": False, "assembly_modes": [-1, 1],
            "max_error_deg": 21.5, "max_torque": 8.0, "max_commanded_torque": 104.0, "saturated_steps": 924,

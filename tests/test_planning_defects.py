@@ -85,7 +85,7 @@ def test_cross_waypoint_that_only_touches_is_refused(fivebar):
 
 
 def test_trajectory_file_without_kind_on_the_locus_names_the_default(tmp_path, fivebar):
-    from parallel_ctc.cli_sim import load_trajectory_file
+    from parallel_ctc.trajectory_file import load_trajectory_file
 
     f = tmp_path / "t.yaml"
     f.write_text(f"waypoints:\n  - {{t: 0.0, x: [0, 0.15]}}\n  - {{t: 0.5, x: [0, {Y_S!r}]}}\n")

@@ -61,7 +61,7 @@ def test_bad_progress_object(short_run):
 
 
 def test_plain_lines_off_a_terminal_and_long_runs_only():
-    from parallel_ctc.cli_sim import _note_long_run
+    from parallel_ctc.cli.runs import _note_long_run
 
     assert _note_long_run(0.8, 4) is None  # 3.2 s simulated: no note, no progress
     p = _note_long_run(12.0, 1, "simulate", 1e-3)

@@ -1,18 +1,16 @@
-"""Sub-commands of the control and simulation layers: demo, simulate, study."""
+"""Commands that run closed-loop experiments: demo, simulate, study."""
 
 from __future__ import annotations
 
-import os
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from .cli import EXIT_OK, EXIT_RUN_FAILED, _print_json, arg_number, command
-from .errors import InvalidInputError
-from .planning import MAX_DURATION, MAX_WAYPOINTS
+from ..errors import InvalidInputError
+from ..planning import MAX_DURATION
+from ..trajectory_file import load_trajectory_file
+from .common import EXIT_OK, EXIT_RUN_FAILED, _print_json, arg_number, check_output_dir, command, publish, staging
 
 RUN_KEYS = ("controller", "crossed", "returned", "assembly_modes", "max_error_deg", "max_torque",
             "saturated_steps", "peak_internal_force")
@@ -53,74 +51,6 @@ def _table(rows, keys, fmt=None, headers=None) -> str:
     return "\n".join("  ".join(c[i].ljust(w[i]) for i in range(len(keys))) for c in cells)
 
 
-def _first_existing(p: Path) -> Path:
-    while not p.exists() and p != p.parent:
-        p = p.parent
-    return p
-
-
-def check_output_dir(path, flag: str = "--out") -> Path:
-    """Check, before any simulation, that ``path`` is or can become a writable folder.
-
-    Raises InvalidInputError naming ``flag`` when it exists and is not a folder, or when
-    the nearest existing ancestor is a file or not writable.
-    """
-    p = Path(path)
-    shown = str(p) if len(str(p)) <= 120 else str(p)[:120] + "..."
-    if p.exists():
-        if not p.is_dir():
-            raise InvalidInputError(f"{flag} '{shown}' exists and is not a folder; give a folder (it is created if missing)")
-        if not os.access(p, os.W_OK | os.X_OK):
-            raise InvalidInputError(f"{flag} '{shown}' is not writable")
-        return p
-    anc = _first_existing(p.parent if str(p.parent) else Path("."))
-    if not anc.is_dir():
-        raise InvalidInputError(f"{flag} '{shown}': '{anc}' is a file, so no folder can be created under it")
-    if not os.access(anc, os.W_OK | os.X_OK):
-        raise InvalidInputError(f"{flag} '{shown}': cannot create it, '{anc}' is not writable")
-    return p
-
-
-def check_output_file(path, flag: str = "--html") -> Path:
-    """Check, before any work, that the file ``path`` can be written (its folder exists or can be created)."""
-    p = Path(path)
-    shown = str(p) if len(str(p)) <= 120 else str(p)[:120] + "..."
-    if p.is_dir():
-        raise InvalidInputError(f"{flag} '{shown}' is a folder; give a file name, e.g. {shown.rstrip('/')}/robot.html")
-    if p.exists() and not os.access(p, os.W_OK):
-        raise InvalidInputError(f"{flag} '{shown}' exists and is not writable")
-    check_output_dir(p.parent if str(p.parent) else Path("."), flag=f"{flag} folder")
-    return p
-
-
-def publish(stage: Path, out: Path) -> list[Path]:
-    """Move every file of the staging folder ``stage`` into ``out`` (``os.replace``: each file
-    is atomically either the old one or the new one); returns the paths written, sorted."""
-    written = []
-    for f in sorted(stage.iterdir()):
-        if f.is_file():
-            os.replace(f, out / f.name)
-            written.append(out / f.name)
-    return written
-
-
-class staging:
-    """``with staging(out) as stage:`` a temporary folder inside ``out`` (same file system),
-    removed on exit; write into it, then :func:`publish`."""
-
-    def __init__(self, out: Path):
-        self.out = Path(out)
-
-    def __enter__(self) -> Path:
-        self.out.mkdir(parents=True, exist_ok=True)
-        self.path = Path(tempfile.mkdtemp(prefix=".parallel-ctc-", dir=self.out))
-        return self.path
-
-    def __exit__(self, *exc):
-        shutil.rmtree(self.path, ignore_errors=True)
-        return False
-
-
 def _write_outputs(robot, results, plan, out: Path, html=True, allow_external_meshes=False):
     """Plots (.png), logs (.npz + .json) and HTML pages of ``results`` into ``out``.
 
@@ -134,14 +64,14 @@ def _write_outputs(robot, results, plan, out: Path, html=True, allow_external_me
 
 
 def _produce_outputs(robot, results, out: Path, html=True, allow_external_meshes=False):
-    from .plots import plot_workspace
+    from ..plots import plot_workspace
 
     for name, res in results.items():
         res.plot(out / f"{name}.png", title=f"{robot.name}, {name}: torques and tracking errors")
         res.save(out / f"{name}.npz")  # writes {name}.npz and {name}.json
     if robot.n >= 2 and not robot.free_flyer:
-        from .errors import ParallelCtcError
-        from .viz import _cached_locus
+        from ..errors import ParallelCtcError
+        from ..viz import _cached_locus
 
         try:  # the Type-2 locus of the workspace slice through the start pose (world x, y)
             locus = [seg[:, :2] for seg in _cached_locus(robot, robot.platform_coordinates(next(iter(results.values())).q[0]), 61)]
@@ -150,7 +80,7 @@ def _produce_outputs(robot, results, out: Path, html=True, allow_external_meshes
         plot_workspace(robot, list(results.values()), out / "workspace.png", locus=locus)
     if html:
         try:
-            from .viz import write_demo_page
+            from ..viz import write_demo_page
 
             key = "overconstraint_free" if "overconstraint_free" in results else next(iter(results))
             ext = dict(allow_external_meshes=allow_external_meshes)
@@ -170,7 +100,7 @@ def _note_long_run(duration: float, runs: int = 1, label: str = "simulate", cont
     control periods (a bar on a terminal, a line every 10 s otherwise). None for a short one."""
     if duration * runs <= 10.0:
         return None
-    from .progress import Progress
+    from ..progress import Progress
 
     print(f"note: simulating {runs} x {duration:g} s at a {control_period * 1e3:g} ms control period; this takes "
           "minutes (Ctrl-C stops it)", file=sys.stderr, flush=True)
@@ -207,12 +137,12 @@ def _setup_demo(p):
 
 @command("demo", "the paper's DexTAR experiment: four controllers crossing the Type-2 singularity and back")(_setup_demo)
 def _demo(args) -> int:
-    from . import load_robot
-    from .experiments import paper_experiment
+    from .. import load_robot
+    from ..experiments import paper_experiment
 
     from dataclasses import replace
 
-    from .experiments import DEMO_PLANT
+    from ..experiments import DEMO_PLANT
 
     out = check_output_dir(args.out) if args.out else None  # before any simulation
     robot = load_robot("fivebar")
@@ -239,7 +169,7 @@ def _demo(args) -> int:
                      "crossing_speed": plan.info["crossing_velocity"][0], "peak_acceleration": plan.info["peak_acceleration"],
                      "runs": runs, "files": [str(f) for f in files]})
         return 0
-    from . import analyze, inverse_geometry
+    from .. import analyze, inverse_geometry
 
     data = robot.create_data()
     rep = analyze(robot, data, inverse_geometry(robot, data, plan.info["crossing_points"][0]))
@@ -291,7 +221,7 @@ def crossing_lines(robot, plan) -> list[str]:
 
 
 def _setup_sim(p):
-    from .control import CONTROLLERS
+    from ..control import CONTROLLERS
 
     p.add_argument("robot", help="robot name or path")
     p.add_argument("--controller", required=True, choices=sorted(CONTROLLERS))
@@ -315,80 +245,6 @@ def _setup_sim(p):
                    help="with --out: let the HTML page embed mesh files the URDF names outside its own folder")
 
 
-TRAJECTORY_KEYS = ("criterion", "waypoints")
-WAYPOINT_KEYS = ("t", "x", "kind")
-
-
-def load_trajectory_file(robot, path):
-    """Read a trajectory YAML (docs/trajectory-format.md), check it strictly and plan it.
-
-    Refused with :class:`~parallel_ctc.errors.InvalidInputError` naming the file and the
-    waypoint: anything but a mapping with ``waypoints`` (and optionally ``criterion``),
-    unknown keys, more than ``MAX_WAYPOINTS`` waypoints, a ``t`` that is not a finite
-    number >= 0, times that do not increase strictly, a last time beyond
-    ``MAX_DURATION`` s, an ``x`` that is not a list of n finite numbers, a ``kind`` other
-    than rest|cross (a missing kind is ``rest``, as documented). The file itself is read
-    by :func:`parallel_ctc.validation.load_yaml_file` (size cap, UTF-8, no duplicate keys,
-    no aliases).
-    """
-    from .planning import plan_crossing
-    from .validation import bounded_repr, check_number, check_vector, load_yaml_file
-
-    shown = str(path) if len(str(path)) <= 120 else str(path)[:120] + "..."
-    where = f"trajectory file '{shown}'"
-    spec = load_yaml_file(path, "trajectory file")
-    if not isinstance(spec, dict) or "waypoints" not in spec:
-        raise InvalidInputError(f"{where} needs a mapping with a 'waypoints' list (docs/trajectory-format.md)")
-    unknown = [k for k in spec if k not in TRAJECTORY_KEYS]
-    if unknown:
-        raise InvalidInputError(f"{where}: unknown key {bounded_repr(unknown[0])}; valid keys: {', '.join(TRAJECTORY_KEYS)}")
-    raw = spec["waypoints"]
-    if not isinstance(raw, list) or len(raw) < 2:
-        raise InvalidInputError(f"{where}: 'waypoints' must be a list of at least 2 waypoints, got {bounded_repr(raw)}")
-    if len(raw) > MAX_WAYPOINTS:
-        raise InvalidInputError(f"{where}: {len(raw)} waypoints, more than the {MAX_WAYPOINTS} accepted")
-    wps, defaulted = [], []
-    for k, w in enumerate(raw, 1):
-        here = f"{where}, waypoint #{k}"
-        if not isinstance(w, dict):
-            raise InvalidInputError(f"{here} must be a mapping {{t: s, x: [...], kind: rest|cross}}, got {bounded_repr(w)}")
-        bad = [key for key in w if key not in WAYPOINT_KEYS]
-        if bad:
-            raise InvalidInputError(f"{here}: unknown key {bounded_repr(bad[0])}; valid keys: {', '.join(WAYPOINT_KEYS)}")
-        for key in ("t", "x"):
-            if key not in w:
-                raise InvalidInputError(f"{here} has no '{key}' ({'time in s' if key == 't' else 'platform coordinates'})")
-        t = check_number(f"{here}: t", w["t"], fix="a time in s")
-        if t < 0:
-            raise InvalidInputError(f"{here}: t = {t:g} s is negative")
-        if t > MAX_DURATION:
-            raise InvalidInputError(f"{here}: t = {t:g} s is beyond the {MAX_DURATION:g} s accepted for a trajectory")
-        if wps and t <= wps[-1][0]:
-            raise InvalidInputError(f"{here}: t = {t:g} s does not increase (previous waypoint at {wps[-1][0]:g} s)")
-        x = check_vector(f"{here}: x", w["x"], robot.n, fix=f"{robot.n} platform coordinates of robot '{robot.name}'")
-        if np.any(np.abs(x) > 1e6):
-            raise InvalidInputError(f"{here}: x has a coordinate beyond 1e6 (m or rad), not a platform pose")
-        kind = w.get("kind", "rest")  # documented default; the planner refuses a rest point on the Type-2 locus
-        if "kind" not in w:
-            defaulted.append(k)
-        if kind not in ("rest", "cross"):
-            raise InvalidInputError(f"{here}: kind = {bounded_repr(kind)}; valid: rest, cross")
-        wps.append((t, x, kind))
-    criterion = spec.get("criterion", "auto")
-    if criterion not in ("auto", "acceleration", "wrench"):
-        raise InvalidInputError(f"{where}: criterion = {bounded_repr(criterion)}; valid: auto, acceleration, wrench")
-    try:
-        return plan_crossing(robot, wps, criterion=criterion)
-    except InvalidInputError as exc:  # a waypoint the planner refuses: say which file
-        hint = ""
-        if defaulted and any(f"waypoint #{k} (rest" in str(exc) for k in defaulted):
-            hint = " (a waypoint without 'kind' is 'rest'; write kind: cross for a crossing)"
-        elif defaulted and "crosses the Type-2 locus" in str(exc):
-            shown_k = ", ".join(f"#{k}" for k in defaulted[:5]) + (", ..." if len(defaulted) > 5 else "")
-            hint = f" (waypoint {shown_k} has no 'kind', so it is 'rest')"
-        raise InvalidInputError(f"{where}: {exc}{hint}") from None
-
-
 def run_status(summary) -> int:
     """Exit status of ``simulate`` for a run summary: 3 when the run failed (plant failure,
     controller stopped) or its assembly-mode sequence differs from the planned one, else 0."""
@@ -401,16 +257,16 @@ def run_status(summary) -> int:
 def _simulate(args) -> int:
     from dataclasses import replace
 
-    from . import load_robot
-    from .control import ControllerConfig, Reference, make_controller
-    from .experiments import DEMO_PLANT
-    from .planning import paper_trajectory
-    from .simulation import simulate
+    from .. import load_robot
+    from ..control import ControllerConfig, Reference, make_controller
+    from ..experiments import DEMO_PLANT
+    from ..planning import paper_trajectory
+    from ..simulation import simulate
 
     out = check_output_dir(args.out) if args.out else None  # before any simulation
     robot = load_robot(args.robot, allow_external_meshes=args.allow_external_meshes)  # (H8) meshes read only with the flag
     if out is not None:  # the page would refuse an external mesh after the run: refuse it now
-        from .viz import check_mesh_paths
+        from ..viz import check_mesh_paths
 
         check_mesh_paths(robot, robot.visual_model, allow_external=args.allow_external_meshes)
     plan = paper_trajectory(robot, duration=args.duration) if args.paper else load_trajectory_file(robot, args.trajectory)
@@ -464,20 +320,20 @@ def _setup_study(p):
                    help="damping of the elastic closures as a ratio of 2 sqrt(k m_R) (default 0.5)")
     p.add_argument("--json", action="store_true", help="print JSON (key rows)")
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
-    from .cli_campaign import add_engine_args  # (H9) --workers K | --scheduler ADDRESS: the campaign engine
+    from .campaign import add_engine_args  # (H9) --workers K | --scheduler ADDRESS: the campaign engine
 
     add_engine_args(p)
 
 
 @command("study", "parameter studies (overconstraint: eta sign x crossing duration x passive friction)")(_setup_study)
 def _study(args) -> int:
-    from . import load_robot
-    from .experiments import overconstraint_study
+    from .. import load_robot
+    from ..experiments import overconstraint_study
 
     robot = load_robot("fivebar")
     n_runs = len(args.frictions) * len(args.stiffnesses) * (1 + 2 * len(args.eta_scales))
     _note_long_run(max(args.durations), len(args.durations) * n_runs, with_progress=False)
-    from .campaign import DaskEngine, Progress  # (H9) the runs go to the campaign engine; progress on stderr
+    from ..campaign import DaskEngine, Progress  # (H9) the runs go to the campaign engine; progress on stderr
 
     engine = DaskEngine(workers=args.workers, scheduler=args.scheduler)
     prog = Progress(len(args.durations) * n_runs, "study")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .cli import EXIT_OK, _print_json, arg_number, command, jsonable
+from .common import EXIT_OK, _print_json, arg_number, command, jsonable
 
 
 def add_engine_args(p):
@@ -18,7 +18,7 @@ def add_engine_args(p):
 
 
 def _setup_campaign(p):
-    from .control import CONTROLLERS
+    from ..control import CONTROLLERS
 
     spread = arg_number("spread", 0.0, 0.99)
     p.add_argument("robot", help="robot name (fivebar, ...) or path to a closure .yaml / .urdf")
@@ -70,8 +70,8 @@ def _table(rows) -> str:
 
 @command("campaign", "Monte Carlo campaign: controllers on the same perturbation draws, on a Dask cluster")(_setup_campaign)
 def _campaign(args) -> int:
-    from .campaign import DaskEngine, Perturbation, run_campaign
-    from .cli_sim import check_output_dir, publish, staging
+    from ..campaign import DaskEngine, Perturbation, run_campaign
+    from .common import check_output_dir, publish, staging
 
     out = check_output_dir(args.out) if args.out else None  # before any run
     pert = Perturbation(mass_spread=args.mass_spread, inertia_spread=args.inertia_spread,

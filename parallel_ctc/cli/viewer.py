@@ -6,7 +6,7 @@ import signal
 import sys
 import time
 
-from .cli import _coordinate, _fmt, arg_number, command
+from .common import _coordinate, _fmt, arg_number, command
 
 
 def _setup_view(p):
@@ -24,17 +24,17 @@ def _setup_view(p):
 
 @command("view", "show a robot in Meshcat: a live server (Ctrl-C stops it) or, with --html, a static page")(_setup_view)
 def _view(args) -> int:
-    from . import load_robot
-    from .viz import RobotViewer, _require_meshcat
+    from .. import load_robot
+    from ..viz import RobotViewer, _require_meshcat
 
     _require_meshcat()  # the install hint before any work
     if args.html is not None:
-        from .cli_sim import check_output_file
+        from .common import check_output_file
 
         check_output_file(args.html, "--html")  # before loading or drawing anything
     robot = load_robot(args.robot, allow_external_meshes=args.allow_external_meshes)  # meshes read only with the flag
     if args.html is not None:
-        from .viz import write_html
+        from ..viz import write_html
 
         path = write_html(robot, args.html, platform=args.platform, locus=not args.no_locus,
                           allow_external_meshes=args.allow_external_meshes)

@@ -1,0 +1,107 @@
+"""Command-line interface: ``parallel-ctc COMMAND ...`` (``--help`` on every command).
+
+Exit status (docs/cli.md): 0 success; 1 internal error (a bug: please report it);
+2 bad input (arguments, descriptions, trajectory files, unreachable poses, unusable
+output paths); 3 ``simulate`` only: the run failed (plant failure, controller stopped)
+or did not follow its planned assembly-mode sequence; 130 interrupted (Ctrl-C).
+Every failure is one line on stderr, never a traceback.
+
+The commands live by what they do: :mod:`.queries` (check, kinematics, modes, dynamics),
+:mod:`.runs` (demo, simulate, study), :mod:`.campaign`, :mod:`.viewer` (view); what they
+share is in :mod:`.common`. Imports go one way: the CLI calls the package, never the reverse.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..errors import ParallelCtcError
+from .common import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, CliParser
+
+# ------------------------------------------------------------------------------ main
+def build_parser() -> argparse.ArgumentParser:
+    # importing the command modules registers their commands (in this order in --help)
+    from . import campaign, queries, runs, viewer  # noqa: F401
+
+    parser = CliParser(
+        prog="parallel-ctc",
+        description="Model and control parallel robots through Type-2 singularities (see docs/).",
+        epilog="exit status: 0 ok, 1 internal error, 2 bad input, 3 simulate: run failed or plan not followed, "
+               "130 interrupted (docs/cli.md)",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=CliParser)
+    sub.required = True
+    for name, (setup, fn, help) in COMMANDS.items():
+        p = sub.add_parser(name, help=help, description=help)
+        setup(p)
+        p.set_defaults(_fn=fn)
+    return parser
+
+
+def _one_line(exc: BaseException, limit: int = 400) -> str:
+    """The exception's message on one line, at most ``limit`` characters."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text)} chars)"
+
+
+def main(argv=None) -> int:
+    """Run one command; returns the exit status (see the module docstring), usage errors
+    included (2). Raises only ``SystemExit(0)`` for ``--help``; prints one line on stderr on failure."""
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # usage error: the one line is printed, return its status (--help still exits)
+        if exc.code in (0, None):
+            raise
+        return int(exc.code) if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("parallel-ctc: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    where = f"parallel-ctc {args.command}"
+    import warnings
+
+    pending: list[str] = []  # warnings, shown as one line each when the command ends without an error
+
+    def _keep(message, category, filename, lineno, file=None, line=None):
+        text = f"{where}: warning: {_one_line(message, 300)}"
+        if text not in pending:
+            pending.append(text)
+
+    try:
+        with warnings.catch_warnings():
+            warnings.showwarning = _keep
+            status = int(args._fn(args) or 0)
+        for text in pending:  # a failure prints its one error line only (it names the problem itself)
+            print(text, file=sys.stderr)
+        return status
+    except BrokenPipeError:  # output piped into e.g. head: not an error
+        try:
+            sys.stderr.close()
+        except Exception:  # pragma: no cover
+            pass
+        return EXIT_OK
+    except ParallelCtcError as exc:
+        print(f"{where}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"{where}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except UnicodeError as exc:
+        print(f"{where}: error: a file is not valid UTF-8 text ({_one_line(exc, 160)})", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:  # paths: missing, not writable, a directory where a file is expected, disk full
+        fn = str(getattr(exc, "filename", None) or "")
+        name = f" '{fn if len(fn) <= 120 else fn[:120] + '...'}'" if fn else ""
+        print(f"{where}: error: cannot use{name}: {exc.strerror or _one_line(exc, 160)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError:
+        print(f"{where}: error: out of memory (input too large?)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except RecursionError:
+        print(f"{where}: error: input nested too deeply", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as exc:  # numpy LinAlgError, Pinocchio RuntimeError/ValueError, ...: a bug
+        print(f"{where}: internal error: {type(exc).__name__}: {_one_line(exc, 200)} (please report it, "
+              "with the command line)", file=sys.stderr)
+        return EXIT_INTERNAL

@@ -1,0 +1,218 @@
+"""Commands that answer one question about a robot: check, kinematics, modes, dynamics."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .common import _coordinate, _fmt, _print_json, add_pose_args, add_working_mode_arg, arg_number, command
+
+
+# ------------------------------------------------------------------------------ check
+def _setup_check(p):
+    p.add_argument("robot", help="built-in robot name (fivebar, 3rrr, gough_stewart) or path to a closure .yaml / .urdf")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+@command("check", "load and validate a robot, print its structure and a closed configuration")(_setup_check)
+def _check(args) -> int:
+    from .. import analyze, load_robot
+
+    robot = load_robot(args.robot)
+    data = robot.create_data()
+    rep = analyze(robot, data, robot.q_ref)
+    from ..geometry import closure_residual, working_mode
+
+    res = float(np.max(np.abs(closure_residual(robot, data, robot.q_ref))))
+    if args.json:
+        _print_json({
+            "name": robot.name, "dof": robot.n, "actuated_joints": list(robot.actuated_joints),
+            "passive_joints": list(robot.passive_joints), "platform_joints": list(robot.platform_joints),
+            "closures": [{"name": c.name, "frames": [c.frame1, c.frame2], "kind": c.kind, "rows": list(c.rows)} for c in robot.closures],
+            "mobility": robot.model.nv - robot.nc, "q": robot.q_ref, "actuated": robot.actuated(robot.q_ref),
+            "platform": robot.platform_coordinates(robot.q_ref), "closure_residual": res,
+            "singularity": rep.singularity, "delta": rep.delta,
+            "idle_motions": [{"joints": list(m.joints), "direction": list(m.direction), "locked_joint": m.locked_joint,
+                              "locked_value": m.locked_value, "unit": m.unit} for m in robot.idle_motions],
+            "joint_conversions": [{"joint": j, "type": t} for j, t in robot.joint_conversions],
+            "missing_meshes": list(robot.missing_meshes),
+            "external_meshes": list(getattr(robot, "external_meshes", ())),
+        })
+        return 0
+    print(robot.summary())
+    print(f"  mobility: nv - rank(K) = {robot.model.nv} - {robot.nc} = {robot.model.nv - robot.nc} (= {robot.n} actuators)")
+    print("closed reference configuration:")
+    print(f"  q        = {_fmt(robot.q_ref)}")
+    print(f"  actuated = {_fmt(robot.actuated(robot.q_ref))}")
+    print(f"  platform = {_fmt(robot.platform_coordinates(robot.q_ref))}")
+    print(f"  closure residual = {res:.2e}, working mode {working_mode(robot, data, robot.q_ref)}")
+    print(f"  singularity: {rep.singularity}, delta = {rep.delta:.4f}")
+    return 0
+
+
+# ------------------------------------------------------------------------------ kinematics
+def _setup_kin(p):
+    add_pose_args(p)
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+def kinematics_dict(robot, data, q) -> dict:
+    from ..kinematics import analyze
+    from ..geometry import working_mode
+
+    rep = analyze(robot, data, q)
+    return {
+        "q": q, "actuated": robot.actuated(q), "platform": robot.platform_coordinates(q),
+        "A": rep.A, "B": rep.B, "J_inv": rep.J_inv, "delta": rep.delta, "t_s": rep.t_s,
+        "rank_loss": rep.rank_loss, "singularity": rep.singularity, "assembly_mode": rep.assembly_mode,
+        "working_mode": list(working_mode(robot, data, q)),
+        "cond_A": rep.cond_A, "cond_B": rep.cond_B, "cond_J_inv": rep.cond_J,
+        # Type-1 proximity and direction, the coordinate-singularity flag, the near-Type-2 flag
+        # (|delta| < eps, see KinematicsReport) and what to do at a singularity ("" elsewhere)
+        "beta": rep.beta, "t_1": rep.t_1, "type1": rep.type1, "coordinates": rep.coordinates,
+        "near_type2": rep.near_type2, "eps": robot.eps, "hint": rep.hint,
+    }
+
+
+@command("kinematics", "closed configuration, A, B, J_inv, delta, t_s and singularity status at a platform pose")(_setup_kin)
+def _kinematics(args) -> int:
+    from .. import inverse_geometry, load_robot
+
+    robot = load_robot(args.robot)
+    data = robot.create_data()
+    q = inverse_geometry(robot, data, args.platform, working_mode=args.working_mode)
+    out = kinematics_dict(robot, data, q)
+    if args.json:
+        _print_json(out)
+        return 0
+    for k, v in out.items():
+        if k == "hint" and not v:
+            continue
+        if isinstance(v, (np.ndarray, list)) or v is None:
+            txt = _fmt(v)
+            print(f"{k}:" + ("\n" + "\n".join("  " + ln for ln in txt.splitlines()) if "\n" in txt else f" {txt}"))
+        else:
+            print(f"{k}: {v}")
+    return 0
+
+
+# ------------------------------------------------------------------------------ modes
+def _setup_modes(p):
+    p.add_argument("robot", help="robot name or path")
+    p.add_argument("--actuated", nargs="+", type=_coordinate("--actuated"), required=True, metavar="Q", help="actuated coordinates q_a (rad or m)")
+    p.add_argument("--seeds", type=arg_number("--seeds", 1, 100000, integer=True), default=64, help="number of random seeds of the search")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+@command("modes", "assembly modes (all FGM solutions) for given actuated coordinates")(_setup_modes)
+def _modes(args) -> int:
+    from .. import analyze, assembly_modes, load_robot
+
+    robot = load_robot(args.robot)
+    data = robot.create_data()
+    sols = assembly_modes(robot, args.actuated, n_seeds=args.seeds)
+    items = []
+    for q in sols:
+        rep = analyze(robot, data, q)
+        items.append({"q": q, "actuated": robot.actuated(q), "platform": robot.platform_coordinates(q),
+                      "assembly_mode": rep.assembly_mode, "delta": rep.delta, "singularity": rep.singularity})
+    if args.json:
+        _print_json({"actuated": np.asarray(args.actuated), "assembly_modes": items})
+        return 0
+    print(f"{len(items)} assembly mode(s) of {robot.name} at q_a = {_fmt(args.actuated)}:")
+    for k, it in enumerate(items, 1):
+        print(f"  {k}: platform = {_fmt(it['platform'])}  sign(det J_inv) = {it['assembly_mode']:+d}  delta = {it['delta']:.4f}")
+    return 0
+
+
+# ------------------------------------------------------------------------------ dynamics
+def _setup_dynamics(p):
+    add_pose_args(p, working_mode=False)
+    p.add_argument("--platform-velocity", nargs="+", type=_coordinate("--platform-velocity"), required=True, metavar="XD",
+                   help="platform velocity xd (m/s, rad/s; free-flyer: Pinocchio's local twist, linear then angular)")
+    p.add_argument("--platform-acceleration", nargs="+", type=_coordinate("--platform-acceleration"), required=True, metavar="XDD",
+                   help="platform acceleration xdd (m/s^2, rad/s^2), the planned one for the simplified model")
+    add_working_mode_arg(p)
+    p.add_argument("--eps", type=arg_number("--eps", 0.0, 1.0, lo_open=True), default=None, help="singularity threshold eps of G (default: the robot's)")
+    p.add_argument("--alpha", type=arg_number("--alpha", 1.0, 1e6, lo_open=True), default=None, help="transition factor alpha of G (default: the robot's)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+def dynamics_dict(robot, data, q, xd, xdd, *, eps=None, alpha=None) -> dict:
+    """The dynamic models at the closed q with platform rates (xd, xdd): the ``dynamics`` command's fields.
+
+    The general-model fields ``tau`` (6), ``M`` and ``c`` (17) are None where they are
+    undefined: at a Type-2 (``type2``), Type-1 (``type1``), coordinate (``coordinates``) or
+    leg (``leg``) singularity (``singularity`` names which, ``hint`` says what to do). At
+    Type 1 and at a leg singularity the actuated rates of a platform motion are unbounded
+    (qd_a = J_inv xd with B singular), so every field computed from them is None too
+    (``actuated_velocity``, ``actuated_acceleration``, ``w_b``, ``w_p``, ``c_q``,
+    ``criterion``) and so is ``G`` (J_inv is not usable there); ``M_q`` depends on q only (None at a leg singularity).
+    """
+    from ..dynamics import general_model, projector_G, simplified_model, state_from_platform, wrenches
+    from ..errors import SingularityError
+    from ..kinematics import analyze
+
+    kin = analyze(robot, data, q)
+    nan_rates = kin.type1 or kin.leg  # the actuated rates of a platform motion are unbounded there
+    tau = M = c = G = None
+    qd_a = qdd_a = w_b = w_p = c_q = crit = None
+    M_q = None
+    if not nan_rates:
+        v, a = state_from_platform(robot, data, q, xd, xdd)
+        w = wrenches(robot, data, q, v, a, kin=kin)
+        sm = simplified_model(robot, data, q, v, a[robot.idx_x], kin=kin)
+        qd_a, qdd_a = v[robot.idx_a], a[robot.idx_a]
+        w_b, w_p, M_q, c_q = w.w_b, w.w_p, sm.M_q, sm.c_q
+        crit = float(kin.t_s @ w.w_p)
+        if not (kin.type2 or kin.coordinates):
+            gm = general_model(robot, data, q, v=v, kin=kin)
+            M, c = gm.M, gm.c
+            tau = gm.torque(qdd_a)  # = (6) = W^T f, see tests/test_dynamics.py
+        try:
+            G = projector_G(robot, kin, eps, alpha)
+        except SingularityError:
+            G = None
+    else:
+        # M_q at rest (it does not depend on the rates); the platform rates are still checked
+        from ..dynamics import _vec
+
+        _vec(xd, robot.n, "platform velocity xd")
+        _vec(xdd, robot.n, "platform acceleration xdd")
+        if not kin.leg:  # K_d has full column rank: (21)'s passive-joint elimination is defined
+            M_q = simplified_model(robot, data, q, np.zeros(robot.model.nv), None, kin=kin).M_q
+    return {
+        "actuated": robot.actuated(q), "actuated_velocity": qd_a, "actuated_acceleration": qdd_a,
+        "tau": tau, "w_b": w_b, "w_p": w_p, "M": M, "c": c, "M_q": M_q, "c_q": c_q, "G": G,
+        "criterion": crit, "singularity": kin.singularity, "delta": kin.delta, "beta": kin.beta,
+        "hint": kin.hint,
+    }
+
+
+@command("dynamics", "inverse dynamics (6), w_b, w_p, general (17) and simplified (21) models and G at a platform state")(_setup_dynamics)
+def _dynamics(args) -> int:
+    from .. import inverse_geometry, load_robot
+
+    robot = load_robot(args.robot)
+    data = robot.create_data()
+    q = inverse_geometry(robot, data, args.platform, working_mode=args.working_mode)
+    out = dynamics_dict(robot, data, q, args.platform_velocity, args.platform_acceleration, eps=args.eps, alpha=args.alpha)
+    if args.json:
+        _print_json(out)
+        return 0
+    eps = robot.eps if args.eps is None else args.eps
+    alpha = robot.alpha if args.alpha is None else args.alpha
+    print(f"{robot.name} at platform {_fmt(args.platform)}: singularity {out['singularity']}, delta = {out['delta']:.6g}"
+          f" (eps = {eps:g}, alpha = {alpha:g})")
+    if out["hint"]:
+        print(f"  {out['hint']}")
+    if out["actuated_velocity"] is None:
+        kind = {"type1": "Type-1", "leg": "leg"}.get(out["singularity"], out["singularity"])
+        print(f"  at a {kind} singularity the actuated rates of a platform motion are unbounded: "
+              "the rates, wrenches, tau, M, c, c_q, G and the criterion are not reported")
+    elif out["tau"] is None:
+        print("  the general model (6)/(17) is undefined here: tau, M and c are not reported")
+    for k in ("actuated", "actuated_velocity", "actuated_acceleration", "tau", "w_b", "w_p", "M", "c", "M_q", "c_q", "G"):
+        txt = _fmt(out[k])
+        print(f"{k}:" + ("\n" + "\n".join("  " + ln for ln in txt.splitlines()) if "\n" in txt else f" {txt}"))
+    print("criterion t_s^T w_p (9): " + ("undefined" if out["criterion"] is None else f"{out['criterion']:.6g}"))
+    return 0
