@@ -7,7 +7,7 @@ or did not follow its planned assembly-mode sequence; 130 interrupted (Ctrl-C).
 Every failure is one line on stderr, never a traceback.
 
 The commands live by what they do: :mod:`.queries` (check, kinematics, modes, dynamics),
-:mod:`.runs` (demo, simulate, study), :mod:`.campaign`, :mod:`.viewer` (view); what they
+:mod:`.runs` (demo, simulate, study), :mod:`.campaign`, :mod:`.viewer` (view), :mod:`.export`; what they
 share is in :mod:`.common`. Imports go one way: the CLI calls the package, never the reverse.
 """
 
@@ -22,7 +22,7 @@ from .common import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, E
 # ------------------------------------------------------------------------------ main
 def build_parser() -> argparse.ArgumentParser:
     # importing the command modules registers their commands (in this order in --help)
-    from . import campaign, queries, runs, viewer  # noqa: F401
+    from . import campaign, export, queries, runs, viewer  # noqa: F401
 
     parser = CliParser(
         prog="parallel-ctc",
