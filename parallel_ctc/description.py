@@ -357,6 +357,10 @@ def _resolve(name_or_path: str | Path) -> Path:
         if not p.is_file():
             raise RobotNotFoundError(f"closure file '{p}' does not exist; give the path of an existing .yaml file")
         return p
+    if p.suffix == ".xml":  # a MuJoCo model (its YAML beside it is optional)
+        if not p.is_file():
+            raise RobotNotFoundError(f"MJCF file '{p}' does not exist; give the path of an existing .xml file")
+        return p
     if p.suffix == ".urdf":
         y = p.with_suffix(".yaml")
         if not y.is_file():
@@ -374,7 +378,7 @@ def _resolve(name_or_path: str | Path) -> Path:
         return y
     raise RobotNotFoundError(
         f"unknown robot '{name_or_path}': not a built-in robot ({', '.join(builtin_robots())}) "
-        "and not a path to a .yaml or .urdf file"
+        "and not a path to a .yaml, .urdf or MJCF .xml file"
     )
 
 
@@ -1221,7 +1225,8 @@ def _plain_numbers(value):
     return value
 
 
-def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_meshes: bool = False) -> ParallelRobot:
+def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_meshes: bool = False,
+               platform: Sequence[str] | None = None) -> ParallelRobot:
     """Load a parallel robot by built-in name (``"fivebar"``) or by path to its YAML/URDF.
 
     The closure YAML (``docs/robot-format.md``) names the URDF, the actuated joints, the
@@ -1238,6 +1243,11 @@ def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_m
     YAML's, symbolic links followed, ``package://`` paths included) unless
     ``allow_external_meshes``; the others are never opened, left out of the visual model
     with one ``UserWarning`` naming them and the flag (listed in ``robot.external_meshes``).
+
+    A MuJoCo model (``robot.xml``, or a YAML with an ``mjcf`` key) is read by
+    :func:`_load_mjcf` (docs/mujoco.md): its ``connect``/``weld`` equalities are the closures,
+    its actuators the actuated joints; ``platform`` (joint names) gives the platform joints
+    when no YAML beside the file does.
     """
     allow_external_meshes = check_bool("allow_external_meshes", allow_external_meshes)
     # (H5) a name or path of the right type, and OS-level path errors as the package's own
@@ -1252,9 +1262,15 @@ def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_m
         text = str(name_or_path)
         shown = text if len(text) <= 120 else text[:120] + f"... ({len(text)} chars)"
         raise RobotNotFoundError(f"robot path '{shown}' cannot be used: {exc.strerror or type(exc).__name__}") from None
+    if ypath.suffix == ".xml":
+        return _load_mjcf(ypath, None, check=check, platform=platform, allow_external_meshes=allow_external_meshes)
     raw = read_yaml(ypath)
     if not isinstance(raw, dict):
         raise DescriptionError(f"{ypath.name}: the closure file must be a YAML mapping, got {type(raw).__name__}")
+    if "mjcf" in raw:  # the YAML beside a MuJoCo model
+        return _load_mjcf(None, ypath, check=check, platform=platform, allow_external_meshes=allow_external_meshes)
+    if platform is not None:
+        raise InvalidInputError(f"load_robot: platform= is for MJCF files; {ypath.name} names its platform itself")
     _check_keys(raw, TOP_KEYS + GEPETTO_KEYS, "", ypath)
     raw, conversions = _normalise(raw, ypath)
     _check_keys(raw, TOP_KEYS, "", ypath)
@@ -1292,7 +1308,14 @@ def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_m
         )
     if conversions:
         model, visual = _convert_joints(model, conversions, upath, urdf_text, ypath)
+    return _assemble(robot_name, raw, ypath, upath, model, visual, missing, external, urdf_text, conversions,
+                     idle_policy, check)
 
+
+def _assemble(robot_name, raw, ypath, upath, model, visual, missing, external, urdf_text, conversions, idle_policy,
+              check) -> ParallelRobot:
+    """The robot of a parsed description (tree + normalised closure mapping): names, platform,
+    closures, scope, options, idle motions, mobility and reference (shared by URDF and MJCF)."""
     joint_names = [model.names[i] for i in range(1, model.njoints)]
     frame_names = [f.name for f in model.frames]
 
@@ -1406,6 +1429,74 @@ def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_m
         _check_reference(robot, ypath)
     return robot
 
+
+
+#: keys of the YAML beside an MJCF file (docs/mujoco.md); closures, actuators and limits come from the MJCF
+MJCF_SIDECAR_KEYS = ("mjcf", "name", "platform", "reference", "singularity", "workspace", "description",
+                     "actuator_limits", "idle")
+
+
+def _load_mjcf(xpath: Path | None, ypath: Path | None, *, check: bool, platform, allow_external_meshes: bool) -> ParallelRobot:
+    """A robot from a MuJoCo MJCF file (read by :mod:`parallel_ctc._mjcf_read`) and the YAML beside it.
+
+    ``xpath``: the .xml (its YAML, same stem, is read when it exists); ``ypath``: a YAML whose
+    ``mjcf`` key names the .xml. The YAML gives what MJCF cannot say: ``platform`` (required,
+    unless ``platform`` joint names are passed), ``reference``, ``singularity``, ``workspace``,
+    ``name``, ``description``; ``actuator_limits`` replaces the actuators' ranges.
+    """
+    from ._mjcf_read import read_mjcf
+
+    if ypath is None and xpath.with_suffix(".yaml").is_file():
+        ypath = xpath.with_suffix(".yaml")
+    side: dict = {}
+    if ypath is not None:
+        side = read_yaml(ypath)
+        if not isinstance(side, dict):
+            raise DescriptionError(f"{ypath.name}: the YAML beside an MJCF file must be a mapping, got {type(side).__name__}")
+        if "mjcf" not in side:
+            raise DescriptionError(
+                f"{ypath.name} beside {xpath.name} has no 'mjcf' key: it is not the YAML of this MJCF file (a URDF "
+                f"closure file?); add 'mjcf: {xpath.name}' to it, or keep the MJCF file in another folder")
+        _check_keys(side, MJCF_SIDECAR_KEYS, "", ypath)
+        for key in ("platform", "reference", "singularity", "workspace"):
+            _check_keys(_mapping(side, key, ypath), NESTED_KEYS[key], f" in '{key}'", ypath)
+        target = (ypath.parent / _text(side["mjcf"], "mjcf", ypath)).resolve()
+        if xpath is None:
+            if target.suffix != ".xml" or not target.is_file():
+                raise RobotNotFoundError(f"{ypath.name}: mjcf file '{short_path(target)}' does not exist (or is not an .xml); "
+                                         "fix the 'mjcf' key")
+            xpath = target
+        elif target != xpath.resolve():
+            raise DescriptionError(f"{ypath.name}: its 'mjcf' key names '{target.name}', not '{xpath.name}'")
+    if platform is not None:
+        names = platform if isinstance(platform, (list, tuple)) else None
+        if not names or not all(isinstance(j, str) and j for j in names):
+            raise InvalidInputError(f"load_robot: platform must be a list of joint names, got {bounded_repr(platform)}")
+        side = {**side, "platform": {"joints": list(names)}}
+    if "platform" not in side:
+        raise DescriptionError(
+            f"{xpath.name}: no platform given (MJCF cannot say which joints carry the platform coordinates): write "
+            f"{xpath.with_suffix('.yaml').name} beside it with 'mjcf: {xpath.name}' and 'platform: {{joints: [...]}}' "
+            "(docs/mujoco.md), or pass platform=[joint names] (--platform-joints on the command line)")
+    mj = read_mjcf(xpath, allow_external_meshes=allow_external_meshes)
+    limits = side.get("actuator_limits")
+    if limits is None and any(v is not None for v in mj.limits):
+        if any(v is None for v in mj.limits):
+            free = [j for j, v in zip(mj.actuated, mj.limits) if v is None]
+            raise DescriptionError(
+                f"{xpath.name}: the actuators of joints {bounded_repr(free, 200)} have no force range (or motor control "
+                "range) while the others have one; give every actuator a range, or actuator_limits in the YAML")
+        limits = list(mj.limits)
+    raw = {k: v for k, v in side.items() if k != "mjcf"}
+    raw.update(actuated=list(mj.actuated), closures=list(mj.closures), actuator_limits=limits)
+    idle_policy = raw.get("idle", IDLE_POLICIES[0])
+    if idle_policy not in IDLE_POLICIES:
+        raise DescriptionError(f"{(ypath or xpath).name}: idle = {bounded_repr(idle_policy)} is not one of {list(IDLE_POLICIES)}")
+    robot_name = _text(raw.get("name", mj.name), "name", ypath or xpath)
+    robot = _assemble(robot_name, raw, xpath, xpath.resolve(), mj.model, mj.visual, mj.missing_meshes,
+                      mj.external_meshes, None, {}, idle_policy, check)
+    robot.yaml_path = ypath if ypath is not None else xpath  # what load_robot reads back (campaign workers)
+    return robot
 
 
 #: a residual row (m or rad) and its Jacobian row below this at every sampled configuration

@@ -29,7 +29,7 @@ triangle inequality (the DexTAR's proximal links carry only zz_iR) gets its two 
 principal moments raised until it holds: about axes the joint cannot turn, so the mass
 matrix of the robot is unchanged; the file says so in a comment.
 
-**Import** (:func:`load_mjcf`, ``load_robot("robot.xml")``) reads a MuJoCo model with loops:
+**Import** (``load_robot("robot.xml")``, :mod:`parallel_ctc._mjcf_read`) reads a MuJoCo model with loops:
 the tree through Pinocchio's MJCF parser, the ``connect`` equalities as point closures and
 the ``weld`` equalities as frame closures (the rows that vanish identically, such as z of a
 planar loop, are dropped as for Gepetto's files), the actuated joints from the
@@ -360,10 +360,6 @@ def _export_visuals(robot, bodies) -> None:
         rgba = np.asarray(go.meshColor, dtype=float)
         if rgba.size == 4:
             el.set("rgba", " ".join(f"{v:.3g}" for v in rgba))
-
-
-#: keys of the YAML beside an MJCF file (see docs/mujoco.md)
-SIDECAR_KEYS = ("mjcf", "name", "platform", "reference", "singularity", "workspace", "description", "actuator_limits")
 
 
 def _refuse_foreign_yaml(ypath: Path) -> None:

@@ -9,7 +9,10 @@ from .common import _coordinate, _fmt, _print_json, add_pose_args, add_working_m
 
 # ------------------------------------------------------------------------------ check
 def _setup_check(p):
-    p.add_argument("robot", help="built-in robot name (fivebar, 3rrr, gough_stewart) or path to a closure .yaml / .urdf")
+    p.add_argument("robot", help="built-in robot name (fivebar, 3rrr, gough_stewart, delta) or path to a closure "
+                                 ".yaml / .urdf / MuJoCo .xml")
+    p.add_argument("--platform-joints", nargs="+", metavar="J", default=None,
+                   help="MJCF robot without a YAML beside it: the joints that carry the platform (docs/mujoco.md)")
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -17,7 +20,7 @@ def _setup_check(p):
 def _check(args) -> int:
     from .. import analyze, load_robot
 
-    robot = load_robot(args.robot)
+    robot = load_robot(args.robot, platform=args.platform_joints)
     data = robot.create_data()
     rep = analyze(robot, data, robot.q_ref)
     from ..geometry import closure_residual, working_mode
