@@ -1,0 +1,83 @@
+// Internal header of the kernels: the robot's Pinocchio model and its precomputed plan.
+#pragma once
+
+#include "pch.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "api.hpp"
+
+namespace pctc {
+
+namespace pin = pinocchio;
+using CRef = Eigen::Ref<const Eigen::VectorXd>;
+using MatC = Eigen::MatrixXd;  // column-major scratch
+constexpr double INF = std::numeric_limits<double>::infinity();
+constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
+
+struct PinData {
+  pin::Data data;
+  std::vector<pin::Data::Matrix6x> Jf;  // per closure frame: LOCAL_WORLD_ALIGNED frame Jacobian
+  pin::Data::Matrix6x Jtmp;
+  explicit PinData(const pin::Model& m) : data(m), Jtmp(6, m.nv) {}
+};
+
+struct Robot {
+  pin::Model model;
+  SpecIn spec;
+  // closure plan (hotpath/python/closure.py ClosurePlan)
+  IVec frames;  // distinct closure frame ids
+  struct Block {
+    int a, b, offset, count;
+    IVec sel;
+    bool rot;
+  };
+  std::vector<Block> blocks;
+  struct RowPlan {
+    int a, b, r;
+  };
+  std::vector<RowPlan> rowplan;
+  bool point_only = true;
+  bool has_row_scale = false;
+  // closed-form left null space of K_d (analysis.null_plan)
+  bool has_nplan = false, g2_only = false;
+  struct G1 { int i, r0; };
+  struct G2 { int i, r0, r1, c; };
+  struct G3 { int i, r0, r1, r2, c0, c1; };
+  std::vector<G1> g1;
+  std::vector<G2> g2;
+  std::vector<G3> g3;
+  IVec adx;      // [idx_a, idx_d, idx_x]: the columns of K in the order [K_a K_d K_x]
+  IVec free_idx[4];
+  struct Fric { int i; double fs, fv; };
+  std::vector<Fric> fric;
+  bool s_a_uniform = true;
+  int n = 0, m = 0, nc = 0, nq = 0, nv = 0;
+};
+
+// helpers shared by the translation units
+inline double inf_norm(const Eigen::Ref<const Eigen::VectorXd>& x) {
+  double m = 0.0;
+  for (Eigen::Index i = 0; i < x.size(); ++i) {
+    const double a = std::abs(x[i]);
+    if (a != a) return NaN;  // NaN propagates (numpy's max)
+    if (a > m) m = a;
+  }
+  return m;
+}
+
+// x with A x = b by LU with partial pivoting (LAPACK dgesv); false when A is exactly singular
+// (a zero pivot) or the solution is not finite.
+template <typename MA, typename MB, typename MX>
+inline bool lu_solve(const MA& A, const MB& b, MX& x) {
+  Eigen::PartialPivLU<MatC> lu(A);
+  x = lu.solve(b);
+  return x.allFinite();
+}
+
+// the velocity/configuration helpers that go through the library's instantiations
+inline void fk(const Robot& r, pin::Data& d, const CRef& q) { pin::forwardKinematics(r.model, d, q); }
+inline void cjj(const Robot& r, pin::Data& d, const CRef& q) { pin::computeJointJacobians(r.model, d, q); }
+
+}  // namespace pctc

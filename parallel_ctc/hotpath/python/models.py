@@ -1,0 +1,203 @@
+"""Dynamic models on the workspace: tree terms, general model (17), simplified model (21), G, tau (6).
+
+Formulas of :mod:`parallel_ctc.dynamics` (its module notes): ``f = rnea(q, v, a) + friction(v)``,
+``w_b = f_a - K_a^T lambda_d``, ``w_p = f_x - K_x^T lambda_d`` with ``lambda_d = K_d^{T+} f_d``
+(eqs. 4, 5), ``tau = w_b - B^T A^-T w_p`` (6); (17) ``tau = M qdd_a + c`` with
+``M = W^T M_t W``, ``c = W^T (M_t a_0 + h)``; (21) ``tau' = M_q u + c_q``; G of section 3.3.
+Each kernel reads the K blocks, N, A, B, J_inv of the last ``analyze`` on the workspace and the
+tree terms of the last ``tree_terms``; results go to the workspace's buffers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from .analysis import RANK_TOL
+from .small import solve, solve_or_none, svd_small
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_fk = pin.forwardKinematics
+_classical = pin.getFrameClassicalAcceleration
+_place = pin.updateFramePlacement
+_velocity = pin.getFrameVelocity
+_crba = pin.crba
+_rnea = pin.rnea
+
+
+def smooth_step(t: float) -> float:
+    """C-infinity monotonic step: 0 for t <= 0, 1 for t >= 1 (dynamics.smooth_step)."""
+    if t <= 0.0:
+        return 0.0
+    if t >= 1.0:
+        return 1.0
+    a = math.exp(-1.0 / t)
+    b = math.exp(-1.0 / (1.0 - t))
+    return a / (a + b)
+
+
+def transition(abs_delta: float, eps: float, alpha: float) -> float:
+    """Attenuation in [0, 1]: 0 for |delta| < eps, 1 for |delta| >= alpha eps (no argument checks)."""
+    return smooth_step((abs_delta - eps) / ((alpha - 1.0) * eps))
+
+
+def _rotation_drift(model, d, f1, f2, dalpha):
+    """Drift of the rotation rows log3(R2^T R1) of a frame closure (dynamics._rotation_drift)."""
+    M1, M2 = _place(model, d, f1), _place(model, d, f2)
+    R1 = M1.rotation
+    R = M2.rotation.T @ R1
+    w1 = _velocity(model, d, f1, LWA).angular
+    w2 = _velocity(model, d, f2, LWA).angular
+    dw = w1 - w2
+    delta = R1.T @ dw
+    Jl = pin.Jlog3(R)
+    out = Jl @ (R1.T @ (dalpha - np.cross(w1, dw)))
+    nd = float(np.linalg.norm(delta))
+    if nd > 0.0:
+        h = 1e-5 / nd
+        dJ = (pin.Jlog3(R @ pin.exp3(h * delta)) - pin.Jlog3(R @ pin.exp3(-h * delta))) / (2 * h)
+        out = out + dJ @ delta
+    return out
+
+
+class ModelKernels:
+    """Mixin of :class:`~parallel_ctc.hotpath.python.PythonKernels`: the dynamic models."""
+
+    # ------------------------------------------------------------------ tree level
+    def friction_into(self, v, out):
+        """out += fs sign(v) + fv v on the joints with friction (the others add exactly zero)."""
+        F = self.fric_joints
+        if not F:
+            return out
+        vl = v.tolist()
+        ol = out.tolist()
+        for i, fs, fv in F:
+            vi = vl[i]
+            sg = 1.0 if vi > 0 else (-1.0 if vi < 0 else (0.0 if vi == 0 else vi))
+            ol[i] = ol[i] + (fs * sg + fv * vi)
+        out[:] = ol
+        return out
+
+    def closure_drift(self, ws, q, v):
+        """gamma = Kdot v (nc,) into ws.gamma: classical accelerations of the closure frames at a = 0."""
+        model, d = self.model, ws.pin_data
+        _fk(model, d, q, v, self.zero_v)
+        plan = self.cplan
+        if plan.point_only:
+            acc = [_classical(model, d, f, LWA).linear.tolist() for f in plan.frames]
+            ws.gamma[:] = [acc[a][r] - acc[b][r] for a, b, r in plan.rowplan]
+            return ws.gamma
+        acc = [_classical(model, d, f, LWA).vector for f in plan.frames]
+        gamma = ws.gamma
+        for a, b, o, cnt, sel, rot in plan.blocks:
+            g = acc[a] - acc[b]
+            if rot:
+                g[3:] = _rotation_drift(model, d, plan.frames[a], plan.frames[b], g[3:])
+            gamma[o:o + cnt] = g[sel]
+        return gamma
+
+    def tree_terms(self, ws, q, v):
+        """ws.gamma = Kdot v, ws.Mt = M_t(q) (symmetric), ws.h = rnea(q, v, 0) + friction(v)."""
+        self.closure_drift(ws, q, v)
+        model, d = self.model, ws.pin_data
+        M = _crba(model, d, q)
+        Mt = ws.Mt
+        np.copyto(Mt, M)
+        np.copyto(Mt, M.T, where=self.lower_mask)
+        np.copyto(ws.h, _rnea(model, d, q, v, self.zero_v))
+        self.friction_into(v, ws.h)
+
+    # ------------------------------------------------------------------ (17)
+    def general_model(self, ws, v):
+        """(17) at the state of the last analyze / tree_terms: ws.W, ws.a0, ws.M, ws.c. Returns
+        0, or 1 when H = [K_d K_x] is singular (a Type-2 singularity) or the solve not finite."""
+        n = self.n
+        rhs = ws.rhs_g
+        rhs[:, :n] = ws.Ka
+        rhs[:, n] = ws.gamma
+        sol = solve_or_none(ws.Kp[:, n:], rhs)
+        if sol is None or not np.isfinite(sol).all():
+            return 1
+        # W = P [I; -sol[:, :n]], a0 = P [0; -sol[:, n]] in tree order (P: the [a d x] permutation)
+        Wp, a0p = ws.Wp, ws.a0p
+        np.negative(sol[:, :n], out=Wp[n:])
+        np.negative(sol[:, n], out=a0p[n:])
+        W = np.dot(self.perm_P, Wp, out=ws.W)
+        a0 = np.dot(self.perm_P, a0p, out=ws.a0)
+        Mt = ws.Mt
+        WT = W.T
+        M = WT @ Mt @ W
+        np.multiply(M + M.T, 0.5, out=ws.M)
+        np.matmul(WT, Mt @ a0 + ws.h, out=ws.c)
+        return 0
+
+    # ------------------------------------------------------------------ (21)
+    def simplified_model(self, ws, xdd):
+        """(21) at the state of the last analyze / tree_terms with planned xdd (n,): ws.Mq, ws.cq."""
+        idx_a, idx_d = self.idx_a, self.idx_d
+        Mt = ws.Mt
+        a_c = ws.a_c
+        a_c[self.idx_x] = xdd
+        if self.m:
+            Kd, K_a = ws.Kd, ws.Ka
+            Kd_pinv = solve(Kd.T @ Kd, Kd.T)  # (m, nc) left inverse
+            E = ws.E
+            E[idx_d, :] = -Kd_pinv @ K_a
+            a_c[idx_d] = -Kd_pinv @ (ws.Kx @ xdd + ws.gamma)
+            P_d = -K_a.T @ Kd_pinv.T  # (n, m): w_b = f_a + P_d f_d
+            MtE = Mt @ E
+            f_c = Mt @ a_c + ws.h
+            np.add(MtE[idx_a], P_d @ MtE[idx_d], out=ws.Mq)
+            np.add(f_c[idx_a], P_d @ f_c[idx_d], out=ws.cq)
+        else:
+            MtE = Mt @ ws.E
+            f_c = Mt @ a_c + ws.h
+            np.add(MtE[idx_a], np.zeros((self.n, 0)) @ MtE[idx_d], out=ws.Mq)
+            np.add(f_c[idx_a], np.zeros((self.n, 0)) @ f_c[idx_d], out=ws.cq)
+
+    # ------------------------------------------------------------------ G
+    def projector_G(self, ws, delta, eps, alpha):
+        """G of section 3.3 into ws.G from ws.J_inv; returns True when G = I (every g_i = 1)."""
+        n = self.n
+        G = ws.G
+        if abs(delta) >= alpha * eps and eps > 0 and alpha > 1:
+            np.copyto(G, self.eye_n)
+            return True
+        s_a = self.s_a
+        J_h = (s_a[:, None] * ws.J_inv) * self.s_x_inv[None, :]
+        s, U = svd_small(J_h.T)
+        smax = s[0]
+        g = np.array([transition(si / smax if smax > 0 else 0.0, eps, alpha) for si in s])
+        if np.all(g == 1.0):
+            np.copyto(G, self.eye_n)
+            return True
+        G_h = (U * g[None, :]) @ U.T
+        G[:] = (G_h / s_a[None, :]) * s_a[:, None] if not self.s_a_uniform else G_h
+        return False
+
+    # ------------------------------------------------------------------ (4)-(6)
+    def wrenches(self, ws, q, v, a):
+        """f, lambda_d, w_b, w_p (eqs. 4, 5) into ws at the state of the last analyze."""
+        f = ws.f
+        np.copyto(f, _rnea(self.model, ws.pin_data, q, v, a))
+        self.friction_into(v, f)
+        lam = ws.lam
+        f_d = f[self.idx_d]
+        if self.m and f_d.any():
+            Kd = ws.Kd
+            np.matmul(Kd, solve(Kd.T @ Kd, f_d), out=lam)
+        else:
+            lam[:] = 0.0
+        np.subtract(f[self.idx_a], ws.Ka.T @ lam, out=ws.w_b)
+        np.subtract(f[self.idx_x], ws.Kx.T @ lam, out=ws.w_p)
+
+    def inverse_dynamics(self, ws, q, v, a):
+        """tau (6) into ws.tau (and the wrenches); 0, or 1 when A^T mu = w_p is singular / not finite."""
+        self.wrenches(ws, q, v, a)
+        mu = solve_or_none(ws.A.T, ws.w_p)
+        if mu is None or not np.isfinite(mu).all():
+            return 1
+        np.subtract(ws.w_b, ws.B.T @ mu, out=ws.tau)
+        return 0
