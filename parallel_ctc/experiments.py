@@ -76,7 +76,7 @@ def _study_run(robot, js, T, speed, mu, k, name, e, plant):
 
 def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1), frictions=(0.0, 0.2),
                          pin_radius=0.005, eta=PAPER_ETA, eta_scales=(1.0,), stiffnesses=(0.0,), damping_ratio=0.5,
-                         progress=None, engine=None):
+                         progress=None, engine=None, base_plant=DEMO_PLANT):
     """Sweep (27) and (27) + (I - G) eta over eta's sign, the duration and passive friction.
 
     Returns a list of row dicts: duration, crossing speed, passive friction mu, controller,
@@ -91,6 +91,8 @@ def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1),
     :class:`~parallel_ctc.campaign.InlineEngine` in this process): one plan per duration is
     computed here and shipped; the rows come back in the sweep's order whatever the engine,
     identical to a serial sweep. ``progress(row)`` is called as each run finishes.
+    ``base_plant``: the plant settings each row modifies (default the demo plant; a
+    ``parallel_ctc.mujoco_plant.MujocoConfig`` runs the study on MuJoCo).
     """
     from .campaign import InlineEngine
     from .planning import MAX_DURATION
@@ -126,7 +128,7 @@ def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1),
         speed = float(abs(plan.info["crossing_velocity"][0][1]))
         plans.append(js)
         for mu, k in ((mu, k) for mu in frictions for k in stiffnesses):
-            plant = replace(DEMO_PLANT, passive_friction=mu, pin_radius=pin_radius,
+            plant = replace(base_plant, passive_friction=mu, pin_radius=pin_radius,
                             closure_stiffness=(k or None), closure_damping=2 * damping_ratio * float(np.sqrt(k * m_R)))
             runs = [("overconstraint_free", (0.0, 0.0))] + [
                 ("overconstraint_eta", tuple(ks * s * e for e in eta)) for ks in eta_scales for s in eta_signs]

@@ -8,7 +8,8 @@ one MuJoCo model: one ``<body>`` per Pinocchio joint, with its placement, its in
 ``armature``, viscous ``damping`` and dry friction (``frictionloss``); the loop closures as
 equality constraints between two sites, ``connect`` for a point closure (the frame origins
 coincide: a cut revolute/spherical joint) and ``weld`` for a frame closure, with the stiff
-``solref``/``solimp`` below; one ``motor`` per actuated joint with the robot's
+``solref``/``solimp`` below (also used for the dry friction, ``solreffriction``/``solimpfriction``,
+which MuJoCo solves as a constraint as well); one ``motor`` per actuated joint with the robot's
 ``actuator_limits`` as ``ctrlrange``/``forcerange``; a site ``platform`` at the frame of the
 last platform joint (the point whose coordinates x are); visual primitives (boxes,
 cylinders, spheres, capsules; no meshes) that never collide (contacts are disabled).
@@ -17,10 +18,12 @@ MuJoCo closes loops with *soft* constraints: each constraint row behaves like a 
 damped spring-damper of time constant ``solref[0]`` (s) and damping ratio ``solref[1]``,
 scaled by the impedance ``solimp`` (d0, dwidth, width, midpoint, power: the fraction of
 the constraint force MuJoCo lets act, 0.9 by default, here 0.9999). The defaults of this
-module, ``solref = (0.001, 1)`` (MuJoCo's default is 0.02 s: a 0.38 mm loop gap on the
-five-bar) and ``solimp = (0.9999, 0.9999, 0.001, 0.5, 2)``, with a 0.1 ms RK4 step, were
-chosen by ``scripts/mujoco_solver_study.py`` (docs/mujoco.md): the stiffest setting that
-stays stable at the step, a time constant of 10 steps.
+module, ``solref = (0.0005, 1)`` and ``solimp = (0.9999, 0.9999, 0.001, 0.5, 2)`` with a
+0.1 ms RK4 step, were chosen with ``scripts/mujoco_solver_study.py`` (docs/mujoco.md): passive
+motion within 1e-9 rad of the general model (17); in the paper's crossing, results that no
+longer change with a stiffer setting or a smaller step (a 1 ms time constant still gives a
+7.3 N m torque peak just after the crossing instead of 5.08; MuJoCo's default 20 ms saturates
+the motors), with a time constant of 5 steps (MuJoCo needs at least 2).
 
 MuJoCo refuses moving bodies with zero mass or inertia; the DexTAR's massless distal links
 get ``<compiler boundmass="1e-9" boundinertia="1e-12">`` (the same order as the regularising
@@ -59,8 +62,8 @@ __all__ = [
     "export_mjcf", "mjcf_joint_map", "pin_to_mujoco", "mujoco_to_pin", "velocity_map", "require_mujoco", "INSTALL_HINT",
 ]
 
-#: closure ``solref`` (time constant s, damping ratio): 10 steps of the default 0.1 ms step
-DEFAULT_SOLREF = (0.001, 1.0)
+#: closure ``solref`` (time constant s, damping ratio): 5 steps of the default 0.1 ms step
+DEFAULT_SOLREF = (0.0005, 1.0)
 #: closure ``solimp`` (d0, dwidth, width m, midpoint, power): impedance 0.9999 everywhere
 DEFAULT_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
 #: MuJoCo time step of an exported model (s)
@@ -234,6 +237,9 @@ def export_mjcf(robot, path=None, *, model=None, solref=DEFAULT_SOLREF, solimp=D
                         gravity=_fmt(model.gravity.linear))
     ET.SubElement(opt, "flag", contact="disable")
     default = ET.SubElement(root, "default")
+    # dry friction (frictionloss) is a constraint too: as stiff as the closures, else it creeps
+    # (MuJoCo's default 0.02 s: 0.015 rad/s under 2/3 of the friction torque on a DexTAR motor)
+    ET.SubElement(default, "joint", solreffriction=_fmt(solref), solimpfriction=_fmt(solimp))
     ET.SubElement(default, "geom", contype="0", conaffinity="0", group="1")
     ET.SubElement(default, "site", size="0.004", rgba="1 0.2 0.2 1", group="4")
     world = ET.SubElement(root, "worldbody")

@@ -132,6 +132,11 @@ class PlantConfig:
                                fix="a true/model ratio" + (" > 0" if lo_open else " >= 0") + ", e.g. 1.05")
             put(name, tuple(float(v) for v in arr))
 
+    def make_plant(self, robot, q0=None) -> "Plant":
+        """The plant these settings describe (:func:`simulate` builds it when given no plant;
+        ``parallel_ctc.mujoco_plant.MujocoConfig`` makes a MuJoCo plant)."""
+        return Plant(robot, self, q0=q0)
+
 
 def body_names(robot) -> list:
     """Names of the bodies that ``PlantConfig.mass_scales`` / ``inertia_scales`` address, in order:
@@ -614,7 +619,7 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
     if duration is not None:
         duration = check_in_range("duration", duration, 0.0, MAX_DURATION, fix="the simulated time in s")
     ref = plan_or_reference
-    plant = plant or Plant(robot, config, q0=ref.q[0])
+    plant = plant or config.make_plant(robot, q0=ref.q[0])  # a MujocoConfig makes a MujocoPlant
     plant.reset(ref.q[0])
     controller.reset(ref.q[0])
     dtc = plant.config.control_period
@@ -636,7 +641,9 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
             told = k
         q_a, qd_a = plant.measure()
         # (H7) an elastic plant's state is open by its deflection: no closure check there
-        kin = analyze(robot, kdata, plant.q, closure_tol=None if plant.config.closure_stiffness is not None else CLOSURE_TOL)
+        # (MuJoCo's closures are soft too: its gap is physical, max_closure_residual)
+        soft = plant.config.closure_stiffness is not None or getattr(plant, "soft_closures", False)
+        kin = analyze(robot, kdata, plant.q, closure_tol=None if soft else CLOSURE_TOL)
         try:
             tau_c = controller.step(t, q_a, qd_a)
         except ParallelCtcError as exc:
@@ -691,6 +698,7 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
         estimate_residual=A("est_res", (0,)), platform_estimated=A("x_est"),
         failure=failure,
         meta={"control_period": dtc, "dt": plant.config.dt, "plant": asdict(plant.config),
+              "plant_class": type(plant).__name__,
               "controller_config": asdict(controller.config), "eps": controller.eps, "alpha": controller.alpha,
               "desired_delta": ref.delta, "max_closure_residual": plant.max_residual, "targets": targets,
               "estimator_band": controller.alpha * controller.eps,

@@ -137,6 +137,25 @@ def add_pose_args(p, working_mode=True):
 
 
 
+def add_plant_choice(p):
+    """--plant pinocchio|mujoco (demo, simulate, study, campaign)."""
+    p.add_argument("--plant", choices=["pinocchio", "mujoco"], default="pinocchio",
+                   help="the simulated robot: Pinocchio's rigid constrained dynamics, or MuJoCo (soft closures, its own "
+                        "solver and time step; pip install 'parallel_ctc[mujoco]'; docs/mujoco.md)")
+
+
+def select_plant(args, config):
+    """``config`` (a PlantConfig) for the plant ``--plant`` names: a MujocoConfig with the same fields for
+    MuJoCo (a one-line MissingDependencyError saying how to install it when mujoco is missing)."""
+    if getattr(args, "plant", "pinocchio") != "mujoco":
+        return config
+    from ..mjcf import require_mujoco
+    from ..mujoco_plant import as_mujoco_config
+
+    require_mujoco()
+    return as_mujoco_config(config)
+
+
 # ------------------------------------------------------------------------------ output paths
 def _first_existing(p: Path) -> Path:
     while not p.exists() and p != p.parent:

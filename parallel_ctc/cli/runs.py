@@ -10,7 +10,8 @@ import numpy as np
 from ..errors import InvalidInputError
 from ..planning import MAX_DURATION
 from ..trajectory_file import load_trajectory_file
-from .common import EXIT_OK, EXIT_RUN_FAILED, _print_json, arg_number, check_output_dir, command, publish, staging
+from .common import (EXIT_OK, EXIT_RUN_FAILED, _print_json, add_plant_choice, arg_number, check_output_dir, command,
+                     publish, select_plant, staging)
 
 RUN_KEYS = ("controller", "crossed", "returned", "assembly_modes", "max_error_deg", "max_torque",
             "saturated_steps", "peak_internal_force")
@@ -117,6 +118,7 @@ DURATION = arg_number("--duration", 0.1, MAX_DURATION)
 
 def add_plant_args(p):
     """The plant options shared by demo and simulate (ranges as in PlantConfig)."""
+    add_plant_choice(p)
     p.add_argument("--plant-friction", type=arg_number("--plant-friction", 0.0, 10.0), default=0.0,
                    help="passive-joint friction coefficient mu of the plant (mu r |F|), default 0 (rigid, frictionless joints)")
     p.add_argument("--pin-radius", type=arg_number("--pin-radius", 0.0, 1.0, lo_open=True), default=0.005,
@@ -146,13 +148,15 @@ def _demo(args) -> int:
 
     out = check_output_dir(args.out) if args.out else None  # before any simulation
     robot = load_robot("fivebar")
-    plant = replace(DEMO_PLANT, passive_friction=args.plant_friction, pin_radius=args.pin_radius,
-                    closure_stiffness=args.closure_stiffness, closure_damping=args.closure_damping)
+    plant = select_plant(args, replace(DEMO_PLANT, passive_friction=args.plant_friction, pin_radius=args.pin_radius,
+                                       closure_stiffness=args.closure_stiffness, closure_damping=args.closure_damping))
     progress = _note_long_run(args.duration, 4, "demo", plant.control_period)
     if not args.json:
+        engine = ("MuJoCo (soft closures, solref " + " ".join(f"{v:g}" for v in plant.solref) + f", {plant.integrator})"
+                  if args.plant == "mujoco" else "Pinocchio (rigid closures)")
         print("DexTAR five-bar (paper section 4): P0=(0, 0.15) -> Pf=(0, 0.02) -> P0 in "
-              f"{args.duration} s, Type-2 crossings at 3/8 and 5/8 of it; plant: inertia +5 %, friction -10 %, "
-              "saturation +-8 N m, 0.1 ms step, 1 ms control"
+              f"{args.duration} s, Type-2 crossings at 3/8 and 5/8 of it; plant: {engine}, inertia +5 %, friction -10 %, "
+              f"saturation +-8 N m, {plant.dt * 1e3:g} ms step, 1 ms control"
               + (f", passive-joint friction mu={args.plant_friction} r={args.pin_radius} m" if args.plant_friction else "")
               + (f", elastic closures k={args.closure_stiffness:g} N/m c={args.closure_damping:g} N s/m" if args.closure_stiffness else ""))
     plan, js, results = paper_experiment(robot, duration=args.duration, plant=plant, progress=progress)
@@ -223,7 +227,9 @@ def crossing_lines(robot, plan) -> list[str]:
 def _setup_sim(p):
     from ..control import CONTROLLERS
 
-    p.add_argument("robot", help="robot name or path")
+    p.add_argument("robot", help="robot name or path (closure .yaml / .urdf / MuJoCo .xml)")
+    p.add_argument("--platform-joints", nargs="+", metavar="J", default=None,
+                   help="MJCF robot without a YAML beside it: the joints that carry the platform (docs/mujoco.md)")
     p.add_argument("--controller", required=True, choices=sorted(CONTROLLERS))
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--trajectory", help="trajectory file (YAML, see docs/trajectory-format.md)")
@@ -264,16 +270,18 @@ def _simulate(args) -> int:
     from ..simulation import simulate
 
     out = check_output_dir(args.out) if args.out else None  # before any simulation
-    robot = load_robot(args.robot, allow_external_meshes=args.allow_external_meshes)  # (H8) meshes read only with the flag
+    robot = load_robot(args.robot, allow_external_meshes=args.allow_external_meshes,  # (H8) meshes read only with the flag
+                       platform=args.platform_joints)
     if out is not None:  # the page would refuse an external mesh after the run: refuse it now
         from ..viz import check_mesh_paths
 
         check_mesh_paths(robot, robot.visual_model, allow_external=args.allow_external_meshes)
     plan = paper_trajectory(robot, duration=args.duration) if args.paper else load_trajectory_file(robot, args.trajectory)
     # the robot's own actuator limits (its YAML 'actuator_limits'), not the DexTAR's
-    plant = replace(DEMO_PLANT, passive_friction=args.plant_friction, pin_radius=args.pin_radius,
-                    inertia_scale=args.inertia_scale, friction_scale=args.friction_scale, torque_limit=None,
-                    closure_stiffness=args.closure_stiffness, closure_damping=args.closure_damping)
+    plant = select_plant(args, replace(DEMO_PLANT, passive_friction=args.plant_friction, pin_radius=args.pin_radius,
+                                       inertia_scale=args.inertia_scale, friction_scale=args.friction_scale,
+                                       torque_limit=None, closure_stiffness=args.closure_stiffness,
+                                       closure_damping=args.closure_damping))
     progress = _note_long_run(float(plan.trajectory.times[-1]), 1, "simulate", plant.control_period)
     js = plan.sample(np.arange(0.0, plan.trajectory.times[-1] + 1e-9, plant.control_period))
     if args.eta is not None and len(args.eta) != robot.n:
@@ -318,6 +326,7 @@ def _setup_study(p):
                    help="closure stiffnesses k (N/m) to sweep; 0 = rigid closures (default)")
     p.add_argument("--damping-ratio", type=arg_number("--damping-ratio", 0.0, 100.0), default=0.5,
                    help="damping of the elastic closures as a ratio of 2 sqrt(k m_R) (default 0.5)")
+    add_plant_choice(p)
     p.add_argument("--json", action="store_true", help="print JSON (key rows)")
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     from .campaign import add_engine_args  # (H9) --workers K | --scheduler ADDRESS: the campaign engine
@@ -328,8 +337,9 @@ def _setup_study(p):
 @command("study", "parameter studies (overconstraint: eta sign x crossing duration x passive friction)")(_setup_study)
 def _study(args) -> int:
     from .. import load_robot
-    from ..experiments import overconstraint_study
+    from ..experiments import DEMO_PLANT, overconstraint_study
 
+    base = select_plant(args, DEMO_PLANT)
     robot = load_robot("fivebar")
     n_runs = len(args.frictions) * len(args.stiffnesses) * (1 + 2 * len(args.eta_scales))
     _note_long_run(max(args.durations), len(args.durations) * n_runs, with_progress=False)
@@ -340,7 +350,8 @@ def _study(args) -> int:
     try:
         rows = overconstraint_study(robot, durations=args.durations, frictions=args.frictions, pin_radius=args.pin_radius,
                                     eta_scales=args.eta_scales, stiffnesses=args.stiffnesses,
-                                    damping_ratio=args.damping_ratio, progress=lambda r: prog.update(), engine=engine)
+                                    damping_ratio=args.damping_ratio, progress=lambda r: prog.update(), engine=engine,
+                                    base_plant=base)
     finally:
         prog.close()
     if args.json:
