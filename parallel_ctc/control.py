@@ -53,13 +53,11 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-import pinocchio as pin
 
-from ._linalg import solve as _solve
-from .dynamics import general_model, projector_G, simplified_model, transition, tree_terms
-from .errors import ClosureError, ConvergenceError, InvalidInputError, SingularityError
-from .geometry import least_squares_closure, solve_closure
-from .kinematics import _scales, _svd_small, analyze
+from .dynamics import _check_regular, _kernel_state, transition
+from .errors import ClosureError, InvalidInputError, SingularityError
+from .hotpath import codes as _codes
+from .kinematics import _COORD_HINT, report_from_workspace
 
 __all__ = ["ControllerConfig", "PlatformEstimator", "Controller", "CTC", "MultiModel",
            "OverconstraintFree", "OverconstraintEta", "make_controller", "CONTROLLERS", "Reference"]
@@ -172,89 +170,76 @@ class PlatformEstimator:
 
     State kept between calls: ``q_track`` (nq,), the tracked pose (the FGM solution with its
     unobservable part along t_s replaced by the prediction, not necessarily closed), ``v_track``
-    (nv,), the velocity used to predict the next pose, and the time of the last call.
+    (nv,), the velocity used to predict the next pose, and the time of the last call. The
+    computation is the hot-path estimator kernel of the robot's backend
+    (:mod:`parallel_ctc.hotpath`); the attributes read and write its state.
     """
 
+    _STATE = ("q", "q_track", "v_track", "bias", "t_last", "residual", "observed", "assembly_mode",
+              "eps", "alpha", "attenuate", "accept_residual", "tol", "bias_time", "band_scale")
+
     def __init__(self, robot, q0, *, eps=None, alpha=None, attenuate=True, accept_residual=1e-3, tol=1e-9,
-                 bias_time=5e-3, band_scale=3.0):
-        self.robot = robot
+                 bias_time=5e-3, band_scale=3.0, _kernel=None):
         # the estimator's own band: it dead-reckons along t_s where s_n / s_1 < band_scale eps and
         # blends FGM and prediction up to band_scale alpha eps (dimensionless, >= 1; see estimate)
         from .validation import bounded_repr
 
         try:
-            self.band_scale = float(band_scale)
+            band = float(band_scale)
         except (TypeError, ValueError):
-            self.band_scale = math.nan
-        if not (math.isfinite(self.band_scale) and self.band_scale >= 1.0):
+            band = math.nan
+        if not (math.isfinite(band) and band >= 1.0):
             raise InvalidInputError(f"band_scale = {bounded_repr(band_scale)}: expected a finite factor >= 1 "
                                     "(1 = the controller's switching band), e.g. 3")
-        self.bias_time = float(bias_time)  # s, time constant of the velocity-bias filter (step 3)
-        if not (math.isfinite(self.bias_time) and self.bias_time > 0):
+        bias_time = float(bias_time)  # s, time constant of the velocity-bias filter (step 3)
+        if not (math.isfinite(bias_time) and bias_time > 0):
             raise InvalidInputError(f"bias_time = {bias_time!r}: expected a finite time > 0 s, e.g. 5e-3")
-        self.tol = float(tol)  # closure residual of the FGM (m): far below encoder resolution
-        self.accept_residual = float(accept_residual)
-        self.residual = 0.0
-        self.data = robot.create_data()
-        self.eps = robot.eps if eps is None else eps
-        self.alpha = robot.alpha if alpha is None else alpha
-        self.attenuate = attenuate
+        object.__setattr__(self, "robot", robot)
+        object.__setattr__(self, "data", robot.create_data())
+        eps = robot.eps if eps is None else eps
+        alpha = robot.alpha if alpha is None else alpha
+        k = _kernel if _kernel is not None else robot.kernels.estimator(
+            float(eps), float(alpha), bool(attenuate), float(accept_residual), float(tol), bias_time, band)
+        object.__setattr__(self, "_k", k)
         self.reset(q0)
+
+    # the state lives in the kernel: attributes read and write it
+    def __getattr__(self, name):
+        if name in PlatformEstimator._STATE:
+            return getattr(object.__getattribute__(self, "_k"), name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __setattr__(self, name, value):
+        if name in PlatformEstimator._STATE:
+            setattr(self._k, name, value)
+        else:
+            object.__setattr__(self, name, value)
 
     def reset(self, q0, v0=None):
         """Start from the closed configuration q0 (nq,) with velocity v0 (nv,, default at rest)."""
-        self.q = np.array(q0, dtype=float)
-        self.q_track = self.q.copy()
-        nv = self.robot.model.nv
-        self.v_track = np.zeros(nv) if v0 is None else np.array(v0, dtype=float)
-        if self.q.shape != (self.robot.model.nq,) or self.v_track.shape != (nv,):
-            raise InvalidInputError(f"estimator reset: q0 needs {self.robot.model.nq} values and v0 {nv}, "
-                                    f"got shapes {self.q.shape} and {self.v_track.shape}")
-        if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v_track))):
+        nq, nv = self.robot.model.nq, self.robot.model.nv
+        q = np.array(q0, dtype=float)
+        v = np.zeros(nv) if v0 is None else np.array(v0, dtype=float)
+        if q.shape != (nq,) or v.shape != (nv,):
+            raise InvalidInputError(f"estimator reset: q0 needs {nq} values and v0 {nv}, "
+                                    f"got shapes {q.shape} and {v.shape}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             raise InvalidInputError("estimator reset: q0 and v0 must be finite")
-        self.t_last = None
-        self.observed = 1.0
-        self.assembly_mode = 0  # set by every estimate (see its end)
-        self.bias = np.zeros(self.robot.n)  # low-passed (estimated - planned) platform velocity
+        self._k.reset(q, v)
 
-    def _attenuated(self, kin, scale=1.0):
-        """(J_h, s, V, g) of the homogenised J_inv, or None far from singularity (every g_i = 1).
+    def _raise(self, status, q_a):
+        if status == _codes.EST_INCONSISTENT:
+            raise ClosureError(
+                f"the measured actuated positions {np.round(np.asarray(q_a, dtype=float), 6).tolist()} are "
+                f"{self.residual:.2e} m from any closed configuration near the prediction (accepted: "
+                f"{self.accept_residual:.1e} m); the encoders are inconsistent with the rigid closure model (closure "
+                "deflection larger than the FGM can absorb)")
+        raise SingularityError("Type-1 singularity: the platform velocity cannot be estimated")
 
-        ``J_h = S_a J_inv S_x^-1 = U S V^T``; g_i = transition(s_i / s_1, eps, alpha) is the weight
-        of the platform direction V_i that the encoders observe (the attenuation of section 3.3)."""
-        robot = self.robot
-        s_a, s_x_inv = _scales(robot)
-        J_h = (s_a[:, None] * kin.J_inv) * s_x_inv[None, :]
-        eps = scale * self.eps
-        far = abs(kin.delta) >= self.alpha * eps and kin.singular_values[-1] >= self.alpha * eps * kin.singular_values[0]
-        if far:
-            return None
-        s, V = _svd_small(J_h)
-        g = np.array([transition(si / s[0], eps, self.alpha) for si in s])
-        return J_h, s, V, g
-
-    def _platform_velocity(self, kin, att, qd_a, xd_des):
-        """xd = J_g^+ qd_a + (I - J_g^+ J_inv) xd_des (n,): attenuated pseudo-inverse (section 3.3)."""
-        robot = self.robot
-        if att is None:
-            return _solve(kin.J_inv, qd_a)
-        s_a, s_x_inv = _scales(robot)
-        J_h, s, V, g = att
-        Us = J_h @ V  # columns U_i s_i
-        coef = np.where(s > 0, g / np.where(s > 0, s * s, 1.0), 0.0)
-        Jp_h = (V * coef[None, :]) @ Us.T  # V diag(g/s) U^T
-        xd_h = Jp_h @ (s_a * qd_a) + (np.eye(robot.n) - Jp_h @ J_h) @ (np.asarray(xd_des) / s_x_inv)
-        return xd_h * s_x_inv
-
-    def _tree_velocity(self, kin, qd_a, xd):
-        robot = self.robot
-        v = np.zeros(robot.model.nv)
-        v[robot.idx_a] = qd_a
-        v[robot.idx_x] = xd
-        Kd = kin.K_d
-        if robot.m:
-            v[robot.idx_d] = -_solve(Kd.T @ Kd, Kd.T @ (kin.K_a @ qd_a + kin.K_x @ xd))
-        return v
+    def report(self):
+        """The KinematicsReport of the last estimate (at ``q``), built from the kernel's workspace."""
+        k = self._k
+        return report_from_workspace(self.robot, k.ws, k.q, (k.flags, k.delta, k.rank_loss, k.beta, *k.conds))
 
     def estimate(self, q_a, qd_a, xd_des, t=None):
         """(q, v, kin) at time t (s) from the measured q_a, qd_a (n,) and the planned xd_des (n,).
@@ -286,86 +271,26 @@ class PlatformEstimator:
         |delta| = 0.08-0.10 while the plant crosses it, so in the controller's band the FGM
         pulls the estimate back to the starting branch (docs/control.md, elastic closures).
         """
-        robot = self.robot
-        model = robot.model
-        dt = 0.0
         if t is not None:
             t = float(t)
             if not math.isfinite(t):
                 raise InvalidInputError(f"estimator: the time t must be finite, got {t}")
-            if self.t_last is not None and t > self.t_last:
-                dt = t - self.t_last
-            self.t_last = t
-        guess = pin.integrate(model, self.q_track, dt * self.v_track) if dt > 0 else self.q_track.copy()
-        guess[robot.idx_qa] = q_a
-        try:
-            q = solve_closure(robot, self.data, guess, "passive_platform", tol=self.tol, max_iter=25,
-                              jacobian_at_solution=True)
-            self.residual = 0.0
-        except ConvergenceError:
-            # no exact FGM solution near the prediction: the measured q_a lie just beyond the
-            # fold of the FGM at a Type-2 singularity (encoder noise, elastic closures); take
-            # the closest configuration if it is within accept_residual
-            q, self.residual = least_squares_closure(robot, self.data, guess, "passive_platform")
-            if self.residual > self.accept_residual:
-                raise ClosureError(
-                    f"the measured actuated positions {np.round(np.asarray(q_a, dtype=float), 6).tolist()} are {self.residual:.2e} m "
-                    f"from any closed configuration near the prediction (accepted: {self.accept_residual:.1e} m); the encoders are "
-                    "inconsistent with the rigid closure model (closure deflection larger than the FGM can absorb)"
-                ) from None
-        K = self.data.K_full.copy()  # K at q (see solve_closure / least_squares_closure)
-        # closure_tol=None: q is closed to self.tol, or within accept_residual (checked above) beyond the fold
-        kin = analyze(robot, self.data, q, K=K, closure_tol=None)
-        if kin.J_inv is None:
-            raise SingularityError("Type-1 singularity: the platform velocity cannot be estimated")
-        xd_des = np.asarray(xd_des, dtype=float)
-        # the velocity handed to the controller: attenuated in the controller's band (section 3.3)
-        att_c = self._attenuated(kin)
-        xd_c = self._platform_velocity(kin, att_c, qd_a, xd_des)
-        xd = xd_c if (self.attenuate or att_c is None) else _solve(kin.J_inv, qd_a)
-        v = self._tree_velocity(kin, qd_a, xd)
-        # the tracking (steps 3-4) uses the estimator's wider band (band_scale)
-        att = self._attenuated(kin, self.band_scale)
-        xd_att = self._platform_velocity(kin, att, qd_a, xd_des)
-        # velocity of the prediction: the plan along t_s, corrected by the low-passed deviation of
-        # the estimate from the plan in the directions the encoders observe (held where they do not)
-        lam = min(1.0, dt / self.bias_time) if dt > 0 else 0.0
-        e = xd_att - xd_des - self.bias
-        if att is not None:
-            _, s_x_inv = _scales(robot)
-            _, _, V, g = att
-            e = ((V * g[None, :]) @ (V.T @ (e / s_x_inv))) * s_x_inv
-        self.bias = self.bias + lam * e
-        if att is None and att_c is None:  # far: the prediction's velocity is J_inv^-1 qd_a = xd
-            v_pred = v
-        else:
-            v_pred = self._tree_velocity(kin, qd_a, self._platform_velocity(kin, att, qd_a, xd_des + self.bias))
-        if att is None:
-            self.q_track = q
-            self.observed = 1.0
-        else:
-            _, s_x_inv = _scales(robot)
-            _, _, V, g = att
-            dx_h = pin.difference(model, q, guess)[robot.idx_x] / s_x_inv
-            corr = np.zeros(model.nv)
-            dx = ((V * (1.0 - g)[None, :]) @ (V.T @ dx_h)) * s_x_inv
-            corr[robot.idx_x] = dx
-            if robot.m:  # passive joints moved with the platform at fixed q_a (first order)
-                Kd = kin.K_d
-                corr[robot.idx_d] = -_solve(Kd.T @ Kd, Kd.T @ (kin.K_x @ dx))
-            self.q_track = pin.integrate(model, q, corr)
-            self.observed = float(g[-1])
-        self.v_track = v_pred
-        self.q = q
-        # the side the estimator is on: that of q, except beyond the fold (least-squares fallback),
-        # where q is the closest closed configuration, at the fold (delta ~ 0, its sign a matter of
-        # rounding) and the side is the tracked pose's
-        self.assembly_mode = kin.assembly_mode
-        if self.residual > 0.0 and att is not None:
-            mode_track = analyze(robot, self.data, self.q_track, closure_tol=None).assembly_mode
-            if mode_track:
-                self.assembly_mode = mode_track
-        return q, v, kin
+        q_a = np.asarray(q_a, dtype=float)
+        status, _, _ = self._k.estimate(q_a, np.asarray(qd_a, dtype=float), np.asarray(xd_des, dtype=float), t)
+        if status:
+            self._raise(status, q_a)
+        k = self._k
+        return k.q, np.array(k.v), self.report()
+
+
+def _flags_of(kin) -> int:
+    """The hot-path analyze flags of a KinematicsReport (the statuses the controller reads)."""
+    return ((_codes.TYPE2 if kin.type2 else 0) | (_codes.COORDINATES if kin.coordinates else 0)
+            | (_codes.TYPE1 if kin.type1 else 0) | (_codes.TYPE1_EXACT if kin.J_inv is None else 0)
+            | (_codes.LEG if kin.leg else 0))
+
+
+_LAW = {"base": 0, "ctc": 0, "multi_model": 1, "overconstraint_free": 2, "overconstraint_eta": 3}
 
 
 class Controller:
@@ -399,8 +324,21 @@ class Controller:
             raise InvalidInputError(f"eta needs {n} values, got {self.eta.tolist()}")
         self.data = robot.create_data()
         q0 = robot.q_ref if q0 is None else q0
-        self.estimator = PlatformEstimator(robot, q0, eps=self.eps, alpha=self.alpha, attenuate=self.uses_simplified)
+        # the hot-path controller kernel (estimator + law); a custom sigma function runs on the Python kernels
+        kern = robot.kernels if config.sigma is None else robot.python_kernels
+        self._k = self._make_kernel(kern, reference)
+        self._ref = reference
+        self.estimator = PlatformEstimator(robot, q0, eps=self.eps, alpha=self.alpha, attenuate=self.uses_simplified,
+                                           _kernel=self._k.estimator)
+        self._law_k = None  # the Python law kernel of a user-supplied estimator (made on first use)
         self.last = {}
+
+    def _make_kernel(self, kern, reference):
+        ref = tuple(np.asarray(a, dtype=float) for a in (reference.time, reference.q_a, reference.qd_a, reference.qdd_a,
+                                                         reference.xd, reference.xdd))
+        est = dict(accept_residual=1e-3, tol=1e-9, bias_time=5e-3, band_scale=3.0)
+        return kern.controller(_LAW[self.name], self.kp, self.kv, self.eps, self.alpha, self.eta, ref, est,
+                               self.config.sigma)
 
     def reset(self, q0):
         self.estimator.reset(q0)
@@ -434,17 +372,43 @@ class Controller:
             raise SingularityError(f"{self.name}: stopped at t={t:.4f} s at a {kin.hint}")
         if (abs(kin.delta) < self.alpha * self.eps and has_angle_chain(self.robot)
                 and coordinate_weakness(self.robot, self.data, kin) < COORDINATE_WEAKNESS_TOL):
+            self._raise(_codes.STOP_NEAR_COORDINATES, t, kin.delta, None)
+        if kin.type1 and not kin.type2:
+            self._raise(_codes.STOP_TYPE1, t, kin.delta, kin)
+
+    def _raise(self, status, t, delta, kin, q_a=None):
+        """The package's error for a controller kernel's status (kin: the report, built if None)."""
+        if status in (_codes.EST_INCONSISTENT, _codes.EST_TYPE1):
+            self.estimator._raise(status, q_a)
+        if kin is None and status in (_codes.STOP_COORDINATES, _codes.STOP_TYPE1, _codes.MODEL_SINGULAR):
+            kin = self.estimator.report()
+        if status == _codes.STOP_COORDINATES:
+            raise SingularityError(f"{self.name}: stopped at t={t:.4f} s at a {_COORD_HINT}")
+        if status == _codes.STOP_NEAR_COORDINATES:
             raise SingularityError(
-                f"{self.name}: stopped at t={t:.4f} s near a coordinate singularity (|delta| = {abs(kin.delta):.2e} "
+                f"{self.name}: stopped at t={t:.4f} s near a coordinate singularity (|delta| = {abs(delta):.2e} "
                 f"< alpha eps = {self.alpha * self.eps:.2e} because the platform's Euler angles approach gimbal lock, "
                 "not a Type-2 singularity): choose other platform coordinates for this motion"
             )
-        if kin.type1 and not kin.type2:
+        if status == _codes.STOP_TYPE1:
             lost = "" if kin.t_1 is None else f", lost actuated direction t_1 = {np.round(kin.t_1, 4).tolist()}"
             raise SingularityError(
                 f"{self.name}: stopped at t={t:.4f} s at a Type-1 (serial) singularity (beta = {kin.beta:.1e}{lost}): "
                 "a leg is stretched or folded at the workspace boundary; plan the motion inside the workspace"
             )
+        if status == _codes.MODEL_SINGULAR:
+            _check_regular(kin, "the general model (17)")
+            raise SingularityError("admissible velocities (Type-2 singularity): the matrix is singular "
+                                   "(or the solve gave non-finite values)")
+        if status == _codes.NONFINITE_TORQUE:
+            raise SingularityError(f"{self.name}: non-finite torque at t={t:.4f} s (delta={delta:.3e})")
+        if status == _codes.BAD_SIGMA:
+            raise InvalidInputError(f"{self.name}: the sigma function returned {self._kernel_for_law().bad_sigma} at "
+                                    f"delta={delta:.3e}; it must lie in [0, 1]")
+        raise SingularityError(f"{self.name}: the controller kernel stopped with status {status}")  # pragma: no cover
+
+    def _kernel_for_law(self):
+        return self._law_k if self._law_k is not None else self._k
 
     def step(self, t: float, q_a, qd_a) -> np.ndarray:
         """Motor torques (n,) at time t from the measured q_a, qd_a (n,).
@@ -453,43 +417,47 @@ class Controller:
         :meth:`_stop_at_singularity`), never commanding the unbounded torques of (17) there.
         """
         robot = self.robot
-        q_a = np.asarray(q_a, dtype=float)
-        qd_a = np.asarray(qd_a, dtype=float)
-        if q_a.shape != (robot.n,) or qd_a.shape != (robot.n,):
-            raise InvalidInputError(f"measurements need {robot.n} positions and {robot.n} velocities")
-        if not (np.all(np.isfinite(q_a)) and np.all(np.isfinite(qd_a))):
+        n = robot.n
+        if not (type(q_a) is np.ndarray and q_a.dtype == np.float64 and q_a.shape == (n,)):
+            q_a = np.asarray(q_a, dtype=float)
+        if not (type(qd_a) is np.ndarray and qd_a.dtype == np.float64 and qd_a.shape == (n,)):
+            qd_a = np.asarray(qd_a, dtype=float)
+        if q_a.shape != (n,) or qd_a.shape != (n,):
+            raise InvalidInputError(f"measurements need {n} positions and {n} velocities")
+        if not all(map(math.isfinite, q_a.tolist() + qd_a.tolist())):
             raise InvalidInputError(f"non-finite measurement: q_a={q_a.tolist()}, qd_a={qd_a.tolist()}")
-        q_d, qd_d, qdd_d, xd_d, xdd_d = self.reference.at(t)
-        q, v, kin = self.estimator.estimate(q_a, qd_a, xd_d, t)
-        self._stop_at_singularity(t, kin)
-        e = q_a - q_d
-        ed = qd_a - qd_d
-        u = qdd_d - self.kv * ed - self.kp * e
-        sig = self.sigma(kin.delta)
-        tau = np.zeros(robot.n)
-        G = None
-        # in the switching band both models are evaluated: share their tree terms
-        terms = tree_terms(robot, self.data, q, v)
-        if sig < 1.0:
-            gm = general_model(robot, self.data, q, v=v, kin=kin, terms=terms)
-            tau += (1.0 - sig) * gm.torque(u)
-        if sig > 0.0:
-            sm = simplified_model(robot, self.data, q, v, xdd_d, kin=kin, terms=terms)
-            tau_s = sm.torque(u)
-            if self.uses_G:
-                G = projector_G(robot, kin, self.eps, self.alpha)
-                tau_s = G @ tau_s
-            tau += sig * tau_s
-        if self.uses_eta:
-            if G is None:
-                G = projector_G(robot, kin, self.eps, self.alpha)
-            tau += (np.eye(robot.n) - G) @ self.eta
-        if not np.all(np.isfinite(tau)):
-            raise SingularityError(f"{self.name}: non-finite torque at t={t:.4f} s (delta={kin.delta:.3e})")
-        self.last = {"sigma": sig, "delta": kin.delta, "q": q, "v": v, "u": u, "error": e,
-                     "q_a_desired": q_d, "qd_a_desired": qd_d,
-                     "assembly_mode": self.estimator.assembly_mode, "estimate_residual": self.estimator.residual}
-        return tau
+        t = float(t)
+        k = self._k
+        est = self.estimator
+        if type(est) is PlatformEstimator and est._k is k.estimator and self.reference is self._ref:
+            # the hot path: estimate and law in one kernel call
+            status = k.step(t, q_a, qd_a)
+            if status:
+                self._raise(status, t, k.delta, None, q_a)
+            state = k.estimator
+            q, v = state.q, state.v
+            law = k
+        else:
+            # a user-supplied estimator (or reference): its estimate, then the law on the Python kernels
+            q_d, qd_d, qdd_d, xd_d, xdd_d = self.reference.at(t)
+            q, v, kin = est.estimate(q_a, qd_a, xd_d, t)
+            self._stop_at_singularity(t, kin)
+            law = self._law_k
+            if law is None:
+                law = self._law_k = self._make_kernel(robot.python_kernels, self.reference)
+            pk, ws, _ = _kernel_state(robot, self.data, q, kin, None)
+            status = law.law(ws, np.asarray(q, dtype=float), np.asarray(v, dtype=float), _flags_of(kin), kin.delta,
+                             q_a, qd_a, np.asarray(q_d, dtype=float), np.asarray(qd_d, dtype=float),
+                             np.asarray(qdd_d, dtype=float), np.asarray(xdd_d, dtype=float))
+            if status:
+                self._raise(status, t, kin.delta, kin)
+            law.q_d, law.qd_d = q_d, qd_d
+            state = est
+        native = robot.kernels.backend != "python" and law is k
+        self.last = {"sigma": law.sigma, "delta": law.delta, "q": q, "v": np.array(v) if native else v,
+                     "u": law.u, "error": law.e, "q_a_desired": law.q_d, "qd_a_desired": law.qd_d,
+                     "assembly_mode": state.assembly_mode, "estimate_residual": state.residual}
+        return np.array(law.tau) if native else law.tau
 
 
 class CTC(Controller):

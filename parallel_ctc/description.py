@@ -103,12 +103,18 @@ class Closure:
 
 @dataclass
 class RobotData:
-    """Per-use scratch memory of a :class:`ParallelRobot` (Pinocchio ``Data`` and buffers)."""
+    """Per-use scratch memory of a :class:`ParallelRobot` (Pinocchio ``Data`` and buffers).
+
+    ``ws`` is the hot-path workspace of the robot's kernels (:mod:`parallel_ctc.hotpath`): the
+    preallocated buffers every kernel writes (with the Python backend it shares ``pin_data``,
+    ``K_full`` and ``phi``); made on first use when None.
+    """
 
     pin_data: Any
     K_full: np.ndarray  # (nc, nv) closure Jacobian
     phi: np.ndarray  # (nc,) closure residual
     extra: dict = field(default_factory=dict)
+    ws: Any = None
 
 
 class ParallelRobot:
@@ -149,7 +155,11 @@ class ParallelRobot:
         missing_meshes: Sequence[str] = (),
         external_meshes: Sequence[str] = (),
         joint_conversions: Sequence[tuple[str, str]] = (),
+        backend: str = "auto",
     ):
+        self._backend = _check_backend(backend)
+        self._kernels = None  # the hot-path kernels, made on first use (see kernels)
+        self._py_kernels = None
         self.name = name
         self.model = model
         self.visual_model = visual_model
@@ -242,11 +252,83 @@ class ParallelRobot:
 
     def create_data(self) -> RobotData:
         """A fresh scratch workspace (Pinocchio Data + buffers) for this robot."""
-        return RobotData(
+        data = RobotData(
             pin_data=self.model.createData(),
             K_full=np.zeros((self.nc, self.model.nv)),
             phi=np.zeros(self.nc),
         )
+        self.workspace(data)
+        return data
+
+    # ------------------------------------------------------------------ hot-path backend
+    @property
+    def kernels(self):
+        """The hot-path kernels of this robot (:func:`parallel_ctc.hotpath.select` for its backend)."""
+        k = self._kernels
+        if k is None:
+            from .hotpath import BackendUnavailable, select
+
+            try:
+                k = select(self, self._backend)
+            except BackendUnavailable as exc:
+                raise InvalidInputError(f"robot '{self.name}': backend='native' is not available: {exc}; "
+                                        "use backend='auto' or 'python' (the pure-Python kernels)") from None
+            self._kernels = k
+        return k
+
+    @property
+    def backend(self) -> str:
+        """The backend in use: ``"python"`` or ``"native"`` (``backend_reason`` says why not native)."""
+        return self.kernels.backend
+
+    @property
+    def backend_reason(self) -> str:
+        """Why ``backend="auto"`` runs the Python kernels ("" when native, or when python was asked)."""
+        return self.kernels.reason if self._backend == "auto" else ""
+
+    def use_backend(self, backend: str) -> "ParallelRobot":
+        """Select the hot-path backend: ``"auto"`` (native when it loads, else Python), ``"python"`` or
+        ``"native"`` (InvalidInputError with the reason when unavailable). Data made before keep theirs."""
+        self._backend = _check_backend(backend)
+        self._kernels = self._py_kernels = None
+        self.kernels  # noqa: B018 - a native backend that cannot serve this robot fails here
+        return self
+
+    @property
+    def python_kernels(self):
+        """The pure-Python kernels of this robot (the reference implementation), whatever its backend."""
+        k = self.kernels
+        if k.backend == "python":
+            return k
+        if self._py_kernels is None:
+            from .hotpath import PythonKernels, build_spec
+
+            self._py_kernels = PythonKernels(build_spec(self))
+        return self._py_kernels
+
+    def workspace(self, data: RobotData):
+        """The hot-path workspace of ``data`` for this robot's kernels (made on first use)."""
+        ws = data.ws
+        if ws is None:
+            k = self.kernels
+            ws = k.workspace(data.pin_data, data.K_full, data.phi) if k.backend == "python" else k.workspace()
+            data.ws = ws
+        return ws
+
+    def python_workspace(self, data: RobotData):
+        """A workspace of the Python kernels on ``data`` (the same as :meth:`workspace` with the Python
+        backend); for the paths only the reference implementation covers."""
+        if self.kernels.backend == "python":
+            return self.workspace(data)
+        ws = data.extra.get("_python_ws")
+        if ws is None:
+            ws = data.extra["_python_ws"] = self.python_kernels.workspace(data.pin_data, data.K_full, data.phi)
+        return ws
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_kernels"] = state["_py_kernels"] = None  # rebuilt on first use where unpickled
+        return state
 
     def joint_id(self, name: str) -> int:
         try:
@@ -1225,8 +1307,18 @@ def _plain_numbers(value):
     return value
 
 
+BACKENDS = ("auto", "python", "native")
+
+
+def _check_backend(backend):
+    from .validation import check_choice
+
+    return check_choice("backend", backend, BACKENDS,
+                        fix="'auto' (the compiled kernels when installed, else Python), 'python' or 'native'")
+
+
 def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_meshes: bool = False,
-               platform: Sequence[str] | None = None) -> ParallelRobot:
+               platform: Sequence[str] | None = None, backend: str = "auto") -> ParallelRobot:
     """Load a parallel robot by built-in name (``"fivebar"``) or by path to its YAML/URDF.
 
     The closure YAML (``docs/robot-format.md``) names the URDF, the actuated joints, the
@@ -1248,8 +1340,22 @@ def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_m
     :func:`_load_mjcf` (docs/mujoco.md): its ``connect``/``weld`` equalities are the closures,
     its actuators the actuated joints; ``platform`` (joint names) gives the platform joints
     when no YAML beside the file does.
+
+    ``backend``: the hot-path kernels the robot's computations run on (:mod:`parallel_ctc.hotpath`):
+    ``"auto"`` (the compiled ones when installed and able to serve this robot, else the pure-Python
+    reference), ``"python"`` or ``"native"`` (InvalidInputError with the reason when unavailable).
+    ``robot.backend`` says which one runs; ``robot.use_backend`` changes it.
     """
     allow_external_meshes = check_bool("allow_external_meshes", allow_external_meshes)
+    backend = _check_backend(backend)
+    robot = _load(name_or_path, check, allow_external_meshes, platform)
+    if backend != "auto":
+        robot.use_backend(backend)
+    return robot
+
+
+def _load(name_or_path, check, allow_external_meshes, platform) -> ParallelRobot:
+    """:func:`load_robot` after its argument checks."""
     # (H5) a name or path of the right type, and OS-level path errors as the package's own
     if not isinstance(name_or_path, (str, Path)):
         raise InvalidInputError(f"load_robot: name_or_path must be a robot name or a path (str or Path), got "
@@ -1512,22 +1618,21 @@ def _identically_zero_rows(model, f1: str, f2: str, kind: str, n_samples: int = 
     written as a 3d/6d closure in Gepetto's format. The rows are those the robot will
     use, computed by :func:`parallel_ctc.geometry.closure_residual_and_jacobian` itself on
     a one-closure probe: ``[p1 - p2, log3(R2^T R1)]`` (the rotation of frame 1 relative to
-    frame 2, in frame 2's axes) and ``K = [J1 - J2, Jlog3(R) R1^T (J1 - J2)_angular]``.
+    frame 2, in frame 2's axes) and ``K = [J1 - J2, Jlog3(R) R1^T (J1 - J2)_angular]``
+    (the hot path's closure kernel, :mod:`parallel_ctc.hotpath.python.closure`).
     """
-    from types import SimpleNamespace
-
-    from .geometry import closure_residual_and_jacobian
+    from .hotpath.python.closure import ClosureProbe
+    from .hotpath.spec import ClosureSpec
 
     nrows = 3 if kind == "point" else 6
-    closure = Closure("probe", f1, f2, kind, tuple(range(nrows)), model.getFrameId(f1), model.getFrameId(f2), ())
-    probe = SimpleNamespace(model=model, closures=(closure,))  # what the geometry functions read of a robot
-    data = RobotData(model.createData(), np.empty((nrows, model.nv)), np.empty(nrows))
+    closure = ClosureSpec(model.getFrameId(f1), model.getFrameId(f2), kind, tuple(range(nrows)), (), 0)
+    probe = ClosureProbe(model, (closure,))  # the geometry's own closure kernel on this one closure
     rng = np.random.default_rng(12345)
     zero = np.ones(nrows, dtype=bool)
     q0 = pin.neutral(model)
     for _ in range(n_samples):
         q = pin.integrate(model, q0, rng.uniform(-1.0, 1.0, model.nv))
-        r, J = closure_residual_and_jacobian(probe, data, q)
+        r, J = probe(q)
         zero &= (np.abs(r) < ZERO_ROW_TOL) & np.all(np.abs(J) < ZERO_ROW_TOL, axis=1)
     return {int(i) for i in np.flatnonzero(zero)}
 

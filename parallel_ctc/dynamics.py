@@ -28,11 +28,13 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ._linalg import solve as _solve
 from .errors import DescriptionError, InvalidInputError, SingularityError
 from .validation import bounded_repr, check_configuration
-from .geometry import CLOSURE_TOL, LWA, _check_vec, _frames, check_closed, closure_residual_and_jacobian
-from .kinematics import TYPE1_TOL, KinematicsReport, RANK_TOL, _scales, _svd_small, analyze
+from .geometry import CLOSURE_TOL, _check_vec, _closed_or_raise, check_closure_tol
+from .hotpath import codes as _codes
+from .hotpath.python.small import solve as _solve
+from .hotpath.python.small import svd_small as _svd_small
+from .kinematics import TYPE1_TOL, KinematicsReport, RANK_TOL, report_from_workspace
 
 __all__ = [
     "tree_forces",
@@ -82,60 +84,46 @@ def closure_drift(robot, data, q, v) -> np.ndarray:
     """Drift term gamma = Kdot v (nc,) of the closure: d^2 Phi/dt^2 = K a + gamma.
 
     Classical accelerations of the closure frames at zero joint acceleration
-    (LOCAL_WORLD_ALIGNED), m/s^2 and rad/s^2.
+    (LOCAL_WORLD_ALIGNED), m/s^2 and rad/s^2. The rotation rows ``log3(R2^T R1)`` of a
+    frame closure have the rate ``M (w1 - w2)`` with ``M = Jlog3(R) R1^T`` (see geometry),
+    so their drift is ``Jlog3(R) R1^T (alpha1 - alpha2 - w1 x (w1 - w2)) + dJlog3[delta] delta``
+    with ``delta = R1^T (w1 - w2)``; the last term (zero when R = I, i.e. at a closed full
+    weld) is a central difference of Jlog3 along ``R exp(t delta)`` (hot-path kernel
+    ``closure_drift``, hotpath/python/models.py).
     """
-    model, d = robot.model, data.pin_data
-    pin.forwardKinematics(model, d, q, v, np.zeros(model.nv))
-    ids, plan = _frames(robot)
-    acc = {f: pin.getFrameClassicalAcceleration(model, d, f, LWA).vector for f in ids}
-    out = np.empty(robot.nc)
-    for c, rows, sel, is_frame in plan:
-        g = acc[c.frame1_id] - acc[c.frame2_id]
-        if is_frame and np.any(sel >= 3):
-            g = g.copy()
-            g[3:] = _rotation_drift(model, d, c.frame1_id, c.frame2_id, g[3:])
-        out[rows] = g[sel]
-    return out
+    ws = robot.python_workspace(data)
+    return robot.python_kernels.closure_drift(ws, q, v).copy()
 
 
-def _rotation_drift(model, d, f1, f2, dalpha):
-    """Drift of the rotation rows ``log3(R2^T R1)`` of a frame closure (3,), rad/s^2.
+def _scales(robot):
+    """(s_a, s_x_inv) (n,): 1 or L per actuator (prismatic or revolute), 1/L or 1 per platform
+    coordinate (rotation or translation): the homogenising scales of kinematics' J_h."""
+    L = robot.characteristic_length
+    return (np.where(robot.actuated_is_prismatic, 1.0, L), np.where(robot.platform_is_rotation, 1.0 / L, 1.0))
 
-    The rows' rate is ``M (w1 - w2)`` with ``M = Jlog3(R) R1^T`` (see geometry), so their
-    drift is ``Jlog3(R) R1^T (alpha1 - alpha2 - w1 x (w1 - w2)) + dJlog3[delta] delta``
-    with ``delta = R1^T (w1 - w2)``; the last term (zero when R = I, i.e. at a closed
-    full weld) is a central difference of Jlog3 along ``R exp(t delta)``. ``dalpha`` is
-    alpha1 - alpha2 (world, at zero joint acceleration); needs the forward kinematics with v.
+
+def _kernel_state(robot, data, q, kin, closure_tol):
+    """(kernels, workspace, report) with the analyze at q in the workspace.
+
+    Without ``kin``: the robot's kernels analyze q (closure checked to ``closure_tol``); with it,
+    the Python kernels' workspace is loaded with the report's blocks (the report vouches for q).
     """
-    M1, M2 = pin.updateFramePlacement(model, d, f1), pin.updateFramePlacement(model, d, f2)
-    R1 = M1.rotation
-    R = M2.rotation.T @ R1
-    w1 = pin.getFrameVelocity(model, d, f1, LWA).angular
-    w2 = pin.getFrameVelocity(model, d, f2, LWA).angular
-    dw = w1 - w2
-    delta = R1.T @ dw
-    Jl = pin.Jlog3(R)
-    out = Jl @ (R1.T @ (dalpha - np.cross(w1, dw)))
-    nd = float(np.linalg.norm(delta))
-    if nd > 0.0:
-        h = 1e-5 / nd
-        dJ = (pin.Jlog3(R @ pin.exp3(h * delta)) - pin.Jlog3(R @ pin.exp3(-h * delta))) / (2 * h)
-        out = out + dJ @ delta
-    return out
-
-
-def _tree_mass_matrix(robot, data, q):
-    """M_t(q) (nv, nv), symmetric: crba fills the upper triangle, mirrored here.
-
-    Same values as ``np.triu(M) + np.triu(M, 1).T`` at a fraction of the cost.
-    """
-    Mt = pin.crba(robot.model, data.pin_data, q).copy()
-    il = getattr(robot, "_dyn_tril", None)
-    if il is None or len(il[0]) != robot.model.nv * (robot.model.nv - 1) // 2:
-        il = np.tril_indices(robot.model.nv, -1)
-        robot._dyn_tril = il
-    Mt[il] = Mt.T[il]
-    return Mt
+    if kin is None:
+        q = check_configuration(robot, q, "configuration q")
+        closure_tol = check_closure_tol(closure_tol)
+        kern, ws = robot.kernels, robot.workspace(data)
+        out = kern.analyze(ws, q, 0.0 if closure_tol is None else closure_tol, False)
+        if out[0] & _codes.OPEN:
+            _closed_or_raise(robot, out[7], closure_tol, "configuration q")
+        return kern, ws, report_from_workspace(robot, ws, q, out)
+    kern, ws = robot.python_kernels, robot.python_workspace(data)
+    n, m = robot.n, robot.m
+    ws.Kp[:, :n], ws.Kp[:, n:n + m], ws.Kp[:, n + m:] = kin.K_a, kin.K_d, kin.K_x
+    ws.N = np.asarray(kin.N, dtype=float)
+    ws.A[:], ws.B[:] = kin.A, kin.B
+    if kin.J_inv is not None:
+        ws.J_inv[:] = kin.J_inv
+    return kern, ws, kin
 
 
 def _solve_square(M, rhs, what):
@@ -171,16 +159,19 @@ def _closed_state(robot, data, q, known, rate, acc, what, closure_tol=CLOSURE_TO
     q must be nq finite numbers (InvalidInputError) and closed to ``closure_tol`` (ClosureError,
     see :func:`~parallel_ctc.kinematics.analyze`; checked on the same kinematics pass)."""
     q = check_configuration(robot, q, "configuration q")
-    _, K = closure_residual_and_jacobian(robot, data, q)
-    check_closed(robot, data, q, closure_tol, fresh=True)
-    K = K.copy()
+    closure_tol = check_closure_tol(closure_tol)
+    kern, ws = robot.python_kernels, robot.python_workspace(data)
+    _, r_closure = kern.closure(ws, q, True)
+    if closure_tol is not None:
+        _closed_or_raise(robot, r_closure, closure_tol, "configuration q")
+    K = ws.K.copy()
     other = np.setdiff1d(np.arange(robot.model.nv), known)
     Hi = _inverse_checked(K[:, other], what)
     Kk = K[:, known]
     v = np.zeros(robot.model.nv)
     v[known] = rate
     v[other] = Hi @ (-Kk @ rate)
-    gamma = closure_drift(robot, data, q, v)
+    gamma = kern.closure_drift(ws, q, v)
     a = np.zeros(robot.model.nv)
     a[known] = acc
     a[other] = Hi @ (-Kk @ acc - gamma)
@@ -257,19 +248,12 @@ def wrenches(robot, data, q, v, a, *, kin: KinematicsReport | None = None, closu
     :func:`~parallel_ctc.kinematics.analyze` for ``closure_tol`` (ClosureError otherwise;
     None for a configuration open on purpose). The same holds for every model below.
     """
-    if kin is None:
-        kin = analyze(robot, data, q, closure_tol=closure_tol)
-    f = tree_forces(robot, data, q, v, a)
-    f_d = f[robot.idx_d]
-    if robot.m and f_d.any():
-        # lambda_d = K_d^{T+} f_d = K_d (K_d^T K_d)^-1 f_d
-        Kd = kin.K_d
-        lam = Kd @ _solve(Kd.T @ Kd, f_d)
-    else:
-        lam = np.zeros(robot.nc)
-    w_b = f[robot.idx_a] - kin.K_a.T @ lam
-    w_p = f[robot.idx_x] - kin.K_x.T @ lam
-    return Wrenches(w_b=w_b, w_p=w_p, f=f, lambda_d=lam, kin=kin)
+    kern, ws, kin = _kernel_state(robot, data, q, kin, closure_tol)
+    kern.wrenches(ws, np.asarray(q, dtype=float), np.asarray(v, dtype=float), np.asarray(a, dtype=float))
+    return Wrenches(w_b=np.array(ws.w_b), w_p=np.array(ws.w_p), f=np.array(ws.f), lambda_d=np.array(ws.lam), kin=kin)
+
+
+_IRREGULAR = _codes.TYPE2 | _codes.COORDINATES | _codes.TYPE1 | _codes.TYPE1_EXACT
 
 
 def inverse_dynamics(robot, data, q, v, a, *, kin=None, closure_tol=CLOSURE_TOL) -> np.ndarray:
@@ -278,14 +262,29 @@ def inverse_dynamics(robot, data, q, v, a, *, kin=None, closure_tol=CLOSURE_TOL)
     Raises :class:`~parallel_ctc.errors.SingularityError` at a Type-2 singularity, where
     (6) is undefined (use :func:`minimum_norm_torque`, eq. 13).
     """
-    w = wrenches(robot, data, q, v, a, kin=kin, closure_tol=closure_tol)
-    if w.kin.type2:
-        raise SingularityError(
-            "the inverse dynamic model (6) is undefined at a Type-2 singularity; use minimum_norm_torque (13)"
-        )
-    _check_regular(w.kin, "the inverse dynamic model (6)")
-    mu = _solve_square(w.kin.A.T, w.w_p, "A^T mu = w_p (Type-2 singularity)")
-    return w.w_b - w.kin.B.T @ mu
+    v = np.asarray(v, dtype=float)
+    a = np.asarray(a, dtype=float)
+    if kin is None:
+        # the hot path: the kernels' analyze and (6) on the workspace, no report unless irregular
+        q = check_configuration(robot, q, "configuration q")
+        closure_tol = check_closure_tol(closure_tol)
+        kern, ws = robot.kernels, robot.workspace(data)
+        out = kern.analyze(ws, q, 0.0 if closure_tol is None else closure_tol, False)
+        if out[0] & _codes.OPEN:
+            _closed_or_raise(robot, out[7], closure_tol, "configuration q")
+        if out[0] & _IRREGULAR:
+            kin = report_from_workspace(robot, ws, q, out)
+    else:
+        kern, ws, kin = _kernel_state(robot, data, q, kin, closure_tol)
+    if kin is not None:
+        if kin.type2:
+            raise SingularityError(
+                "the inverse dynamic model (6) is undefined at a Type-2 singularity; use minimum_norm_torque (13)"
+            )
+        _check_regular(kin, "the inverse dynamic model (6)")
+    if kern.inverse_dynamics(ws, np.asarray(q, dtype=float), v, a):
+        raise SingularityError("A^T mu = w_p (Type-2 singularity): the matrix is singular (or the solve is not finite)")
+    return np.array(ws.tau)
 
 
 # ------------------------------------------------------------------------------ (17)
@@ -311,14 +310,6 @@ class GeneralModel:
         return self.M @ np.asarray(qdd_a, dtype=float) + self.c
 
 
-def _dx_index(robot):
-    idx = getattr(robot, "_dx_idx", None)
-    if idx is None:
-        idx = np.concatenate([robot.idx_d, robot.idx_x])
-        robot._dx_idx = idx
-    return idx
-
-
 @dataclass(frozen=True)
 class TreeTerms:
     """Tree quantities at a closed state (q, v) shared by the general and simplified models:
@@ -330,12 +321,20 @@ class TreeTerms:
 
 
 def tree_terms(robot, data, q, v) -> TreeTerms:
-    """Compute :class:`TreeTerms` once, to pass to :func:`general_model` and :func:`simplified_model`."""
-    return TreeTerms(
-        gamma=closure_drift(robot, data, q, v),
-        Mt=_tree_mass_matrix(robot, data, q),
-        h=pin.rnea(robot.model, data.pin_data, q, v, np.zeros(robot.model.nv)) + friction_forces(robot, v),
-    )
+    """Compute :class:`TreeTerms` once, to pass to :func:`general_model` and :func:`simplified_model`.
+
+    M_t from ``crba`` (its upper triangle, mirrored), gamma from :func:`closure_drift`."""
+    ws = robot.python_workspace(data)
+    robot.python_kernels.tree_terms(ws, np.asarray(q, dtype=float), np.asarray(v, dtype=float))
+    return TreeTerms(gamma=np.array(ws.gamma), Mt=np.array(ws.Mt), h=np.array(ws.h))
+
+
+def _tree_terms_into(robot, kern, ws, q, v, terms):
+    """The tree terms at (q, v) in the workspace: ``terms`` copied in, or computed by the kernel."""
+    if terms is None:
+        kern.tree_terms(ws, q, v)
+    else:
+        ws.gamma[:], ws.Mt[:], ws.h[:] = terms.gamma, terms.Mt, terms.h
 
 
 def general_model(robot, data, q, qd_a=None, *, v=None, kin=None, terms: TreeTerms | None = None,
@@ -346,37 +345,31 @@ def general_model(robot, data, q, qd_a=None, *, v=None, kin=None, terms: TreeTer
     ``v``): :func:`tree_terms` at the same (q, v), to share them with :func:`simplified_model`.
     ``closure_tol``: see :func:`wrenches` (used only without ``kin``).
     """
-    if kin is None:
-        kin = analyze(robot, data, q, closure_tol=closure_tol)
+    kern, ws, kin = _kernel_state(robot, data, q, kin, closure_tol)
     _check_regular(kin, "the general model (17)")
     if v is not None:
         v = check_configuration(robot, v, "v", robot.model.nv)
     if terms is not None and v is None:
         raise InvalidInputError("general_model: 'terms' are evaluated at a velocity, so pass that v too")
-    model = robot.model
-    nv, n = model.nv, robot.n
-    dx = _dx_index(robot)
-    H = np.hstack((kin.K_d, kin.K_x))  # columns in the order of dx = (idx_d, idx_x)
-    W = np.zeros((nv, n))
-    W[robot.idx_a, :] = np.eye(n)
-    a0 = np.zeros(nv)
+    q = np.asarray(q, dtype=float)
+    n = robot.n
     if v is None:
-        W[dx, :] = _solve_square(H, -kin.K_a, "admissible velocities (Type-2 singularity)")
-        v = W @ _vec(qd_a, n, "actuated velocity qd_a")
-        gamma = closure_drift(robot, data, q, v)
-        a0[dx] = _solve_square(H, -gamma, "drift acceleration (Type-2 singularity)")
+        # v = W qd_a first (the admissible-velocity basis, one solve), then the model at that v
+        qd_a = _vec(qd_a, n, "actuated velocity qd_a")
+        Wdx = _solve_square(np.hstack((kin.K_d, kin.K_x)), -kin.K_a, "admissible velocities (Type-2 singularity)")
+        W = np.zeros((robot.model.nv, n))
+        W[robot.idx_a, :] = np.eye(n)
+        W[np.concatenate([robot.idx_d, robot.idx_x])] = Wdx
+        v = W @ qd_a
+        what = "drift acceleration (Type-2 singularity)"
     else:
-        # one factorisation for both right-hand sides
-        gamma = closure_drift(robot, data, q, v) if terms is None else terms.gamma
-        sol = _solve_square(H, -np.column_stack((kin.K_a, gamma)), "admissible velocities (Type-2 singularity)")
-        W[dx, :] = sol[:, :n]
-        a0[dx] = sol[:, n]
-    if terms is None:
-        terms = tree_terms(robot, data, q, v)
-    Mt, h = terms.Mt, terms.h
-    M = W.T @ Mt @ W
-    c = W.T @ (Mt @ a0 + h)
-    return GeneralModel(M=0.5 * (M + M.T), c=c, W=W, a0=a0, b_prime=a0[robot.idx_x].copy(), v=v, kin=kin)
+        what = "admissible velocities (Type-2 singularity)"
+    _tree_terms_into(robot, kern, ws, q, v, terms)
+    if kern.general_model(ws, v):
+        raise SingularityError(f"{what}: the matrix is singular (or the solve gave non-finite values)")
+    a0 = np.array(ws.a0)
+    return GeneralModel(M=np.array(ws.M), c=np.array(ws.c), W=np.array(ws.W), a0=a0, b_prime=a0[robot.idx_x].copy(),
+                        v=v, kin=kin)
 
 
 # ------------------------------------------------------------------------------ (21)
@@ -405,37 +398,13 @@ def simplified_model(robot, data, q, v, xdd_plan=None, *, kin=None, terms: TreeT
     ``terms``: :func:`tree_terms` at the same (q, v), to share them with :func:`general_model`.
     ``closure_tol``: see :func:`wrenches` (used only without ``kin``).
     """
-    if kin is None:
-        kin = analyze(robot, data, q, closure_tol=closure_tol)
+    kern, ws, kin = _kernel_state(robot, data, q, kin, closure_tol)
     v = check_configuration(robot, v, "v", robot.model.nv)
-    model = robot.model
-    nv, n = model.nv, robot.n
+    n = robot.n
     xdd = np.zeros(n) if xdd_plan is None else _vec(xdd_plan, n, "planned platform acceleration")
-    if terms is None:
-        terms = tree_terms(robot, data, q, v)
-    gamma = terms.gamma
-    Kd = kin.K_d
-    E0 = getattr(robot, "_dyn_E0", None)
-    if E0 is None or E0.shape != (nv, n):
-        E0 = np.zeros((nv, n))
-        E0[robot.idx_a, :] = np.eye(n)
-        robot._dyn_E0 = E0
-    E = E0.copy()
-    a_c = np.zeros(nv)
-    a_c[robot.idx_x] = xdd
-    if robot.m:
-        Kd_pinv = _solve(Kd.T @ Kd, Kd.T)  # (m, nc) left inverse
-        E[robot.idx_d, :] = -Kd_pinv @ kin.K_a
-        a_c[robot.idx_d] = -Kd_pinv @ (kin.K_x @ xdd + gamma)
-        P_d = -kin.K_a.T @ Kd_pinv.T  # (n, m): w_b = f_a + P_d f_d
-    else:
-        P_d = np.zeros((n, 0))
-    Mt, h = terms.Mt, terms.h
-    MtE = Mt @ E
-    f_c = Mt @ a_c + h
-    M_q = MtE[robot.idx_a] + P_d @ MtE[robot.idx_d]
-    c_q = f_c[robot.idx_a] + P_d @ f_c[robot.idx_d]
-    return SimplifiedModel(M_q=M_q, c_q=c_q, kin=kin)
+    _tree_terms_into(robot, kern, ws, np.asarray(q, dtype=float), v, terms)
+    kern.simplified_model(ws, xdd)
+    return SimplifiedModel(M_q=np.array(ws.Mq), c_q=np.array(ws.cq), kin=kin)
 
 
 # ------------------------------------------------------------------------------ (9)

@@ -47,7 +47,6 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from ._linalg import solve as _solve
 from .errors import ClosureError, ConvergenceError, InvalidInputError
 from .validation import MAX_ENTRY, bounded_repr, check_configuration, check_int, check_positive
 
@@ -83,150 +82,46 @@ CLOSURE_TOL = 1e-6
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-class _ClosurePlan:
-    """Precomputed index arrays of the stacked closure residual (one per robot, cached).
-
-    ``ids``: the distinct frame ids used; ``i1``/``i2``: for each closure, the position of
-    its frame 1 / frame 2 in ``ids``; ``flat``: the kept rows as indices into the
-    (n_closures * 6) array of full residuals ``[p1 - p2, log3(R2^T R1)]``; ``frame``: the
-    closures whose rotation rows are used.
-    """
-
-    __slots__ = ("ids", "i1", "i2", "flat", "flat3", "frame", "point_only")
-
-    def __init__(self, robot):
-        ids: list[int] = []
-        for c in robot.closures:
-            for f in (c.frame1_id, c.frame2_id):
-                if f not in ids:
-                    ids.append(f)
-        self.ids = ids
-        self.i1 = np.array([ids.index(c.frame1_id) for c in robot.closures], dtype=int)
-        self.i2 = np.array([ids.index(c.frame2_id) for c in robot.closures], dtype=int)
-        self.flat = np.array([6 * k + r for k, c in enumerate(robot.closures) for r in c.rows], dtype=int)
-        self.frame = [(k, c.frame1_id, c.frame2_id) for k, c in enumerate(robot.closures)
-                      if c.kind == "frame" and any(r >= 3 for r in c.rows)]
-        self.point_only = not self.frame
-        # the same rows as indices into the (n_closures * 3) translation residuals
-        self.flat3 = (self.flat // 6) * 3 + self.flat % 6 if self.point_only else None
-
-
-def _frames(robot):
-    """Unique frame ids used by the closures and a per-closure plan (cached on the robot).
-
-    Returns ``(ids, plan)`` with ``plan`` a list of ``(closure, rows, sel, is_frame)``:
-    the closure, its rows in the stacked residual, its kept rows and whether it is a
-    frame closure. Kept for the modules built on it; the hot path uses :func:`_plan`.
-    """
-    cache = getattr(robot, "_closure_frames", None)
-    if cache is None:
-        ids = list(_plan(robot).ids)
-        plan = [(c, rows, np.array(c.rows), c.kind == "frame") for c, rows in zip(robot.closures, robot.closure_rows)]
-        cache = (ids, plan)
-        robot._closure_frames = cache
-    return cache
-
-
-def _plan(robot) -> _ClosurePlan:
-    plan = getattr(robot, "_closure_plan", None)
-    if plan is None:
-        plan = _ClosurePlan(robot)
-        robot._closure_plan = plan
-    return plan
-
-
-def _fk(robot, data, q):
-    model, d = robot.model, data.pin_data
-    pin.forwardKinematics(model, d, q)
-    pin.updateFramePlacements(model, d)
-
-
-def _residual_from_data(robot, data, out):
-    d = data.pin_data
-    plan = _plan(robot)
-    oMf = d.oMf
-    T = np.array([oMf[f].translation for f in plan.ids])
-    if plan.point_only:
-        out[:] = (T[plan.i1] - T[plan.i2]).ravel()[plan.flat3]
-        return out
-    full = np.zeros((len(plan.i1), 6))
-    full[:, :3] = T[plan.i1] - T[plan.i2]
-    for k, f1, f2 in plan.frame:
-        full[k, 3:] = pin.log3(oMf[f2].rotation.T @ oMf[f1].rotation)
-    out[:] = full.ravel()[plan.flat]
-    return out
+# The closure kernels (residual, Jacobian, Newton, Levenberg-Marquardt) live in the hot-path layer
+# (parallel_ctc.hotpath; the reference implementation: hotpath/python/closure.py); the functions
+# below check their arguments, run the robot's kernels on the data's workspace and raise.
 
 
 def closure_residual(robot, data, q) -> np.ndarray:
     """Closure residual Phi(q) (nc,): world translation rows (m), relative-rotation rows (rad)."""
     q = check_configuration(robot, q)  # InvalidInputError, not Pinocchio's ValueError
-    _fk(robot, data, q)
-    return _residual_from_data(robot, data, np.empty(robot.nc))
-
-
-def _jacobian_from_data(robot, data, out):
-    model, d = robot.model, data.pin_data
-    plan = _plan(robot)
-    J = np.array([pin.getFrameJacobian(model, d, f, LWA) for f in plan.ids])  # (nf, 6, nv)
-    if plan.point_only:
-        out[:] = (J[plan.i1, :3] - J[plan.i2, :3]).reshape(-1, model.nv)[plan.flat3]
-        return out
-    full = J[plan.i1] - J[plan.i2]  # (n_closures, 6, nv), world-aligned twists
-    oMf = d.oMf
-    for k, f1, f2 in plan.frame:
-        # rotation rows: d log3(R)/dv with R = R2^T R1, dR = R [R1^T (w1 - w2)]
-        R1 = oMf[f1].rotation
-        R = oMf[f2].rotation.T @ R1
-        full[k, 3:] = pin.Jlog3(R) @ (R1.T @ full[k, 3:])
-    out[:] = full.reshape(-1, model.nv)[plan.flat]
-    return out
+    ws = robot.workspace(data)
+    robot.kernels.closure(ws, q, False)
+    return ws.phi.copy()
 
 
 def closure_jacobian(robot, data, q) -> np.ndarray:
     """Closure Jacobian K = dPhi/dv (nc, nv) at q, exact also off the closure (see the module notes)."""
     q = check_configuration(robot, q)
-    pin.computeJointJacobians(robot.model, data.pin_data, q)
-    pin.updateFramePlacements(robot.model, data.pin_data)
-    return _jacobian_from_data(robot, data, np.empty((robot.nc, robot.model.nv)))
+    ws = robot.workspace(data)
+    robot.kernels.closure(ws, q, True)
+    return ws.K.copy()
 
 
 def closure_residual_and_jacobian(robot, data, q):
-    """(Phi, K) at q in one kinematics pass; arrays are data's buffers (copy to keep)."""
-    pin.computeJointJacobians(robot.model, data.pin_data, q)
-    pin.updateFramePlacements(robot.model, data.pin_data)
-    _residual_from_data(robot, data, data.phi)
-    _jacobian_from_data(robot, data, data.K_full)
-    return data.phi, data.K_full
+    """(Phi, K) at q in one kinematics pass (no argument check: the hot path); the arrays are the
+    workspace's buffers, overwritten by the next call (copy to keep). With the Python backend they
+    are ``data.phi`` and ``data.K_full``."""
+    ws = robot.workspace(data)
+    robot.kernels.closure(ws, q, True)
+    return ws.phi, ws.K
 
 
 def closure_error(robot, data) -> float:
     """Largest closure residual (m) at the configuration of data's last forward kinematics.
 
     Max over the kept rows of ``|Phi_i|``, rotation rows (rad) times the characteristic
-    length L. Needs the joint placements of a forward kinematics at q (``forwardKinematics``
-    or ``computeJointJacobians``) and, with frame closures, the closure frames placed
-    (``updateFramePlacements``, or ``getFrameJacobian`` of each closure frame), so that it
-    costs no kinematics pass of its own (about 2 us for the five-bar: the closure frames
-    placed one by one and float arithmetic).
+    length L. Needs the joint placements of a forward kinematics at q in ``data.pin_data``
+    (``forwardKinematics`` or ``computeJointJacobians``), so that it costs no kinematics pass
+    of its own (the closure frames are placed one by one); the Python kernels compute it.
     """
-    plan = _plan(robot)
-    if plan.point_only:
-        model, pd = robot.model, data.pin_data
-        place = pin.updateFramePlacement  # one frame from its joint's placement (and oMf[f] set)
-        T = [place(model, pd, f).translation.tolist() for f in plan.ids]
-        worst = 0.0
-        for a, b, rows in _point_pairs(robot):
-            p, s = T[a], T[b]
-            for r in rows:
-                e = abs(p[r] - s[r])
-                if e > worst:
-                    worst = e
-        return worst
-    phi = _residual_from_data(robot, data, np.empty(robot.nc))
-    scale = closure_row_scale(robot)
-    if scale is not None:
-        phi *= scale
-    return float(np.max(np.abs(phi))) if robot.nc else 0.0
+    kern, ws = robot.python_kernels, robot.python_workspace(data)
+    return kern.closure_error_scaled(ws, kern._residual(ws))
 
 
 def closure_row_scale(robot):
@@ -246,32 +141,8 @@ def closure_row_scale(robot):
     return cache[0]
 
 
-def _point_pairs(robot):
-    """Per point closure: (position of frame 1 in plan.ids, of frame 2, kept rows) (cached)."""
-    pairs = robot.__dict__.get("_closure_point_pairs")
-    if pairs is None:
-        plan = _plan(robot)
-        pairs = tuple((int(a), int(b), tuple(int(r) for r in c.rows))
-                      for a, b, c in zip(plan.i1, plan.i2, robot.closures))
-        robot._closure_point_pairs = pairs
-    return pairs
-
-
-def check_closed(robot, data, q, closure_tol=CLOSURE_TOL, what="configuration q", *, fresh=False) -> None:
-    """ClosureError unless q is closed: :func:`closure_error` <= ``closure_tol * L``.
-
-    ``closure_tol`` (dimensionless, relative to the characteristic length L; default
-    :data:`CLOSURE_TOL`) or None to skip the check. With ``fresh`` the forward kinematics
-    of data is already at q (the caller just computed it); otherwise it is computed here.
-    """
-    if closure_tol is None:
-        return
-    if type(closure_tol) is not float or not 0.0 < closure_tol < math.inf:
-        closure_tol = check_positive("closure_tol", closure_tol,
-                                     fix="a tolerance relative to the characteristic length (default 1e-6), or None")
-    if not fresh:
-        _fk(robot, data, q)
-    r = closure_error(robot, data)
+def _closed_or_raise(robot, r, closure_tol, what) -> None:
+    """ClosureError unless the closure error r (m) is at most closure_tol * L."""
     L = robot.characteristic_length
     tol = float(closure_tol) * L
     if not r <= tol:
@@ -283,23 +154,51 @@ def check_closed(robot, data, q, closure_tol=CLOSURE_TOL, what="configuration q"
         )
 
 
+def check_closure_tol(closure_tol):
+    """closure_tol as a float in (0, inf), or None (InvalidInputError otherwise)."""
+    if closure_tol is None or (type(closure_tol) is float and 0.0 < closure_tol < math.inf):
+        return closure_tol
+    return check_positive("closure_tol", closure_tol,
+                          fix="a tolerance relative to the characteristic length (default 1e-6), or None")
+
+
+def check_closed(robot, data, q, closure_tol=CLOSURE_TOL, what="configuration q", *, fresh=False) -> None:
+    """ClosureError unless q is closed: :func:`closure_error` <= ``closure_tol * L``.
+
+    ``closure_tol`` (dimensionless, relative to the characteristic length L; default
+    :data:`CLOSURE_TOL`) or None to skip the check. With ``fresh`` the forward kinematics
+    of ``data.pin_data`` is already at q (the caller just computed it with Pinocchio);
+    otherwise the closure kernel computes it here.
+    """
+    if closure_tol is None:
+        return
+    closure_tol = check_closure_tol(closure_tol)
+    if fresh:
+        r = closure_error(robot, data)
+    else:
+        r = robot.kernels.closure(robot.workspace(data), q, False)[1]
+    _closed_or_raise(robot, r, closure_tol, what)
+
+
 _FREE = {
     "passive_platform": ("idx_d", "idx_x"),
     "actuated_passive": ("idx_a", "idx_d"),
     "passive": ("idx_d",),
     "all": ("idx_a", "idx_d", "idx_x"),
 }
+_FREE_CODE = {"passive_platform": 0, "actuated_passive": 1, "passive": 2, "all": 3}  # hotpath.codes.FREE
 
 
-def _free_index(robot, free):
-    key = f"_free_{free}"
-    idx = getattr(robot, key, None)
-    if idx is None:
-        if free not in _FREE:
-            raise InvalidInputError(f"free must be one of {sorted(_FREE)}, got {free!r}")
-        idx = np.concatenate([getattr(robot, a) for a in _FREE[free]]).astype(int)
-        setattr(robot, key, idx)
-    return idx
+def _free_code(free) -> int:
+    try:
+        return _FREE_CODE[free]
+    except (KeyError, TypeError):
+        raise InvalidInputError(f"free must be one of {sorted(_FREE)}, got {bounded_repr(free)}") from None
+
+
+def _solution(robot, ws):
+    """The kernel's solution array (the Python kernels hand over a new array; native buffers are copied)."""
+    return ws.q if robot.kernels.backend == "python" else np.array(ws.q)
 
 
 def solve_closure(robot, data, q0, free="passive_platform", *, tol=1e-11, max_iter=60, max_step=0.5,
@@ -310,64 +209,30 @@ def solve_closure(robot, data, q0, free="passive_platform", *, tol=1e-11, max_it
     or ``"all"`` (least-squares Gauss-Newton when the system is not square). Steps are
     capped at ``max_step`` (rad or m, infinity norm) and taken with ``pin.integrate``.
     Returns the closed configuration (a new array); raises
-    :class:`~parallel_ctc.errors.ConvergenceError` with the residual reached. With
-    ``jacobian_at_solution`` every iteration evaluates the residual and the Jacobian in one
-    kinematics pass, so that on return ``data.phi`` and ``data.K_full`` hold Phi and K at
-    the solution (cheaper than a separate evaluation when the caller needs K there).
+    :class:`~parallel_ctc.errors.ConvergenceError` with the residual reached. One
+    kinematics pass per iteration (``computeJointJacobians``, which includes the forward
+    kinematics): the residual from it, the Jacobian only when a step is needed. With
+    ``jacobian_at_solution`` the Jacobian is evaluated at every iterate, so that on return
+    the workspace (``data.phi`` and ``data.K_full`` with the Python backend) holds Phi and K
+    at the solution (cheaper than a separate evaluation when the caller needs K there).
     """
-    idx = _free_index(robot, free)
+    code = _free_code(free)
     q = np.array(q0, dtype=float)
     if q.shape != (robot.model.nq,) or not np.all(np.isfinite(q)):
         raise InvalidInputError(
             f"configuration must be a finite vector of size nq={robot.model.nq}, got shape {q.shape}"
         )
-    nv = robot.model.nv
-    dv = np.zeros(nv)
-    square = len(idx) == robot.nc
-    r = np.inf
-    model, pd = robot.model, data.pin_data
-    phi = data.phi
-    for it in range(max_iter):
-        if jacobian_at_solution:
-            pin.computeJointJacobians(model, pd, q)  # includes the forward kinematics
-            pin.updateFramePlacements(model, pd)
-            _residual_from_data(robot, data, phi)
-            K = _jacobian_from_data(robot, data, data.K_full)
-            r = float(np.abs(phi).max())
-            if r < tol:
-                return q
-        else:
-            # residual first (forward kinematics only); the Jacobian only if a step is needed
-            pin.forwardKinematics(model, pd, q)
-            pin.updateFramePlacements(model, pd)
-            _residual_from_data(robot, data, phi)
-            r = float(np.abs(phi).max())
-            if r < tol:
-                return q
-            pin.computeJointJacobians(model, pd, q)
-            K = _jacobian_from_data(robot, data, data.K_full)
-        J = K[:, idx]
-        step = None
-        s = math.nan
-        if square:
-            try:
-                step = _solve(J, -phi)
-                s = float(np.abs(step).max())
-            except np.linalg.LinAlgError:
-                step = None
-        if step is None or not math.isfinite(s):
-            step = np.linalg.lstsq(J, -phi, rcond=1e-12)[0]
-            s = float(np.abs(step).max())
-        if s > max_step:
-            step *= max_step / s
-        dv[idx] = step
-        q = pin.integrate(robot.model, q, dv)
-    raise ConvergenceError(
-        f"closure solve ({free}) did not converge in {max_iter} iterations: residual {r:.3e} (tolerance {tol:.1e}); "
-        "the configuration is probably out of the workspace, or start from a closer guess",
-        residual=r,
-        iterations=max_iter,
-    )
+    ws = robot.workspace(data)
+    status, it, r = robot.kernels.solve_closure(ws, q, code, float(tol), int(max_iter), float(max_step),
+                                                bool(jacobian_at_solution))
+    if status:
+        raise ConvergenceError(
+            f"closure solve ({free}) did not converge in {max_iter} iterations: residual {r:.3e} (tolerance {tol:.1e}); "
+            "the configuration is probably out of the workspace, or start from a closer guess",
+            residual=r,
+            iterations=max_iter,
+        )
+    return _solution(robot, ws)
 
 
 def least_squares_closure(robot, data, q0, free="passive_platform", *, max_iter=40, tol=1e-14):
@@ -376,44 +241,13 @@ def least_squares_closure(robot, data, q0, free="passive_platform", *, max_iter=
     For inputs with no exact closed configuration nearby, e.g. measured actuator positions
     just beyond the fold of the FGM at a Type-2 singularity (encoder noise, elastic
     closures): the result is the closest configuration (at the fold itself). Returns
-    ``(q, residual)`` with the max-norm residual reached; ``data.phi``/``data.K_full`` then
-    hold Phi and K at q.
+    ``(q, residual)`` with the max-norm residual reached; the workspace (``data.phi`` /
+    ``data.K_full`` with the Python backend) then holds Phi and K at q.
     """
-    idx = _free_index(robot, free)
-    model, pd = robot.model, data.pin_data
-    q = np.array(q0, dtype=float)
-    dv = np.zeros(model.nv)
-
-    def evaluate(qq):
-        pin.computeJointJacobians(model, pd, qq)
-        pin.updateFramePlacements(model, pd)
-        _residual_from_data(robot, data, data.phi)
-        _jacobian_from_data(robot, data, data.K_full)
-        return float(data.phi @ data.phi)
-
-    cost = evaluate(q)
-    lam = 1e-9
-    for _ in range(max_iter):
-        if cost <= tol * tol:
-            break
-        J = data.K_full[:, idx]
-        g = J.T @ data.phi
-        H = J.T @ J
-        scale = float(np.trace(H)) / len(idx) or 1.0
-        improved = False
-        for _ in range(12):
-            step = -_solve(H + (lam * scale) * np.eye(len(idx)), g)
-            dv[idx] = step
-            q_try = pin.integrate(model, q, dv)
-            c_try = evaluate(q_try)
-            if c_try < cost:
-                q, cost, lam, improved = q_try, c_try, max(lam / 10.0, 1e-12), True
-                break
-            lam *= 10.0
-        if not improved:
-            break
-    evaluate(q)  # leave Phi and K at q in data
-    return q, float(np.max(np.abs(data.phi)))
+    code = _free_code(free)
+    ws = robot.workspace(data)
+    r = robot.kernels.least_squares_closure(ws, np.array(q0, dtype=float), code, int(max_iter), float(tol))
+    return _solution(robot, ws), r
 
 
 # ------------------------------------------------------------------------ mode labels

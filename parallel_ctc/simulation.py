@@ -42,13 +42,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ._linalg import solve as _solve
 from .control import Controller
 from .dynamics import pinocchio_constraints
 from .errors import InvalidInputError, ParallelCtcError, SingularityError
-from .geometry import closure_residual_and_jacobian
 from .geometry import CLOSURE_TOL
-from .kinematics import analyze
 
 __all__ = ["PlantConfig", "Plant", "SimulationResult", "simulate", "perturbed_model", "body_names"]
 
@@ -211,11 +208,8 @@ class Plant:
             bp.Kp = np.full(np.size(bp.Kp), float(config.baumgarte[0])) if np.ndim(bp.Kp) else float(config.baumgarte[0])
             bp.Kd = np.full(np.size(bp.Kd), float(config.baumgarte[1])) if np.ndim(bp.Kd) else float(config.baumgarte[1])
             cm.setBaumgarteCorrectorParameters(bp)
-        pin.initConstraintDynamics(self.model, self.pdata, self.cms, self.cds)
         self.prox = pin.ProximalSettings(1e-12, 1e-10, 20)
         self._armature0 = self.model.armature.copy()
-        self._friction = self.model.friction.copy()  # Pinocchio returns a copy on every access
-        self._damping = self.model.damping.copy()
         self.kdata = robot.create_data()
         self.rng = np.random.default_rng(config.seed)
         self.nsub = int(round(config.control_period / config.dt))
@@ -228,6 +222,19 @@ class Plant:
             o += cm.residualSize()
         pas = set(int(i) for i in robot.idx_d)
         self._leg_passive = [np.array([j for j in c.leg_joints if j in pas], dtype=int) for c in robot.closures]
+        # the periods run in the hot-path plant kernel (the robot's backend when it covers the options)
+        kern = robot.kernels
+        if ((config.closure_stiffness is not None and not kern.supports("plant_elastic"))
+                or (config.passive_friction > 0 and not kern.supports("plant_passive_friction"))):
+            kern = robot.python_kernels
+        self._k = kern.plant(self.model, self.cms, self.cds, dt=config.dt, nsub=self.nsub,
+                             coulomb_velocity=config.coulomb_velocity, passive_friction=config.passive_friction,
+                             pin_radius=config.pin_radius, closure_stiffness=config.closure_stiffness,
+                             closure_damping=config.closure_damping, lam_rows=tuple(self._lam_rows),
+                             leg_passive=tuple(self._leg_passive))
+        self.pdata = getattr(self._k, "pdata", self.pdata)  # the Python kernel's (constraint dynamics initialised)
+        lim = None if self.torque_limit is None else self.torque_limit.tolist()
+        self._limits = None if lim is None else tuple(zip([-x for x in lim], lim))
         self.reset(robot.q_ref if q0 is None else q0)
 
     def reset(self, q0, v0=None, *, closure_tol=CLOSURE_TOL):
@@ -246,132 +253,36 @@ class Plant:
         check_closed(robot, self.kdata, q0, closure_tol, "plant initial configuration q0")
         if v0 is not None:
             v0 = check_configuration(robot, v0, "plant initial velocity v0", robot.model.nv)
-        self.q = np.array(q0, dtype=float)
-        self.v = np.zeros(self.model.nv) if v0 is None else np.array(v0, dtype=float)
-        self.lam = np.zeros(sum(cm.residualSize() for cm in self.cms))
-        self.t = 0.0
-        self.max_residual = 0.0
+        k = self._k
+        k.reset(np.array(q0, dtype=float), None if v0 is None else np.array(v0, dtype=float))
+        self.q, self.v, self.lam, self.t, self.max_residual = k.q, k.v, k.lam, k.t, k.max_residual
         self._q_meas_prev = self.q[self.robot.idx_qa].copy()
 
     def saturate(self, tau):
+        """(tau clipped to +-torque_limit (n,), whether any entry exceeded its limit)."""
         if self.torque_limit is None:
             return np.asarray(tau, dtype=float).copy(), False
-        sat = np.clip(tau, -self.torque_limit, self.torque_limit)
-        return sat, bool(np.any(np.abs(tau) > self.torque_limit))
-
-    def _passive_friction(self):
-        cfg = self.config
-        f = np.zeros(self.model.nv)
-        if cfg.passive_friction <= 0:
-            return f
-        vs = cfg.coulomb_velocity
-        robot = self.robot
-        pin.computeJointJacobians(self.model, self.pdata, self.q)
-        for k, c in enumerate(robot.closures):
-            F = float(np.linalg.norm(self.lam[self._lam_rows[k]][:3]))
-            mag = cfg.passive_friction * cfg.pin_radius * F
-            if mag == 0:
-                continue
-            js = self._leg_passive[k]
-            if len(js):
-                w = self.v[js]
-                f[js] -= mag * w / np.sqrt(w * w + vs * vs)
-            # the cut joint: relative rotation of the two closure frames
-            J1 = pin.getFrameJacobian(self.model, self.pdata, c.frame1_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[3:]
-            J2 = pin.getFrameJacobian(self.model, self.pdata, c.frame2_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[3:]
-            Jr = J1 - J2
-            w = Jr @ self.v
-            m = -mag * w / math.sqrt(float(w @ w) + vs * vs)
-            f += Jr.T @ m
-        return f
-
-    def _step_compliant(self, tau_applied):
-        """One control period with elastic closures: lambda = -(k Phi + c dPhi/dt), linearly implicit.
-
-        Backward-Euler in the closure spring and the motor friction:
-        (M + dt dF/dv + dt (k dt + c) K^T K) dv = dt (tau - h - F - K^T (k Phi + (k dt + c) K v)),
-        stable for any stiffness; the closure deflection Phi is physical and not projected away.
-        """
-        robot, model, cfg = self.robot, self.model, self.config
-        k, c = float(cfg.closure_stiffness), float(cfg.closure_damping)
-        dt = cfg.dt
-        vs2 = cfg.coulomb_velocity**2
-        fs, fv, arm0 = self._friction, self._damping, self._armature0
-        tau_motor = np.zeros(model.nv)
-        tau_motor[robot.idx_a] = tau_applied
-        passive = cfg.passive_friction > 0
-        kc = k * dt + c
-        q, v = self.q, self.v
-        for _ in range(self.nsub):
-            root = np.sqrt(v * v + vs2)
-            tau = tau_motor - fs * v / root - fv * v
-            if passive:
-                self.q, self.v = q, v
-                tau += self._passive_friction()
-            phi, K = closure_residual_and_jacobian(robot, self.kdata, q)
-            self.max_residual = max(self.max_residual, float(np.max(np.abs(phi))))
-            model.armature = arm0 + dt * (fs * vs2 / (root * root * root) + fv)
-            M = pin.crba(model, self.pdata, q)
-            M = np.triu(M) + np.triu(M, 1).T
-            h = pin.nonLinearEffects(model, self.pdata, q, v)
-            Kv = K @ v
-            rhs = dt * (tau - h - K.T @ (k * phi + kc * Kv))
-            v = v + _solve(M + (dt * kc) * (K.T @ K), rhs)
-            lam = -(k * (phi + dt * (K @ v)) + c * (K @ v))
-            for kk, (cl, sl) in enumerate(zip(robot.closures, self._lam_rows)):
-                self.lam[sl] = 0.0
-                self.lam[sl][list(cl.rows)] = lam[robot.closure_rows[kk]]
-            q = pin.integrate(model, q, dt * v)
-        self.t += self.nsub * dt
-        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(q))):
-            raise SingularityError(f"plant: non-finite state at t={self.t:.4f} s")
-        self.q, self.v = q, v
+        vals = np.asarray(tau, dtype=float).tolist()
+        out = [lo if x < lo else (hi if x > hi else x) for x, (lo, hi) in zip(vals, self._limits)]
+        return np.array(out), any(abs(x) > hi for x, (_, hi) in zip(vals, self._limits))
 
     def step(self, tau_applied):
-        """Advance one control period with the (already saturated) motor torques held constant."""
-        if self.config.closure_stiffness is not None:
-            return self._step_compliant(tau_applied)
-        robot, model, cfg = self.robot, self.model, self.config
-        vs2 = cfg.coulomb_velocity**2
-        dt = cfg.dt
-        fs, fv, arm0 = self._friction, self._damping, self._armature0
-        tau_motor = np.zeros(model.nv)
-        tau_motor[robot.idx_a] = tau_applied
-        passive = cfg.passive_friction > 0
-        q, v = self.q, self.v
-        for _ in range(self.nsub):
-            root = np.sqrt(v * v + vs2)
-            tau = tau_motor - fs * v / root - fv * v
-            # linearly implicit friction: (M + dt dF/dv) a = tau - F(v) + K^T lambda, so that a
-            # small regularisation velocity v_s stays stable with the explicit step
-            model.armature = arm0 + dt * (fs * vs2 / (root * root * root) + fv)
-            if passive:
-                self.q, self.v = q, v
-                tau += self._passive_friction()
-            a = pin.constraintDynamics(model, self.pdata, q, v, tau, self.cms, self.cds, self.prox)
-            self.lam = self.pdata.lambda_c.copy()
-            v = v + dt * a
-            q = pin.integrate(model, q, dt * v)
-        self.t += self.nsub * dt
-        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(q))):
-            raise SingularityError(f"plant: non-finite state at t={self.t:.4f} s")
-        self.q, self.v = q, v
-        self._project()
+        """Advance one control period with the (already saturated) motor torques held constant.
 
-    def _project(self):
-        """Project q, then v, onto the closure manifold (minimum-norm Gauss-Newton); track drift.
-
-        K has full row rank away from leg singularities, so K^+ = K^T (K K^T)^-1.
+        Rigid closures: ``nsub`` steps of ``pin.constraintDynamics`` (semi-implicit Euler, the
+        motor friction linearly implicit, the passive-joint friction explicit), then q and v
+        projected onto the closure manifold (minimum-norm Gauss-Newton). Elastic closures:
+        the linearly implicit spring-damper step. The hot-path plant kernel does the work
+        (hotpath/python/plant.py); SingularityError on a non-finite state.
         """
-        robot = self.robot
-        phi, K = closure_residual_and_jacobian(robot, self.kdata, self.q)
-        r = float(np.max(np.abs(phi)))
-        self.max_residual = max(self.max_residual, r)
-        if r > 1e-13:
-            dq = -K.T @ _solve(K @ K.T, phi)
-            self.q = pin.integrate(self.model, self.q, dq)
-            phi, K = closure_residual_and_jacobian(robot, self.kdata, self.q)
-        self.v = self.v - K.T @ _solve(K @ K.T, K @ self.v)
+        k = self._k
+        if self.q is not k.q or self.v is not k.v:  # the state was set from outside
+            k.q, k.v = np.array(self.q, dtype=float), np.array(self.v, dtype=float)
+        status = k.period(np.asarray(tau_applied, dtype=float))
+        self.t, self.max_residual, self.lam = k.t, k.max_residual, k.lam
+        if status:
+            raise SingularityError(f"plant: non-finite state at t={self.t:.4f} s")
+        self.q, self.v = k.q, k.v
 
     def measure(self):
         """Encoder readings (q_a, qd_a) with optional quantisation and noise."""
@@ -594,6 +505,46 @@ class SimulationResult:
         return plot_run(self, path=path, title=title)
 
 
+def _platform_rows(robot, Q):
+    """Platform coordinates (N, n) of the configurations Q (N, nq) (robot.platform_coordinates per row)."""
+    if not len(Q):
+        return np.zeros((0, robot.n))
+    if robot.free_flyer:
+        return np.array([robot.platform_coordinates(q) for q in Q])
+    return np.asarray(Q)[:, robot.idx_qx]
+
+
+def _logged_kinematics(robot, Q, LAM, closure_tol):
+    """The logging-only quantities of a run, from its logged states: the true delta and assembly
+    mode at each q of Q (N, nq), the overconstraint force and |lambda| (N) of the closure forces
+    LAM (N, nc) logged with it (:meth:`Plant.internal_force`). ClosureError for a logged q that is
+    not closed to ``closure_tol`` (None: open on purpose, elastic or soft closures)."""
+    from .geometry import _closed_or_raise
+    from .hotpath import codes
+    from .hotpath.python.small import svd_full
+
+    N = len(Q)
+    delta, mode, internal, norm = np.zeros(N), np.zeros(N, dtype=int), np.zeros(N), np.zeros(N)
+    if not N:
+        return delta, mode, internal, norm
+    kern = robot.kernels
+    ws = robot.workspace(robot.create_data())
+    tol = 0.0 if closure_tol is None else float(closure_tol)
+    for k in range(N):
+        q = Q[k]
+        out = kern.analyze(ws, q, tol, False)
+        if out[0] & codes.OPEN:
+            _closed_or_raise(robot, out[7], closure_tol, "configuration q")
+        d = out[1]
+        delta[k] = d
+        mode[k] = 1 if d > 0 else (-1 if d < 0 else 0)
+        lam = LAM[k]
+        U = svd_full(ws.A)[0]
+        internal[k] = float(U[:, -1] @ (ws.N @ lam))
+        norm[k] = float(np.linalg.norm(lam))
+    return delta, mode, internal, norm
+
+
 def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant | None = None,
              config: PlantConfig = PlantConfig(), duration=None, targets=None, progress=None) -> SimulationResult:
     """Run ``controller`` on the plant from the plan's start at rest; returns the log.
@@ -629,51 +580,52 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
     log = {k: [] for k in ("time", "q", "q_a", "qd_a", "q_a_d", "qd_a_d", "x", "x_d", "tau_c", "tau_a", "sigma", "delta",
                             "delta_est", "mode", "mode_est", "lam", "lam_int", "res", "sat", "est_res", "x_est")}
     failure = None
-    kdata = robot.create_data()
     x_des = ref.x
     if progress is not None and not callable(getattr(progress, "update", None)):
         raise InvalidInputError(f"simulate: progress needs an update(n) method, got {type(progress).__name__}")
+    # (H7) an elastic plant's state is open by its deflection: no closure check there
+    # (MuJoCo's closures are soft too: its gap is physical, max_closure_residual)
+    soft = plant.config.closure_stiffness is not None or getattr(plant, "soft_closures", False)
     told = 0  # control periods reported to progress
+    ki_scale = 1.0 / (ref.time[1] - ref.time[0])
+    ki_last = len(ref.time) - 1
+    # the loop keeps what the run needs; what only the log shows (the true delta and mode, the
+    # closure and overconstraint forces, the platform coordinates) is computed after the run from
+    # the logged states (_logged_kinematics)
+    logged_q, logged_lam, logged_q_est = log["q"], log["lam"], log["x_est"]
     for k in range(N):
         t = k * dtc
         if progress is not None and k - told >= 100:
             progress.update(k - told)
             told = k
         q_a, qd_a = plant.measure()
-        # (H7) an elastic plant's state is open by its deflection: no closure check there
-        # (MuJoCo's closures are soft too: its gap is physical, max_closure_residual)
-        soft = plant.config.closure_stiffness is not None or getattr(plant, "soft_closures", False)
-        kin = analyze(robot, kdata, plant.q, closure_tol=None if soft else CLOSURE_TOL)
+        q_now = plant.q.copy()
         try:
             tau_c = controller.step(t, q_a, qd_a)
         except ParallelCtcError as exc:
             failure = f"controller stopped at t={t:.3f} s: {exc}"
             break
         tau_a, sat = plant.saturate(tau_c)
-        ki = min(int(round(t / (ref.time[1] - ref.time[0]))), len(ref.time) - 1)
-        lam_int, lam_n = plant.internal_force(kin)
+        ki = min(int(round(t * ki_scale)), ki_last)
+        last = controller.last
         log["time"].append(t)
-        log["q"].append(plant.q.copy())
+        logged_q.append(q_now)
         log["q_a"].append(q_a)
         log["qd_a"].append(qd_a)
-        log["q_a_d"].append(controller.last["q_a_desired"])  # what the controller tracked at t
-        log["qd_a_d"].append(controller.last["qd_a_desired"])
-        log["x"].append(robot.platform_coordinates(plant.q))
+        log["q_a_d"].append(last["q_a_desired"])  # what the controller tracked at t
+        log["qd_a_d"].append(last["qd_a_desired"])
         log["x_d"].append(x_des[ki])
         log["tau_c"].append(tau_c)
         log["tau_a"].append(tau_a)
-        log["sigma"].append(controller.last.get("sigma", 0.0))
-        log["delta"].append(kin.delta)
-        log["delta_est"].append(controller.last.get("delta", np.nan))
-        log["mode"].append(kin.assembly_mode)
-        log["mode_est"].append(controller.last.get("assembly_mode", 0))
-        log["lam"].append(lam_n)
-        log["lam_int"].append(lam_int)
+        log["sigma"].append(last.get("sigma", 0.0))
+        log["delta_est"].append(last.get("delta", np.nan))
+        log["mode_est"].append(last.get("assembly_mode", 0))
+        logged_lam.append(plant.closure_forces())
         log["res"].append(plant.max_residual)
         log["sat"].append(sat)
-        log["est_res"].append(controller.last.get("estimate_residual", 0.0))
-        q_est = controller.last.get("q")
-        log["x_est"].append(robot.platform_coordinates(q_est) if q_est is not None else np.full(n, np.nan))
+        log["est_res"].append(last.get("estimate_residual", 0.0))
+        q_est = last.get("q")
+        logged_q_est.append(None if q_est is None else np.array(q_est, dtype=float))
         if k == N - 1:
             break
         try:
@@ -683,6 +635,11 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
             break
     if progress is not None:
         progress.update(N - told)  # the rest of the N periods (also after an early end)
+    log["delta"], log["mode"], log["lam_int"], log["lam"] = _logged_kinematics(
+        robot, logged_q, logged_lam, None if soft else CLOSURE_TOL)
+    log["x"] = _platform_rows(robot, logged_q)
+    log["x_est"] = [np.full(n, np.nan) if q is None else robot.platform_coordinates(q) for q in logged_q_est] \
+        if robot.free_flyer or any(q is None for q in logged_q_est) else _platform_rows(robot, logged_q_est)
     arr = {k: np.asarray(v) for k, v in log.items()}
     empty = (0, n)
     def A(key, shape=empty):

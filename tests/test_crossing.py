@@ -371,18 +371,19 @@ def test_estimator_takes_the_closest_configuration_beyond_the_fold(fivebar):
 
 
 def test_general_model_is_not_evaluated_where_sigma_is_one(fivebar, paper, monkeypatch):
-    import parallel_ctc.control as control
-
+    # the controller step runs on the robot's hot-path kernels: spy on the Python kernels' general model (17)
+    fivebar = pc.load_robot("fivebar", backend="python")
+    kernels = fivebar.kernels
     plan, js = paper
     k = int(np.argmin(np.abs(js.time - 0.3)))
     calls = []
-    real = control.general_model
+    real = kernels.general_model
 
     def spy(*a, **kw):
         calls.append(1)
         return real(*a, **kw)
 
-    monkeypatch.setattr(control, "general_model", spy)
+    monkeypatch.setattr(kernels, "general_model", spy)
     ctrl = make_controller("overconstraint_free", fivebar, Reference.from_joint_trajectory(js),
                            ControllerConfig.critically_damped(2, 40.0))
     ctrl.estimator.reset(js.q[k - 1], js.v[k - 1])

@@ -110,8 +110,6 @@ class PythonKernels(ClosureKernels, AnalysisKernels, ModelKernels):
         self.free_sel = {k: _permutation(spec.nv, v) for k, v in self.free_idx.items()}
         lower = np.tril(np.ones((spec.nv, spec.nv), dtype=bool), -1)
         self.lower_mask = lower
-        fs, fv = spec.friction.tolist(), spec.damping.tolist()
-        self.fric_joints = tuple((i, fs[i], fv[i]) for i in range(spec.nv) if fs[i] != 0.0 or fv[i] != 0.0)
 
     # ------------------------------------------------------------------ objects
     def workspace(self, pin_data=None, K=None, phi=None) -> Workspace:

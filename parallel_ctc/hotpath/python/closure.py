@@ -209,3 +209,26 @@ class ClosureKernels:
         evaluate(q)  # Phi and K at q
         ws.q = q
         return float(np.max(np.abs(ws.phi)))
+
+
+class ClosureProbe(ClosureKernels):
+    """Phi and K of given closures on a model, outside any robot (the loader's row probe).
+
+    ``closures``: ClosureSpec-like objects (frame1_id, frame2_id, kind, rows, offset);
+    ``probe(q)`` returns (Phi, K), the probe's own buffers.
+    """
+
+    def __init__(self, model, closures):
+        from types import SimpleNamespace
+
+        self.model = model
+        self.nc = sum(len(c.rows) for c in closures)
+        self.nv = model.nv
+        point_only = not any(c.kind == "frame" and any(r >= 3 for r in c.rows) for c in closures)
+        self.cplan = ClosurePlan(SimpleNamespace(closures=tuple(closures), point_only=point_only, row_scale=None))
+        self.ws = SimpleNamespace(pin_data=model.createData(), phi=np.zeros(self.nc), K=np.zeros((self.nc, self.nv)))
+        self.ws.K_blocks = [self.ws.K[o:o + cnt] for (_, _, o, cnt, _, _) in self.cplan.blocks]
+
+    def __call__(self, q):
+        self.closure(self.ws, q, True)
+        return self.ws.phi, self.ws.K

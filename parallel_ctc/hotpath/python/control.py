@@ -177,10 +177,10 @@ class ControllerKernel:
 
     def __init__(self, kern, law, kp, kv, eps, alpha, eta, ref, estimator_params, sigma_fn=None):
         self.kern = kern
-        self.law = int(law)
-        self.uses_simplified = self.law >= 1
-        self.uses_G = self.law >= 2
-        self.uses_eta = self.law == 3
+        self.law_code = int(law)
+        self.uses_simplified = self.law_code >= 1
+        self.uses_G = self.law_code >= 2
+        self.uses_eta = self.law_code == 3
         self.kp = np.asarray(kp, dtype=float)
         self.kv = np.asarray(kv, dtype=float)
         self.eps, self.alpha = float(eps), float(alpha)
@@ -257,10 +257,17 @@ class ControllerKernel:
             return codes.STOP_NEAR_COORDINATES
         if flags & codes.TYPE1 and not flags & codes.TYPE2:
             return codes.STOP_TYPE1
+        return self.law(ws, q, v, flags, delta, q_a, qd_a, q_d, qd_d, qdd_d, xdd_d)
+
+    def law(self, ws, q, v, flags, delta, q_a, qd_a, q_d, qd_d, qdd_d, xdd_d):
+        """The PD law (19) and the model of the controller at the estimated (q, v), whose analyze is in
+        ``ws`` (flags, delta): torques into ``tau``; returns the status."""
+        kern = self.kern
         e = q_a - q_d
         ed = qd_a - qd_d
         u = qdd_d - self.kv * ed - self.kp * e
         self.e, self.u = e, u
+        self.delta = delta
         sig = self.sigma_of(delta)
         if sig is None:
             return codes.BAD_SIGMA
@@ -269,7 +276,7 @@ class ControllerKernel:
         G_done = False
         kern.tree_terms(ws, q, v)  # shared by both models in the switching band
         if sig < 1.0:
-            if flags & (codes.TYPE2 | codes.COORDINATES | codes.TYPE1):
+            if flags & (codes.TYPE2 | codes.COORDINATES | codes.TYPE1 | codes.TYPE1_EXACT):
                 return codes.MODEL_SINGULAR  # (17) is undefined there
             if kern.general_model(ws, v):
                 return codes.MODEL_SINGULAR

@@ -15,7 +15,6 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from .analysis import RANK_TOL
 from .small import solve, solve_or_none, svd_small
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -67,17 +66,11 @@ class ModelKernels:
 
     # ------------------------------------------------------------------ tree level
     def friction_into(self, v, out):
-        """out += fs sign(v) + fv v on the joints with friction (the others add exactly zero)."""
-        F = self.fric_joints
-        if not F:
-            return out
-        vl = v.tolist()
-        ol = out.tolist()
-        for i, fs, fv in F:
-            vi = vl[i]
-            sg = 1.0 if vi > 0 else (-1.0 if vi < 0 else (0.0 if vi == 0 else vi))
-            ol[i] = ol[i] + (fs * sg + fv * vi)
-        out[:] = ol
+        """out += fs sign(v) + fv v (nv,), the joint friction of the URDF ``<dynamics>``.
+
+        Read from the model at every call (a user may change ``model.friction`` / ``damping``)."""
+        model = self.model
+        out += model.friction * np.sign(v) + model.damping * v
         return out
 
     def closure_drift(self, ws, q, v):
@@ -160,7 +153,6 @@ class ModelKernels:
     # ------------------------------------------------------------------ G
     def projector_G(self, ws, delta, eps, alpha):
         """G of section 3.3 into ws.G from ws.J_inv; returns True when G = I (every g_i = 1)."""
-        n = self.n
         G = ws.G
         if abs(delta) >= alpha * eps and eps > 0 and alpha > 1:
             np.copyto(G, self.eye_n)
