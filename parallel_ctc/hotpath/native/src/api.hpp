@@ -67,10 +67,11 @@ const SpecIn& robot_spec(const Robot& r);
 
 // ------------------------------------------------------------------ workspace
 struct Workspace {
+  // Kp = [K_a K_d K_x] (the columns of K permuted), as the Python workspace
   std::shared_ptr<const Robot> robot;
   std::shared_ptr<PinData> pd;
   Vec q, phi, dv, t_s, sv, t_1, gamma, h, v, a0, c, cq, f, lam, w_b, w_p, tau, a_c;
-  Mat K, Ka, Kd, Kx, N, A, B, J_inv, Mt, W, M, Mq, G, E;
+  Mat K, Kp, Ka, Kd, Kx, N, A, B, J_inv, Mt, W, M, Mq, G, E;
   explicit Workspace(std::shared_ptr<const Robot> r);
 };
 

@@ -15,9 +15,11 @@ int index_of(const IVec& v, int x) {
 }
 }  // namespace
 
+void load_model(pin::Model& model, const std::string& archive) { model.loadFromString(archive); }
+
 std::shared_ptr<const Robot> make_robot(const SpecIn& spec) {
   auto r = std::make_shared<Robot>();
-  r->model.loadFromString(spec.model);
+  load_model(r->model, spec.model);
   r->spec = spec;
   r->spec.model.clear();  // the archive is not needed any more
   const pin::Model& model = r->model;
@@ -102,6 +104,7 @@ Workspace::Workspace(std::shared_ptr<const Robot> r) : robot(std::move(r)) {
   tau = Vec::Zero(n);
   a_c = Vec::Zero(nv);
   K = Mat::Zero(nc, nv);
+  Kp = Mat::Zero(nc, nv);
   Ka = Mat::Zero(nc, n);
   Kd = Mat::Zero(nc, m);
   Kx = Mat::Zero(nc, n);

@@ -3,6 +3,7 @@
 
 #include "pch.hpp"
 
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -55,6 +56,9 @@ struct Robot {
   bool s_a_uniform = true;
   int n = 0, m = 0, nc = 0, nq = 0, nv = 0;
 };
+
+// Model::loadFromString (model.cpp: the one unit that includes the serialisation headers)
+void load_model(pin::Model& model, const std::string& archive);
 
 // helpers shared by the translation units
 inline double inf_norm(const Eigen::Ref<const Eigen::VectorXd>& x) {

@@ -1,0 +1,227 @@
+"""The native hot-path kernels: the Python kernels' algorithms compiled against Pinocchio's C++ API.
+
+:func:`load` returns ``(make_kernels, "")`` when the extension module built for this ``pin``
+version, this Python and these sources is in the cache (see :mod:`.build`), else
+``(None, reason)`` with a one-line reason. ``make_kernels(spec)`` gives a :class:`NativeKernels`
+with the interface of :class:`parallel_ctc.hotpath.python.PythonKernels` (same methods, arguments,
+workspace buffers and return codes), computing the same quantities (parity tests:
+tests/test_native_parity.py; tolerances in docs/native-backend.md).
+
+Differences a caller sees: the workspace owns its buffers (C++ memory shown as numpy views that
+the next kernel call on that workspace overwrites), ``ws.q`` is one of them; the workspace has no
+``pin_data``; a controller with a custom sigma function is not covered (NotImplementedError, the
+public layer then uses the Python kernels). ``PARALLEL_CTC_NATIVE=off`` turns the backend off.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import sys
+
+import numpy as np
+
+__all__ = ["load", "NativeKernels", "module_path"]
+
+
+def module_path():
+    """Path of the extension module built for this pin version, Python ABI and sources."""
+    from .build import module_path as path  # (imported here: `python -m ...native.build` runs it as __main__)
+
+    return path()
+
+_MOD = None
+
+
+def _disabled() -> bool:
+    return os.environ.get("PARALLEL_CTC_NATIVE", "").strip().lower() in ("off", "0", "no", "false")
+
+
+def _module():
+    """The extension module for the current key, imported once (ImportError with the reason otherwise)."""
+    global _MOD
+    if _MOD is None:
+        from .build import MODULE
+
+        path = module_path()
+        if not path.exists():
+            raise ImportError("native backend not built for this pin/Python/sources: run `parallel-ctc build-native`")
+        import pinocchio  # noqa: F401  (loads the wheel's libraries the module links)
+
+        spec = importlib.util.spec_from_file_location(MODULE, path)
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        sys.modules.setdefault(MODULE, mod)
+        _MOD = mod
+    return _MOD
+
+
+def load():
+    """(make_kernels, "") when the native kernels load, else (None, one-line reason)."""
+    if _disabled():
+        return None, "native backend off (PARALLEL_CTC_NATIVE=off)"
+    try:
+        _module()
+    except ImportError as exc:
+        return None, str(exc).splitlines()[0]
+    except OSError as exc:  # a module that does not load (e.g. a missing library)
+        return None, f"native backend does not load: {str(exc).splitlines()[0]}"
+    return NativeKernels, ""
+
+
+def _ints(a):
+    return [int(x) for x in np.asarray(a).ravel()]
+
+
+def _vec(a):
+    return np.ascontiguousarray(a, dtype=float)
+
+
+def _se3_matrix(M):
+    return np.ascontiguousarray(M.homogeneous, dtype=float)
+
+
+class NativeKernels:
+    """The hot-path kernels of one robot in C++ (interface of PythonKernels)."""
+
+    backend = "native"
+    reason = ""
+
+    def __init__(self, spec):
+        m = _module()
+        self._m = m
+        self.spec = spec
+        self.model = spec.model
+        self.n, self.m, self.nc, self.nq, self.nv = spec.n, spec.m, spec.nc, spec.nq, spec.nv
+        self.idx_a, self.idx_d, self.idx_x, self.idx_qa = spec.idx_a, spec.idx_d, spec.idx_x, spec.idx_qa
+        self.L, self.eps, self.alpha = spec.L, spec.eps, spec.alpha
+        self.closures = spec.closures
+        self.closure_rows = spec.closure_rows
+        self.row_scale = spec.row_scale
+        self.has_angle_chain = spec.has_angle_chain
+        self.b_monomial = spec.b_monomial
+        self.body_joint_ids = spec.body_joint_ids
+        self.s_a, self.s_x_inv = spec.s_a, spec.s_x_inv
+        s = m.SpecIn()
+        archive = spec.model.saveToString()
+        s.model = archive.encode() if isinstance(archive, str) else bytes(archive)
+        s.n, s.m, s.nc, s.nq, s.nv = int(spec.n), int(spec.m), int(spec.nc), int(spec.nq), int(spec.nv)
+        s.idx_a, s.idx_d, s.idx_x, s.idx_qa = (_ints(spec.idx_a), _ints(spec.idx_d), _ints(spec.idx_x),
+                                               _ints(spec.idx_qa))
+        s.L, s.eps, s.alpha = float(spec.L), float(spec.eps), float(spec.alpha)
+        closures = []
+        for c in spec.closures:
+            ci = m.ClosureIn()
+            ci.frame1_id, ci.frame2_id = int(c.frame1_id), int(c.frame2_id)
+            ci.frame = c.kind == "frame"
+            ci.rows, ci.leg_joints, ci.offset = _ints(c.rows), _ints(c.leg_joints), int(c.offset)
+            closures.append(ci)
+        s.closures = closures
+        s.row_scale = _vec(spec.row_scale) if spec.row_scale is not None else np.zeros(0)
+        s.point_only, s.has_angle_chain, s.b_monomial = bool(spec.point_only), bool(spec.has_angle_chain), bool(
+            spec.b_monomial)
+        s.has_blocks = spec.kd_blocks is not None
+        s.kd_blocks = [(_ints(r), _ints(c)) for r, c in (spec.kd_blocks or ())]
+        s.s_a, s.s_x_inv = _vec(spec.s_a), _vec(spec.s_x_inv)
+        s.friction, s.damping = _vec(spec.friction), _vec(spec.damping)
+        s.body_joint_ids = _ints(spec.body_joint_ids)
+        self._core = m.Core(s)
+        # the kernels: the module's functions themselves (no Python layer in between)
+        self.closure = m.closure
+        self.closure_error_scaled = m.closure_error_scaled
+        self.solve_closure = m.solve_closure
+        self.least_squares_closure = m.least_squares_closure
+        self.analyze = m.analyze
+        self.coordinate_weakness = m.coordinate_weakness
+        self.closure_drift = m.closure_drift
+        self.tree_terms = m.tree_terms
+        self.general_model = m.general_model
+        self.simplified_model = m.simplified_model
+        self.projector_G = m.projector_G
+        self.wrenches = m.wrenches
+        self.inverse_dynamics = m.inverse_dynamics
+        self.eye_n = np.eye(spec.n)
+        fs, fv = np.asarray(spec.friction, dtype=float), np.asarray(spec.damping, dtype=float)
+        self._fric = np.flatnonzero((fs != 0.0) | (fv != 0.0))
+        self._fs, self._fv = fs[self._fric], fv[self._fric]
+
+    # ------------------------------------------------------------------ objects
+    def workspace(self, pin_data=None, K=None, phi=None):
+        """A fresh workspace; its buffers (ws.K, ws.phi, ws.q, ...) are views of C++ memory."""
+        ws, views = self._core.workspace()
+        ws.__dict__.update(views)
+        return ws
+
+    def supports(self, feature: str) -> bool:
+        """Every feature of the public modules: the elastic and frictional plants included."""
+        return True
+
+    def friction_into(self, v, out):
+        """out += fs sign(v) + fv v on the joints with friction (as the Python kernels)."""
+        i = self._fric
+        if i.size:
+            vi = np.asarray(v, dtype=float)[i]
+            out[i] = out[i] + (self._fs * np.sign(vi) + self._fv * vi)
+        return out
+
+    def estimator(self, eps, alpha, attenuate, accept_residual, tol, bias_time, band_scale, ws=None):
+        ws = self.workspace() if ws is None else ws
+        est, views = self._m.make_estimator(ws, float(eps), float(alpha), bool(attenuate), float(accept_residual),
+                                            float(tol), float(bias_time), float(band_scale))
+        est.__dict__.update(views)
+        est.ws = ws
+        return est
+
+    def controller(self, law, kp, kv, eps, alpha, eta, ref, estimator_params, sigma_fn=None):
+        """``ref`` = (time, q_a, qd_a, qdd_a, xd, xdd) arrays of the reference."""
+        if sigma_fn is not None:
+            raise NotImplementedError("a custom sigma function is evaluated in Python (python kernels)")
+        law = int(law)
+        est = self.estimator(eps, alpha, law >= 1, **estimator_params)
+        time, q_a, qd_a, qdd_a, xd, xdd = ref
+        n = self.n
+
+        def mat(a):
+            return np.ascontiguousarray(np.asarray(a, dtype=float).reshape(-1, n))
+
+        ctl, views = self._m.make_controller(est, law, _vec(kp), _vec(kv), float(eps), float(alpha), _vec(eta),
+                                             _vec(time), mat(q_a), mat(qd_a), mat(qdd_a), mat(xd), mat(xdd))
+        ctl.__dict__.update(views)
+        ctl.estimator = est
+        ctl.ws = est.ws
+        ctl.bad_sigma = float("nan")
+        return ctl
+
+    def plant(self, model, cms, cds, *, dt, nsub, coulomb_velocity, passive_friction, pin_radius,
+              closure_stiffness, closure_damping, lam_rows, leg_passive):
+        """The plant of :class:`parallel_ctc.hotpath.python.plant.PlantKernel` (cds unused: the
+        constraint data are rebuilt in C++ from the constraint models' settings)."""
+        import pinocchio as pin
+
+        m = self._m
+        cin = []
+        for cm in cms:
+            c = m.ConstraintIn()
+            c.six_d = cm.type == pin.ContactType.CONTACT_6D
+            c.joint1, c.joint2 = int(cm.joint1_id), int(cm.joint2_id)
+            c.placement1, c.placement2 = _se3_matrix(cm.joint1_placement), _se3_matrix(cm.joint2_placement)
+            c.local = cm.reference_frame == pin.ReferenceFrame.LOCAL
+            bp = cm.m_baumgarte_parameters
+            kp, kd = np.atleast_1d(np.asarray(bp.Kp, dtype=float)), np.atleast_1d(np.asarray(bp.Kd, dtype=float))
+            if np.ptp(kp) > 0 or np.ptp(kd) > 0:
+                raise NotImplementedError("per-row Baumgarte gains")
+            c.Kp, c.Kd = float(kp[0]), float(kd[0])
+            cin.append(c)
+        s = m.PlantSettings()
+        s.dt, s.nsub = float(dt), int(nsub)
+        s.coulomb_velocity, s.passive_friction, s.pin_radius = float(coulomb_velocity), float(passive_friction), float(
+            pin_radius)
+        s.closure_stiffness = -1.0 if closure_stiffness is None else float(closure_stiffness)
+        s.closure_damping = float(closure_damping)
+        s.lam_rows = [(int(sl.start), int(sl.stop - sl.start)) for sl in lam_rows]
+        s.leg_passive = [_ints(j) for j in leg_passive]
+        archive = model.saveToString()
+        pl, views = m.make_plant(self._core, archive.encode() if isinstance(archive, str) else bytes(archive), cin, s)
+        pl.__dict__.update(views)
+        pl.model = model
+        return pl

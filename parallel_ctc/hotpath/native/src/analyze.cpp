@@ -1,0 +1,488 @@
+// First-order kinematics and singularity classification (eqs. 3, 7; hotpath/python/analysis.py):
+// K = [K_a K_d K_x], N (left null space of K_d, closed form by closure block or SVD),
+// A = N K_x, B = N K_a, J_inv = -B^-1 A, delta = sign(det J_inv) s_min/s_max of the homogenised
+// J_h = S_a J_inv S_x^-1, t_s (null direction of A), the Type-1 proximity beta, the flags.
+#include "robot.hpp"
+
+namespace pctc {
+
+namespace {
+
+// singular values (s_max, s_min) of [[a, b], [c, d]] (closed form; small.sv2)
+inline void sv2(double a, double b, double c, double d, double& smax, double& smin) {
+  const double p = a * a + c * c, r = a * b + c * d, t = b * b + d * d;
+  const double half = 0.5 * (p + t);
+  const double disc = std::sqrt(std::max(0.25 * (p - t) * (p - t) + r * r, 0.0));
+  smax = std::sqrt(half + disc);
+  const double det = std::abs(a * d - b * c);
+  smin = smax > 0 ? det / smax : 0.0;
+}
+
+// (s1, s2, V) of [[a, b], [c, d]]: singular values (descending), right singular vectors (columns)
+inline void svd2(double a, double b, double c, double d, double& s1, double& s2, double V[2][2]) {
+  const double p = a * a + c * c, r = a * b + c * d, s = b * b + d * d;
+  const double tr = p + s;
+  const double disc = std::sqrt(std::max(0.25 * (p - s) * (p - s) + r * r, 0.0));
+  const double l1 = tr / 2 + disc;
+  const double dm = a * d - b * c;
+  const double l2 = l1 > 0 ? dm * dm / l1 : 0.0;
+  double x, y;
+  if (std::abs(r) > 1e-300 * std::max(tr, 1e-300)) {
+    if (std::abs(l2 - p) > std::abs(l2 - s)) {
+      x = r;
+      y = l2 - p;
+    } else {
+      x = l2 - s;
+      y = r;
+    }
+  } else if (p <= s) {
+    x = 1.0;
+    y = 0.0;
+  } else {
+    x = 0.0;
+    y = 1.0;
+  }
+  const double nv2 = std::sqrt(x * x + y * y);
+  x /= nv2;
+  y /= nv2;
+  s1 = std::sqrt(l1);
+  s2 = std::sqrt(l2);
+  V[0][0] = -y;
+  V[0][1] = x;
+  V[1][0] = x;
+  V[1][1] = y;
+}
+
+inline double col_norm(const Mat& M, int j) {
+  double s = 0.0;
+  for (Eigen::Index i = 0; i < M.rows(); ++i) s += M(i, j) * M(i, j);
+  return std::sqrt(s);
+}
+
+// orthonormal basis N (n, nc) of the left null space of K_d; returns whether K_d loses column rank
+bool left_null_space(const Robot& R, const Mat& Kd, Mat& N) {
+  const int n = R.n, nc = R.nc, m = R.m;
+  N.setZero(n, nc);
+  if (R.has_nplan && R.g2_only) {
+    double scale = 1.0;
+    if (m) {
+      scale = -INF;
+      for (int i = 0; i < nc; ++i) {
+        double mx = -INF, mn = INF;
+        for (int j = 0; j < m; ++j) {
+          mx = std::max(mx, Kd(i, j));
+          mn = std::min(mn, Kd(i, j));
+        }
+        scale = std::max(scale, std::max(mx, -mn));
+      }
+    }
+    const double tol = RANK_TOL * std::max(scale, 1e-300);
+    bool leg = false;
+    for (const auto& g : R.g2) {
+      const double u = -Kd(g.r1, g.c), w = Kd(g.r0, g.c);
+      double nn = std::hypot(u, w);
+      if (nn <= tol) {
+        leg = true;
+        nn = 1.0;
+      }
+      N(g.i, g.r0) = u / nn;
+      N(g.i, g.r1) = w / nn;
+    }
+    return leg;
+  }
+  if (R.has_nplan) {
+    const double scale = Kd.size() ? std::max(std::max(Kd.maxCoeff(), -Kd.minCoeff()), 1e-300) : 1.0;
+    bool leg = false;
+    for (const auto& g : R.g1) N(g.i, g.r0) = 1.0;
+    if (!R.g2.empty()) {
+      double mn = INF;
+      std::vector<double> nn(R.g2.size());
+      for (size_t k = 0; k < R.g2.size(); ++k) {
+        const auto& g = R.g2[k];
+        const double u = -Kd(g.r1, g.c), w = Kd(g.r0, g.c);
+        nn[k] = std::sqrt(u * u + w * w);
+        mn = std::min(mn, nn[k]);
+      }
+      if (mn <= RANK_TOL * scale) leg = true;
+      for (size_t k = 0; k < R.g2.size(); ++k) {
+        const auto& g = R.g2[k];
+        const double d = nn[k] <= RANK_TOL * scale ? 1.0 : nn[k];
+        N(g.i, g.r0) = -Kd(g.r1, g.c) / d;
+        N(g.i, g.r1) = Kd(g.r0, g.c) / d;
+      }
+    }
+    if (!R.g3.empty()) {
+      std::vector<std::array<double, 4>> xyz(R.g3.size());
+      double mn = INF;
+      for (size_t k = 0; k < R.g3.size(); ++k) {
+        const auto& g = R.g3[k];
+        const double a0 = Kd(g.r0, g.c0), a1 = Kd(g.r1, g.c0), a2 = Kd(g.r2, g.c0);
+        const double b0 = Kd(g.r0, g.c1), b1 = Kd(g.r1, g.c1), b2 = Kd(g.r2, g.c1);
+        const double x = a1 * b2 - a2 * b1, y = a2 * b0 - a0 * b2, z = a0 * b1 - a1 * b0;
+        xyz[k] = {x, y, z, std::sqrt(x * x + y * y + z * z)};
+        mn = std::min(mn, xyz[k][3]);
+      }
+      const double thr = RANK_TOL * scale * scale;
+      if (mn <= thr) leg = true;
+      for (size_t k = 0; k < R.g3.size(); ++k) {
+        const auto& g = R.g3[k];
+        const double d = xyz[k][3] <= thr ? 1.0 : xyz[k][3];
+        N(g.i, g.r0) = xyz[k][0] / d;
+        N(g.i, g.r1) = xyz[k][1] / d;
+        N(g.i, g.r2) = xyz[k][2] / d;
+      }
+    }
+    return leg;
+  }
+  if (m == 0) {
+    N = Mat::Identity(nc, nc);
+    return false;
+  }
+  Eigen::JacobiSVD<MatC> svd(Kd, Eigen::ComputeFullU);
+  const Vec& s = svd.singularValues();
+  const bool leg = s.size() ? s[s.size() - 1] <= RANK_TOL * s[0] : false;
+  N = svd.matrixU().rightCols(nc - m).transpose();
+  return leg;
+}
+
+Mat orthonormal_rows(const Mat& N) {
+  const MatC Nt = N.transpose();
+  Eigen::HouseholderQR<MatC> qr(Nt);
+  const MatC Q = qr.householderQ() * MatC::Identity(Nt.rows(), Nt.cols());
+  return Q.transpose();
+}
+
+// Type-1 proximity beta, B_n and D (analysis.type1_proximity; B_n and D always computed here)
+double type1_proximity(const Robot& R, const Mat& Ka_, const Mat& N, bool orthonormal, const Mat& B, Mat& Bn,
+                       Vec& D) {
+  const int n = R.n;
+  const bool r_none = !R.has_row_scale;
+  if (r_none && orthonormal && n == 2) {
+    const double d0 = col_norm(Ka_, 0), d1 = col_norm(Ka_, 1);
+    if (std::min(d0, d1) > 1e-12 * std::max(d0, d1)) {
+      double smax, beta;
+      sv2(B(0, 0) / d0, B(0, 1) / d1, B(1, 0) / d0, B(1, 1) / d1, smax, beta);
+      D.resize(2);
+      D << d0, d1;
+      Bn = B;
+      Bn.col(0) /= d0;
+      Bn.col(1) /= d1;
+      return beta;
+    }
+  }
+  Mat Ka, Nh;
+  if (r_none) {
+    Ka = Ka_;
+    Nh = orthonormal ? N : orthonormal_rows(N);
+  } else {
+    const Vec& r = R.spec.row_scale;
+    Ka = r.asDiagonal() * Ka_;
+    Mat Ns = N;
+    for (int j = 0; j < R.nc; ++j) Ns.col(j) /= r[j];
+    Nh = orthonormal_rows(Ns);
+  }
+  D.resize(n);
+  for (int j = 0; j < n; ++j) D[j] = col_norm(Ka, j);
+  const double Dmax = n ? D.maxCoeff() : 0.0;
+  if (n && D.minCoeff() > 1e-12 * Dmax) {
+    Bn = (r_none && orthonormal) ? B : Mat(Nh * Ka);
+    for (int j = 0; j < n; ++j) Bn.col(j) /= D[j];
+  } else {
+    Bn = Nh * Ka;
+    for (int j = 0; j < n; ++j) {
+      const bool keep = D[j] > 1e-12 * std::max(Dmax, 1e-300);
+      Bn.col(j) *= keep ? 1.0 / D[j] : 0.0;
+    }
+  }
+  if (n == 2) {
+    double smax, beta;
+    sv2(Bn(0, 0), Bn(0, 1), Bn(1, 0), Bn(1, 1), smax, beta);
+    return beta;
+  }
+  if (orthonormal && r_none && R.spec.b_monomial) {
+    double beta = INF;
+    for (int j = 0; j < n; ++j) beta = std::min(beta, Bn.col(j).cwiseAbs().maxCoeff());
+    return beta;
+  }
+  Eigen::JacobiSVD<MatC> svd(Bn);
+  return svd.singularValues()[n - 1];
+}
+
+// unit actuated-velocity direction t_1 with B t_1 ~ 0 (largest component positive)
+void lost_direction(const Mat& Bn, const Vec& D, Vec& out) {
+  const int n = int(Bn.rows());
+  Eigen::JacobiSVD<MatC> svd(Bn, Eigen::ComputeFullV);
+  Vec v = svd.matrixV().col(n - 1);
+  const double Dmax = std::max(D.maxCoeff(), 1e-300);
+  for (int j = 0; j < n; ++j)
+    if (D[j] > 1e-12 * Dmax) v[j] /= D[j];
+  v /= v.norm();
+  int k = 0;
+  for (int j = 1; j < n; ++j)
+    if (std::abs(v[j]) > std::abs(v[k])) k = j;
+  out = v[k] < 0 ? Vec(-v) : v;
+}
+
+// the k locked motions (nv, k): right singular vectors of [K_d K_x] for its k smallest values
+MatC locked_motions(const Workspace& ws, int k) {
+  const Robot& R = *ws.robot;
+  const int m = R.m, n = R.n;
+  MatC Kdx(R.nc, m + n);
+  Kdx << ws.Kd, ws.Kx;
+  Eigen::JacobiSVD<MatC> svd(Kdx, Eigen::ComputeFullV);
+  const MatC& V = svd.matrixV();
+  MatC Z = MatC::Zero(R.nv, k);
+  const int cols = m + n;
+  for (int j = 0; j < k; ++j) {
+    const int src = cols - k + j;
+    for (int i = 0; i < m; ++i) Z(R.spec.idx_d[i], j) = V(i, src);
+    for (int i = 0; i < n; ++i) Z(R.spec.idx_x[i], j) = V(m + i, src);
+  }
+  return Z;
+}
+
+bool moves_no_body(Workspace& ws, const CVec& q, const MatC& Z) {
+  const Robot& R = *ws.robot;
+  pin::Data& d = ws.pd->data;
+  cjj(R, d, q);
+  const double L = R.spec.L;
+  const int k = int(Z.cols());
+  Vec zs(k);
+  for (int j = 0; j < k; ++j) {
+    double s = 0.0;
+    for (int i : R.spec.idx_d) s += Z(i, j) * Z(i, j);
+    double s2 = 0.0;
+    for (int i : R.spec.idx_x) s2 += Z(i, j) * Z(i, j);
+    zs[j] = std::sqrt(s + s2);
+  }
+  auto& J = ws.pd->Jtmp;
+  for (int jid : R.spec.body_joint_ids) {
+    J.setZero();
+    pin::getJointJacobian(R.model, d, (pin::JointIndex)jid, pin::LOCAL_WORLD_ALIGNED, J);
+    const MatC T = J * Z;
+    for (int j = 0; j < k; ++j) {
+      const double size = T.col(j).head<3>().norm() + L * T.col(j).tail<3>().norm();
+      if (size > RIGID_TOL * L * std::max(zs[j], 1e-300)) return false;
+    }
+  }
+  return true;
+}
+
+AnalyzeOut finish(Workspace& ws, const CVec& q, bool leg, bool orthonormal, bool type1_exact, bool type2,
+                  double delta, int rank_loss, double cA, double cB, double cJ) {
+  const Robot& R = *ws.robot;
+  Mat Bn;
+  Vec D;
+  const double beta = type1_proximity(R, ws.Ka, ws.N, orthonormal, ws.B, Bn, D);
+  const bool type1 = type1_exact || beta <= TYPE1_TOL;
+  if (type1) lost_direction(Bn, D, ws.t_1);
+  bool coordinates = false;
+  if (type2 && !leg) {
+    const MatC Z = locked_motions(ws, std::max(rank_loss, 1));
+    if (moves_no_body(ws, q, Z)) {
+      coordinates = true;
+      type2 = false;
+    }
+  }
+  bool near = false, near_coord = false;
+  if (!(leg || type2 || coordinates || type1) && std::abs(delta) < R.spec.eps) {
+    near = true;
+    if (R.spec.has_angle_chain && coordinate_weakness(ws, q) < COORDINATE_WEAKNESS_TOL) {
+      near = false;
+      near_coord = true;
+    }
+  }
+  AnalyzeOut o;
+  o.flags = (leg ? F_LEG : 0) | (type1_exact ? F_TYPE1_EXACT : 0) | (type2 ? F_TYPE2 : 0) | (type1 ? F_TYPE1 : 0) |
+            (near ? F_NEAR : 0) | (coordinates ? F_COORDINATES : 0) | (near_coord ? F_NEAR_COORDINATES : 0);
+  o.delta = delta;
+  o.rank_loss = rank_loss;
+  o.beta = beta;
+  o.cond_A = cA;
+  o.cond_B = cB;
+  o.cond_J = cJ;
+  return o;
+}
+
+AnalyzeOut analyze_2(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
+  const Robot& R = *ws.robot;
+  const Mat& A = ws.A;
+  const Mat& B = ws.B;
+  const double a11 = A(0, 0), a12 = A(0, 1), a21 = A(1, 0), a22 = A(1, 1);
+  const double b11 = B(0, 0), b12 = B(0, 1), b21 = B(1, 0), b22 = B(1, 1);
+  double sA0, sA1, sB0, sB1;
+  sv2(a11, a12, a21, a22, sA0, sA1);
+  sv2(b11, b12, b21, b22, sB0, sB1);
+  const double cond_A = sA1 > 0 ? sA0 / sA1 : INF;
+  const double cond_B = sB1 > 0 ? sB0 / sB1 : INF;
+  const bool type1 = sB1 <= RANK_TOL * std::max(sB0, 1e-300);
+  const bool typeA = sA1 <= RANK_TOL * std::max(sA0, 1e-300);
+  double delta, cond_J, t0, t1;
+  int rank_loss;
+  if (type1) {
+    delta = 0.0;
+    ws.sv.setZero();
+    Eigen::JacobiSVD<MatC> svd(MatC(A), Eigen::ComputeFullV);
+    const Vec& s = svd.singularValues();
+    t0 = svd.matrixV()(0, 1);
+    t1 = svd.matrixV()(1, 1);
+    rank_loss = 0;
+    for (int i = 0; i < 2; ++i) rank_loss += s[i] <= RANK_TOL * std::max(s[0], 1e-300);
+    cond_J = INF;
+  } else {
+    const double detB = b11 * b22 - b12 * b21;
+    const double j11 = -(b22 * a11 - b12 * a21) / detB;
+    const double j12 = -(b22 * a12 - b12 * a22) / detB;
+    const double j21 = -(-b21 * a11 + b11 * a21) / detB;
+    const double j22 = -(-b21 * a12 + b11 * a22) / detB;
+    ws.J_inv << j11, j12, j21, j22;
+    const double sa0 = R.spec.s_a[0], sa1 = R.spec.s_a[1];
+    const double sx0 = R.spec.s_x_inv[0], sx1 = R.spec.s_x_inv[1];
+    double s0, s1, V[2][2];
+    svd2(sa0 * j11 * sx0, sa0 * j12 * sx1, sa1 * j21 * sx0, sa1 * j22 * sx1, s0, s1, V);
+    ws.sv << s0, s1;
+    rank_loss = s1 <= RANK_TOL * std::max(s0, 1e-300);
+    t0 = sx0 * V[0][1];
+    t1 = sx1 * V[1][1];
+    const double det = j11 * j22 - j12 * j21;
+    const double ratio = s0 > 0 ? s1 / s0 : 0.0;
+    delta = det != 0 ? std::copysign(ratio, det) : 0.0;
+    cond_J = s1 > 0 ? s0 / s1 : INF;
+  }
+  const double nt = std::sqrt(t0 * t0 + t1 * t1);
+  t0 /= nt;
+  t1 /= nt;
+  if (std::abs(t1) > std::abs(t0)) {
+    if (t1 < 0) {
+      t0 = -t0;
+      t1 = -t1;
+    }
+  } else if (t0 < 0) {
+    t0 = -t0;
+    t1 = -t1;
+  }
+  ws.t_s << t0, t1;
+  const bool type2 = rank_loss > 0 || typeA;
+  rank_loss = std::max(rank_loss, int(typeA));
+  if (!(type1 || type2 || leg) && orthonormal && std::abs(delta) >= R.spec.eps && !R.has_row_scale) {
+    // regular configuration (the hot path): beta in float arithmetic
+    const double d0 = col_norm(ws.Ka, 0), d1 = col_norm(ws.Ka, 1);
+    if (d0 > 1e-12 * d1 && d1 > 1e-12 * d0) {
+      double smax, beta;
+      sv2(b11 / d0, b12 / d1, b21 / d0, b22 / d1, smax, beta);
+      if (beta > TYPE1_TOL) {
+        AnalyzeOut o;
+        o.delta = delta;
+        o.rank_loss = rank_loss;
+        o.beta = beta;
+        o.cond_A = cond_A;
+        o.cond_B = cond_B;
+        o.cond_J = cond_J;
+        return o;
+      }
+    }
+  }
+  return finish(ws, q, leg, orthonormal, type1, type2, delta, rank_loss, cond_A, cond_B, cond_J);
+}
+
+AnalyzeOut analyze_n(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
+  const Robot& R = *ws.robot;
+  const int n = R.n;
+  const MatC A = ws.A, B = ws.B;
+  const Vec sB = Eigen::JacobiSVD<MatC>(B).singularValues();
+  const Vec sA = Eigen::JacobiSVD<MatC>(A).singularValues();
+  const double cond_B = sB[n - 1] > 0 ? sB[0] / sB[n - 1] : INF;
+  const double cond_A = sA[n - 1] > 0 ? sA[0] / sA[n - 1] : INF;
+  const bool type1 = sB[n - 1] <= RANK_TOL * std::max(sB[0], 1e-300);
+  double delta, cond_J;
+  int rank_loss = 0;
+  Vec t(n);
+  if (type1) {
+    delta = 0.0;
+    ws.sv.setZero();
+    Eigen::JacobiSVD<MatC> svd(A, Eigen::ComputeFullV);
+    const Vec& s = svd.singularValues();
+    t = svd.matrixV().col(n - 1);
+    for (int i = 0; i < n; ++i) rank_loss += s[i] <= RANK_TOL * std::max(s[0], 1e-300);
+    cond_J = INF;
+  } else {
+    Eigen::PartialPivLU<MatC> lu(B);
+    const MatC Ji = -lu.solve(A);
+    ws.J_inv = Ji;
+    const MatC J_h = R.spec.s_a.asDiagonal() * Ji * R.spec.s_x_inv.asDiagonal();
+    Eigen::JacobiSVD<MatC> svd(J_h, Eigen::ComputeFullV);
+    const Vec& s = svd.singularValues();
+    ws.sv = s;
+    for (int i = 0; i < n; ++i) rank_loss += s[i] <= RANK_TOL * std::max(s[0], 1e-300);
+    t = R.spec.s_x_inv.cwiseProduct(svd.matrixV().col(n - 1));
+    const double det = n > 2 ? Eigen::PartialPivLU<MatC>(Ji).determinant() : Ji(0, 0);
+    const double ratio = s[0] > 0 ? s[n - 1] / s[0] : 0.0;
+    delta = det != 0 ? std::copysign(ratio, det) : 0.0;
+    cond_J = s[n - 1] > 0 ? s[0] / s[n - 1] : INF;
+  }
+  t /= std::sqrt(t.dot(t));
+  int k = 0;
+  for (int j = 1; j < n; ++j)
+    if (std::abs(t[j]) > std::abs(t[k])) k = j;
+  if (t[k] < 0) t = -t;
+  ws.t_s = t;
+  bool typeA = sA[n - 1] <= RANK_TOL * std::max(sA[0], 1e-300);
+  const bool type2 = rank_loss > 0 || typeA;
+  int lossA = 0;
+  for (int i = 0; i < n; ++i) lossA += sA[i] <= RANK_TOL * std::max(sA[0], 1e-300);
+  rank_loss = std::max(rank_loss, lossA);
+  return finish(ws, q, leg, orthonormal, type1, type2, delta, rank_loss, cond_A, cond_B, cond_J);
+}
+
+}  // namespace
+
+double coordinate_weakness(Workspace& ws, const CVec& q) {
+  const Robot& R = *ws.robot;
+  const MatC Z = locked_motions(ws, 1);
+  pin::Data& d = ws.pd->data;
+  cjj(R, d, q);
+  const double L = R.spec.L;
+  double worst = 0.0;
+  auto& J = ws.pd->Jtmp;
+  for (int jid : R.spec.body_joint_ids) {
+    J.setZero();
+    pin::getJointJacobian(R.model, d, (pin::JointIndex)jid, pin::LOCAL_WORLD_ALIGNED, J);
+    const Eigen::Matrix<double, 6, 1> T = J * Z.col(0);
+    worst = std::max(worst, T.head<3>().norm() / L + T.tail<3>().norm());
+  }
+  return worst / std::max(Z.col(0).norm(), 1e-300);
+}
+
+AnalyzeOut analyze(Workspace& ws, const CVec& q, double closure_tol, bool use_K, const Mat* N_in) {
+  const Robot& R = *ws.robot;
+  double r_cl = -1.0;
+  if (!use_K) {
+    const auto rr = closure(ws, q, true);
+    if (closure_tol > 0.0) r_cl = rr.second;
+  } else if (closure_tol > 0.0) {
+    r_cl = closure(ws, q, false).second;
+  }
+  if (closure_tol > 0.0 && !(r_cl <= closure_tol * R.spec.L)) {
+    AnalyzeOut o;
+    o.flags = F_OPEN;
+    o.cond_A = o.cond_B = o.cond_J = INF;
+    o.r_closure = r_cl;
+    return o;
+  }
+  const int n = R.n, m = R.m;
+  for (int j = 0; j < n; ++j) ws.Ka.col(j) = ws.K.col(R.adx[j]);
+  for (int j = 0; j < m; ++j) ws.Kd.col(j) = ws.K.col(R.adx[n + j]);
+  for (int j = 0; j < n; ++j) ws.Kx.col(j) = ws.K.col(R.adx[n + m + j]);
+  ws.Kp << ws.Ka, ws.Kd, ws.Kx;
+  const bool orthonormal = N_in == nullptr;
+  bool leg = false;
+  if (orthonormal) leg = left_null_space(R, ws.Kd, ws.N);
+  else ws.N = *N_in;
+  ws.A.noalias() = ws.N * ws.Kx;
+  ws.B.noalias() = ws.N * ws.Ka;
+  AnalyzeOut o = n == 2 ? analyze_2(ws, q, leg, orthonormal) : analyze_n(ws, q, leg, orthonormal);
+  o.r_closure = r_cl;
+  return o;
+}
+
+}  // namespace pctc
