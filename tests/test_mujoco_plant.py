@@ -106,3 +106,16 @@ def test_overconstraint_free_crossing_on_mujoco_crosses_and_returns():
     assert set(s) == set(p.summary(p.meta["targets"]))
     # the two plants agree on the motion to a few milliradians (the motor friction models differ)
     assert np.abs(r.q_a - p.q_a).max() < 2e-2
+
+
+def test_campaign_engine_runs_on_mujoco():
+    """The campaign engine with a MujocoConfig base plant: the draws modify it and stay on MuJoCo."""
+    from parallel_ctc.campaign import InlineEngine, Perturbation, run_campaign
+
+    res = run_campaign("fivebar", controllers=["overconstraint_free"], runs=1, seed=4,
+                       perturbation=Perturbation(mass_spread=0.05), engine=InlineEngine(),
+                       base_plant=as_mujoco_config(PlantConfig(inertia_scale=1.0, friction_scale=1.0)), progress=False)
+    (run,) = res.runs
+    assert run["failure"] is None and run["crossed"] and run["returned"]
+    with pytest.raises(InvalidInputError, match="closure_stiffness"):  # an elastic draw is refused, by name
+        replace(as_mujoco_config(DEMO_PLANT), closure_stiffness=1e6)
