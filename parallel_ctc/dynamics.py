@@ -119,10 +119,10 @@ def _kernel_state(robot, data, q, kin, closure_tol):
     kern, ws = robot.python_kernels, robot.python_workspace(data)
     n, m = robot.n, robot.m
     ws.Kp[:, :n], ws.Kp[:, n:n + m], ws.Kp[:, n + m:] = kin.K_a, kin.K_d, kin.K_x
-    ws.N = np.asarray(kin.N, dtype=float)
-    ws.A[:], ws.B[:] = kin.A, kin.B
+    # rebound, not written into: a report of these kernels may hold the previous arrays
+    ws.N, ws.A, ws.B = (np.array(a, dtype=float) for a in (kin.N, kin.A, kin.B))
     if kin.J_inv is not None:
-        ws.J_inv[:] = kin.J_inv
+        ws.J_inv = np.array(kin.J_inv, dtype=float)
     return kern, ws, kin
 
 

@@ -69,6 +69,7 @@ import numpy as np
 from .errors import ClosureError, InvalidInputError
 from .geometry import CLOSURE_TOL, _closed_or_raise, assembly_modes, check_closure_tol, close_actuated
 from .hotpath import codes as _codes
+from .hotpath.python import Workspace as _PyWorkspace
 from .hotpath.python import analysis as _an
 from .validation import check_configuration
 
@@ -303,28 +304,38 @@ def _hint(robot, flags, delta) -> str:
     return ""
 
 
-def report_from_workspace(robot, ws, q, out) -> KinematicsReport:
+def report_from_workspace(robot, ws, q, out, fresh=None) -> KinematicsReport:
     """The full :class:`KinematicsReport` of a kernel's ``analyze`` result ``out`` (its return
-    tuple) from the workspace's buffers (copied: the report keeps its arrays)."""
+    tuple) from the workspace's buffers. ``fresh``: the kernel rebinds its output arrays at every
+    call (the Python kernels: the report keeps them as they are); otherwise they are copied."""
     flags, delta, rank_loss, beta, cond_A, cond_B, cond_J = out[:7]
+    if fresh is None:
+        fresh = isinstance(ws, _PyWorkspace)
+    cp = _same if fresh else np.array
     n, m = robot.n, robot.m
     Kp = np.array(ws.Kp)
-    type1 = bool(flags & _codes.TYPE1)
-    if not flags:  # regular: the fields keep their defaults
-        return _report(q=np.array(q), K_a=Kp[:, :n], K_d=Kp[:, n:n + m], K_x=Kp[:, n + m:], N=np.array(ws.N),
-                       A=np.array(ws.A), B=np.array(ws.B), J_inv=np.array(ws.J_inv), delta=delta,
-                       t_s=np.array(ws.t_s), rank_loss=rank_loss, singularity="none", type1=False, type2=False,
-                       leg=False, cond_A=cond_A, cond_B=cond_B, cond_J=cond_J, singular_values=np.array(ws.sv),
-                       beta=beta)
-    return _report(
-        q=np.array(q), K_a=Kp[:, :n], K_d=Kp[:, n:n + m], K_x=Kp[:, n + m:], N=np.array(ws.N), A=np.array(ws.A),
-        B=np.array(ws.B), J_inv=None if flags & _codes.TYPE1_EXACT else np.array(ws.J_inv), delta=delta,
-        t_s=np.array(ws.t_s), rank_loss=rank_loss, singularity=_codes.status_of(flags), type1=type1,
-        type2=bool(flags & _codes.TYPE2), leg=bool(flags & _codes.LEG), cond_A=cond_A, cond_B=cond_B, cond_J=cond_J,
-        singular_values=np.array(ws.sv), beta=beta, t_1=np.array(ws.t_1) if type1 else None,
-        coordinates=bool(flags & _codes.COORDINATES), hint=_hint(robot, flags, delta),
-        near_type2=bool(flags & _codes.NEAR),
-    )
+    rep = object.__new__(KinematicsReport)
+    if not flags:  # regular: the other fields keep their defaults
+        fields = {"q": np.array(q), "K_a": Kp[:, :n], "K_d": Kp[:, n:n + m], "K_x": Kp[:, n + m:], "N": cp(ws.N),
+                  "A": cp(ws.A), "B": cp(ws.B), "J_inv": cp(ws.J_inv), "delta": delta, "t_s": cp(ws.t_s),
+                  "rank_loss": rank_loss, "singularity": "none", "type1": False, "type2": False, "leg": False,
+                  "cond_A": cond_A, "cond_B": cond_B, "cond_J": cond_J, "singular_values": cp(ws.sv), "beta": beta,
+                  "t_1": None, "coordinates": False, "hint": "", "near_type2": False}
+    else:
+        type1 = bool(flags & _codes.TYPE1)
+        fields = {"q": np.array(q), "K_a": Kp[:, :n], "K_d": Kp[:, n:n + m], "K_x": Kp[:, n + m:], "N": cp(ws.N),
+                  "A": cp(ws.A), "B": cp(ws.B), "J_inv": None if flags & _codes.TYPE1_EXACT else cp(ws.J_inv),
+                  "delta": delta, "t_s": cp(ws.t_s), "rank_loss": rank_loss, "singularity": _codes.status_of(flags),
+                  "type1": type1, "type2": bool(flags & _codes.TYPE2), "leg": bool(flags & _codes.LEG),
+                  "cond_A": cond_A, "cond_B": cond_B, "cond_J": cond_J, "singular_values": cp(ws.sv), "beta": beta,
+                  "t_1": cp(ws.t_1) if type1 else None, "coordinates": bool(flags & _codes.COORDINATES),
+                  "hint": _hint(robot, flags, delta), "near_type2": bool(flags & _codes.NEAR)}
+    object.__setattr__(rep, "__dict__", fields)  # the frozen dataclass's fields, without 25 __setattr__ calls
+    return rep
+
+
+def _same(a):
+    return a
 
 
 def analyze(robot, data, q, *, K=None, N=None, closure_tol=CLOSURE_TOL) -> KinematicsReport:

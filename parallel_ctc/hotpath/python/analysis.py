@@ -66,7 +66,7 @@ def left_null_space(n, plan, K_d):
     if plan is not None and plan["g2_only"] is not None:
         # planar point closures, one passive column each (five-bar, 3-RRR): float arithmetic
         Kl = K_d.tolist()
-        scale = float(np.abs(K_d).max()) if m else 1.0  # = max(K_d.max(), -K_d.min())
+        scale = max(max(map(max, Kl)), -min(map(min, Kl))) if m else 1.0
         tol = RANK_TOL * max(scale, 1e-300)
         rows = [[0.0] * nc for _ in range(n)]
         leg_sing = False
@@ -150,6 +150,17 @@ def type1_proximity(kern, K_a, K_d, N, orthonormal, B):
                 return float(beta), None, None
             D = np.array([d0, d1])
             return float(beta), B / D, D
+    if r is None and orthonormal and B is not None and kern.b_monomial:
+        # one actuator per closure block (6-UPS, 3-RRR): B is a permuted diagonal matrix, beta the
+        # smallest column max of |B_n| (float arithmetic; the same operations as the array path below)
+        cols = K_a.T.tolist()
+        D = [math.sqrt(sum(x * x for x in c)) for c in cols]
+        Dmax = max(D) if D else 0.0
+        if D and min(D) > 1e-12 * Dmax:
+            Bl = B.tolist()
+            beta = min(max(abs(row[j] / D[j]) for row in Bl) for j in range(len(D)))
+            if beta > TYPE1_TOL:
+                return float(beta), None, None
     if r is None:
         Ka = K_a
         Nh = N if orthonormal else _orthonormal_rows(N)
@@ -239,7 +250,7 @@ class AnalysisKernels:
             _cjj(model, d, q)  # includes the forward kinematics
             self._jacobian(ws)
             if closure_tol > 0.0:
-                r_cl = self.closure_error_scaled(ws, self._residual(ws))
+                r_cl = self.closure_error(ws)
         elif closure_tol > 0.0:
             _fk(model, d, q)
             r_cl = self.closure_error_scaled(ws, self._residual(ws))
@@ -253,8 +264,9 @@ class AnalysisKernels:
         else:
             N, leg = np.asarray(N, dtype=float), False
         ws.N = N
-        A = np.matmul(N, K_x, out=ws.A)
-        B = np.matmul(N, K_a, out=ws.B)
+        # fresh arrays (N, A, B, J_inv, t_s, sv, t_1 are rebound by every call: a report may keep them)
+        A = ws.A = N @ K_x
+        B = ws.B = N @ K_a
         if self.n == 2:
             out = self._analyze_2(ws, q, K_a, K_d, K_x, N, A, B, leg, orthonormal)
         else:
@@ -263,8 +275,8 @@ class AnalysisKernels:
 
     # ------------------------------------------------------------------ n = 2
     def _analyze_2(self, ws, q, K_a, K_d, K_x, N, A, B, leg, orthonormal):
-        a11, a12, a21, a22 = A.ravel().tolist()
-        b11, b12, b21, b22 = B.ravel().tolist()
+        (a11, a12), (a21, a22) = A.tolist()
+        (b11, b12), (b21, b22) = B.tolist()
         sA = sv2(a11, a12, a21, a22)
         sB = sv2(b11, b12, b21, b22)
         cond_A = sA[0] / sA[1] if sA[1] > 0 else math.inf
@@ -273,7 +285,7 @@ class AnalysisKernels:
         typeA = sA[1] <= RANK_TOL * max(sA[0], 1e-300)
         if type1:
             delta = 0.0
-            ws.sv[:] = 0.0
+            ws.sv = np.zeros(2)
             _, sv, Vt = svd_full(A)
             t0, t1 = Vt[-1].tolist()
             rank_loss = int(np.sum(sv <= RANK_TOL * max(sv[0], 1e-300)))
@@ -284,11 +296,11 @@ class AnalysisKernels:
             j12 = -(b22 * a12 - b12 * a22) / detB
             j21 = -(-b21 * a11 + b11 * a21) / detB
             j22 = -(-b21 * a12 + b11 * a22) / detB
-            ws.J_inv[:] = ((j11, j12), (j21, j22))
+            ws.J_inv = np.array(((j11, j12), (j21, j22)))
             sa0, sa1 = self.s_a_list
             sx0, sx1 = self.s_x_inv_list
             s0, s1, V = svd2(sa0 * j11 * sx0, sa0 * j12 * sx1, sa1 * j21 * sx0, sa1 * j22 * sx1)
-            ws.sv[:] = (s0, s1)
+            ws.sv = np.array((s0, s1))
             rank_loss = int(s1 <= RANK_TOL * max(s0, 1e-300))
             t0, t1 = sx0 * V[0][1], sx1 * V[1][1]
             det = j11 * j22 - j12 * j21
@@ -302,7 +314,7 @@ class AnalysisKernels:
                 t0, t1 = -t0, -t1
         elif t0 < 0:
             t0, t1 = -t0, -t1
-        ws.t_s[:] = (t0, t1)
+        ws.t_s = np.array((t0, t1))
         type2 = rank_loss > 0 or typeA
         rank_loss = max(rank_loss, int(typeA))
         if not (type1 or type2 or leg) and orthonormal and abs(delta) >= self.eps and self.row_scale is None:
@@ -326,18 +338,18 @@ class AnalysisKernels:
         type1 = sB[-1] <= RANK_TOL * max(sB[0], 1e-300)
         if type1:
             delta = 0.0
-            ws.sv[:] = 0.0
+            ws.sv = np.zeros(n)
             _, sv, Vt = svd_full(A)
             t = Vt[-1].tolist()
             rank_loss = int(np.sum(sv <= RANK_TOL * max(sv[0], 1e-300)))
             cond_J = math.inf
         else:
             J_inv = solve(B, A)
-            np.negative(J_inv, out=ws.J_inv)
-            J_inv = ws.J_inv
+            np.negative(J_inv, out=J_inv)
+            ws.J_inv = J_inv
             J_h = (self.s_a_col * J_inv) * self.s_x_row
             s, V = svd_small(J_h)
-            ws.sv[:] = s
+            ws.sv = s
             s = s.tolist()
             thr = RANK_TOL * max(s[0], 1e-300)
             rank_loss = sum(1 for x in s if x <= thr)
@@ -351,7 +363,7 @@ class AnalysisKernels:
         k = max(range(n), key=lambda i: abs(t[i]))
         if t[k] < 0:
             t = [-x for x in t]
-        ws.t_s[:] = t
+        ws.t_s = np.array(t)
         thr_A = RANK_TOL * max(sA[0], 1e-300)
         type2 = rank_loss > 0 or sA[-1] <= thr_A
         rank_loss = max(rank_loss, sum(1 for x in sA if x <= thr_A))
@@ -365,7 +377,7 @@ class AnalysisKernels:
         beta, Bn, D = type1_proximity(self, K_a, K_d, N, orthonormal, B)
         type1 = bool(type1_exact or beta <= TYPE1_TOL)
         if type1:
-            ws.t_1[:] = lost_direction(Bn, D)
+            ws.t_1 = lost_direction(Bn, D)
         coordinates = False
         d = ws.pin_data
         if type2 and not leg:

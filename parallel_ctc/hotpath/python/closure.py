@@ -56,6 +56,17 @@ class ClosurePlan:
              c.kind == "frame" and any(r >= 3 for r in c.rows))
             for c in spec.closures)
         self.row_scale = spec.row_scale
+        # many point closures: K = S [J_f1; J_f2; ...] with S (nc, 6 nf) holding +1 / -1 (one product
+        # instead of a subtraction per closure; exact: two nonzeros per row, a - b rounded once)
+        self.stack_sel = None
+        if self.point_only and len(self.blocks) >= 3:
+            S = np.zeros((sum(cnt for (_, _, _, cnt, _, _) in self.blocks), 6 * len(ids)))
+            for a, b, o, cnt, sel, rot in self.blocks:
+                rows = range(6)[sel] if isinstance(sel, slice) else [int(r) for r in sel]
+                for k, r in enumerate(rows):
+                    S[o + k, 6 * a + r] += 1.0
+                    S[o + k, 6 * b + r] -= 1.0
+            self.stack_sel = S
 
 
 class ClosureKernels:
@@ -94,6 +105,9 @@ class ClosureKernels:
         model, d = self.model, ws.pin_data
         plan = self.cplan
         Js = [_frame_jacobian(model, d, f, LWA) for f in plan.frames]
+        if plan.stack_sel is not None:
+            np.dot(plan.stack_sel, np.concatenate(Js), out=ws.K)
+            return
         views = ws.K_blocks
         if plan.point_only:
             for (a, b, o, cnt, sel, rot), out in zip(plan.blocks, views):
@@ -112,6 +126,20 @@ class ClosureKernels:
             R = oMf[f2].rotation.T @ R1
             full[3:] = _Jlog3(R) @ (R1.T @ full[3:])
             out[:] = full[sel]
+
+    def closure_error(self, ws) -> float:
+        """The closure error (max |Phi_i| times the row scale) from the last kinematics pass, without
+        writing ws.phi (point closures: float arithmetic only)."""
+        plan = self.cplan
+        if not plan.point_only:
+            return self.closure_error_scaled(ws, self._residual(ws))
+        model, d = self.model, ws.pin_data
+        T = [_place(model, d, f).translation.tolist() for f in plan.frames]
+        vals = [abs(T[a][r] - T[b][r]) for a, b, r in plan.rowplan]
+        if not vals:
+            return 0.0
+        m = max(vals)
+        return m if m < math.inf else math.nan if any(v != v for v in vals) else m
 
     def closure_error_scaled(self, ws, r_inf) -> float:
         """max |Phi_i| times the row scale (1 on m rows, L on rad rows) of the Phi in ws.phi."""

@@ -175,15 +175,17 @@ class ModelKernels:
         f = ws.f
         np.copyto(f, _rnea(self.model, ws.pin_data, q, v, a))
         self.friction_into(v, f)
+        fp = f @ self.perm_P  # [f_a f_d f_x] (exact: a permutation)
+        n, m = self.n, self.m
         lam = ws.lam
-        f_d = f[self.idx_d]
-        if self.m and f_d.any():
+        f_d = fp[n:n + m]
+        if m and f_d.any():
             Kd = ws.Kd
             np.matmul(Kd, solve(Kd.T @ Kd, f_d), out=lam)
         else:
             lam[:] = 0.0
-        np.subtract(f[self.idx_a], ws.Ka.T @ lam, out=ws.w_b)
-        np.subtract(f[self.idx_x], ws.Kx.T @ lam, out=ws.w_p)
+        np.subtract(fp[:n], ws.Ka.T @ lam, out=ws.w_b)
+        np.subtract(fp[n + m:], ws.Kx.T @ lam, out=ws.w_p)
 
     def inverse_dynamics(self, ws, q, v, a):
         """tau (6) into ws.tau (and the wrenches); 0, or 1 when A^T mu = w_p is singular / not finite."""

@@ -72,6 +72,8 @@ class PlantKernel:
     # ------------------------------------------------------------------ pieces
     def _friction(self, v, tau_motor):
         """tau = tau_motor - fs v / sqrt(v^2 + vs^2) - fv v, and the armature of the implicit step."""
+        if not self.fric:  # no joint friction: tau = tau_motor, the armature stays arm0 (set in period)
+            return tau_motor
         tau = self.tau_buf
         np.copyto(tau, tau_motor)
         arm = self.arm
@@ -133,6 +135,8 @@ class PlantKernel:
         tau_motor[self.kern.idx_a] = tau_applied
         passive = self.passive
         q, v = self.q, self.v
+        if not self.fric:
+            model.armature = self.arm0
         for _ in range(self.nsub):
             tau = self._friction(v, tau_motor)
             if passive:
