@@ -120,6 +120,8 @@ def _compare_analysis(robot, wp, wn, op, on, rtol=RTOL, delta_atol=None):
         close(wn.N, wp.N, rtol, "N")
         close(wn.A, wp.A, rtol, "A")
         close(wn.B, wp.B, rtol, "B")
+    if op[0] & codes.TYPE1:
+        close(wn.t_1, wp.t_1, max(rtol, 1e-9), "t_1 (the lost actuated direction)")
     if not op[0] & codes.TYPE1_EXACT:
         close(wn.J_inv, wp.J_inv, rtol, "J_inv")
         close(wn.sv, wp.sv, rtol, "singular values of J_h")

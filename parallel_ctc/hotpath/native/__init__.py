@@ -8,7 +8,8 @@ workspace buffers and return codes), computing the same quantities (parity tests
 tests/test_native_parity.py; tolerances in docs/native-backend.md).
 
 Differences a caller sees: the workspace owns its buffers (C++ memory shown as numpy views that
-the next kernel call on that workspace overwrites), ``ws.q`` is one of them; the workspace has no
+the next kernel call on that workspace overwrites), ``ws.q`` is one of them (the state of the
+estimator, controller and plant is read as new arrays, as with the Python kernels); the workspace has no
 ``pin_data``; a controller with a custom sigma function is not covered (NotImplementedError, the
 public layer then uses the Python kernels). ``PARALLEL_CTC_NATIVE=off`` turns the backend off.
 """
@@ -134,16 +135,40 @@ class NativeKernels:
         self.analyze = m.analyze
         self.coordinate_weakness = m.coordinate_weakness
         self.closure_drift = m.closure_drift
-        self.tree_terms = m.tree_terms
         self.general_model = m.general_model
         self.simplified_model = m.simplified_model
         self.projector_G = m.projector_G
-        self.wrenches = m.wrenches
-        self.inverse_dynamics = m.inverse_dynamics
         self.eye_n = np.eye(spec.n)
-        fs, fv = np.asarray(spec.friction, dtype=float), np.asarray(spec.damping, dtype=float)
-        self._fric = np.flatnonzero((fs != 0.0) | (fv != 0.0))
-        self._fs, self._fv = fs[self._fric], fv[self._fric]
+        self._tree_terms, self._wrenches, self._inverse_dynamics = m.tree_terms, m.wrenches, m.inverse_dynamics
+        self._fric_bytes = (np.asarray(spec.friction, dtype=float).tobytes(),
+                            np.asarray(spec.damping, dtype=float).tobytes())
+        self._sync_friction()
+
+    # ------------------------------------------------------------------ friction
+    def _sync_friction(self):
+        """Re-read the model's joint friction (a user may change model.friction / damping after
+        loading, as with the Python kernels, which read it at every call); 1.5 us when unchanged."""
+        model = self.model
+        fb, db = model.friction.tobytes(), model.damping.tobytes()
+        if (fb, db) != self._fric_bytes:
+            self._core.set_friction(np.array(model.friction, dtype=float), np.array(model.damping, dtype=float))
+            self._fric_bytes = (fb, db)
+        return self._fric_bytes
+
+    def tree_terms(self, ws, q, v):
+        """ws.gamma = Kdot v, ws.Mt (symmetric), ws.h = rnea(q, v, 0) + friction(v)."""
+        self._sync_friction()
+        self._tree_terms(ws, q, v)
+
+    def wrenches(self, ws, q, v, a):
+        """f, lambda_d, w_b, w_p (eqs. 4, 5) into ws at the state of the last analyze."""
+        self._sync_friction()
+        self._wrenches(ws, q, v, a)
+
+    def inverse_dynamics(self, ws, q, v, a):
+        """tau (6) into ws.tau (and the wrenches); 0, or 1 when A^T mu = w_p is singular."""
+        self._sync_friction()
+        return self._inverse_dynamics(ws, q, v, a)
 
     # ------------------------------------------------------------------ objects
     def workspace(self, pin_data=None, K=None, phi=None):
@@ -157,18 +182,16 @@ class NativeKernels:
         return True
 
     def friction_into(self, v, out):
-        """out += fs sign(v) + fv v on the joints with friction (as the Python kernels)."""
-        i = self._fric
-        if i.size:
-            vi = np.asarray(v, dtype=float)[i]
-            out[i] = out[i] + (self._fs * np.sign(vi) + self._fv * vi)
+        """out += fs sign(v) + fv v (nv,), the model's joint friction (as the Python kernels)."""
+        model = self.model
+        out += model.friction * np.sign(v) + model.damping * v
         return out
 
     def estimator(self, eps, alpha, attenuate, accept_residual, tol, bias_time, band_scale, ws=None):
+        self._sync_friction()  # (the controller steps use the friction of the model as it is now)
         ws = self.workspace() if ws is None else ws
-        est, views = self._m.make_estimator(ws, float(eps), float(alpha), bool(attenuate), float(accept_residual),
-                                            float(tol), float(bias_time), float(band_scale))
-        est.__dict__.update(views)
+        est = self._m.make_estimator(ws, float(eps), float(alpha), bool(attenuate), float(accept_residual),
+                                     float(tol), float(bias_time), float(band_scale))
         est.ws = ws
         return est
 
@@ -184,9 +207,8 @@ class NativeKernels:
         def mat(a):
             return np.ascontiguousarray(np.asarray(a, dtype=float).reshape(-1, n))
 
-        ctl, views = self._m.make_controller(est, law, _vec(kp), _vec(kv), float(eps), float(alpha), _vec(eta),
-                                             _vec(time), mat(q_a), mat(qd_a), mat(qdd_a), mat(xd), mat(xdd))
-        ctl.__dict__.update(views)
+        ctl = self._m.make_controller(est, law, _vec(kp), _vec(kv), float(eps), float(alpha), _vec(eta),
+                                      _vec(time), mat(q_a), mat(qd_a), mat(qdd_a), mat(xd), mat(xdd))
         ctl.estimator = est
         ctl.ws = est.ws
         ctl.bad_sigma = float("nan")
@@ -221,7 +243,6 @@ class NativeKernels:
         s.lam_rows = [(int(sl.start), int(sl.stop - sl.start)) for sl in lam_rows]
         s.leg_passive = [_ints(j) for j in leg_passive]
         archive = model.saveToString()
-        pl, views = m.make_plant(self._core, archive.encode() if isinstance(archive, str) else bytes(archive), cin, s)
-        pl.__dict__.update(views)
+        pl = m.make_plant(self._core, archive.encode() if isinstance(archive, str) else bytes(archive), cin, s)
         pl.model = model
         return pl

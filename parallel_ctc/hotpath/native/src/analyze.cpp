@@ -220,7 +220,8 @@ void lost_direction(const Mat& Bn, const Vec& D, Vec& out) {
   int k = 0;
   for (int j = 1; j < n; ++j)
     if (std::abs(v[j]) > std::abs(v[k])) k = j;
-  out = v[k] < 0 ? Vec(-v) : v;
+  if (v[k] < 0) v = -v;
+  out = v;  // a copy into the buffer (a move assignment would swap it away from its numpy view)
 }
 
 // the k locked motions (nv, k): right singular vectors of [K_d K_x] for its k smallest values

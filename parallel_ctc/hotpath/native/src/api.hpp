@@ -64,6 +64,8 @@ struct PinData;  // pinocchio::Data (robot.hpp)
 
 std::shared_ptr<const Robot> make_robot(const SpecIn& spec);
 const SpecIn& robot_spec(const Robot& r);
+// the joint Coulomb friction fs and viscous damping fv (nv,) used from now on by every kernel
+void set_friction(const Robot& r, const CVec& fs, const CVec& fv);
 
 // ------------------------------------------------------------------ workspace
 struct Workspace {
@@ -89,6 +91,7 @@ std::tuple<int, int, double> solve_closure(Workspace& ws, const CVec& q0, int fr
                                            double max_step, bool jac_at_solution);
 double least_squares_closure(Workspace& ws, const CVec& q0, int free, int max_iter, double tol);
 void integrate(const Robot& r, const CVec& q, const CVec& v, Vec& out);
+void integrate(const Robot& r, const Vec& q, const Vec& v, Vec& out);  // out must not alias q or v
 void difference(const Robot& r, const CVec& q0, const CVec& q1, Vec& out);
 
 // analyze.cpp

@@ -35,6 +35,23 @@ Array view(Mat& M, nb::handle owner) {
   return Array(M.data(), 2, shape, owner);  // row-major: C-contiguous
 }
 
+// the state of the estimator, controller and plant: reading gives a new array (a copy, as the
+// Python kernels, whose attributes are new arrays after every call), writing copies into the state
+template <typename C>
+auto array_getter(Vec C::*member) {
+  return [member](const C& obj) { return Vec(obj.*member); };
+}
+
+template <typename C>
+auto array_setter(Vec C::*member, const char* name) {
+  return [member, name](C& obj, const CVec& x) {
+    Vec& v = obj.*member;
+    if (x.size() != v.size())
+      throw nb::value_error((std::string(name) + ": expected " + std::to_string(v.size()) + " values").c_str());
+    v = x;
+  };
+}
+
 struct Core {
   std::shared_ptr<const Robot> robot;
 };
@@ -102,6 +119,7 @@ NB_MODULE(_pctc_native, m) {
   nb::class_<Core>(m, "Core")
       .def("__init__", [](Core* c, const SpecIn& s) { new (c) Core{make_robot(s)}; })
       // (ws, views): the views made here hold the C++ shared_ptr, not one through the Python object
+      .def("set_friction", [](const Core& c, const CVec& fs, const CVec& fv) { set_friction(*c.robot, fs, fv); })
       .def("workspace", [](const Core& c) {
         auto ws = std::make_shared<Workspace>(c.robot);
         return std::make_pair(ws, workspace_views(ws));
@@ -145,7 +163,12 @@ NB_MODULE(_pctc_native, m) {
            nb::arg("q0"), nb::arg("v0") = nb::none())
       .def("estimate", &Estimator::estimate, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("xd_des"),
            nb::arg("t") = nb::none())
-      .def_ro("t_last", &Estimator::t_last)
+      .def_prop_rw("q_track", array_getter(&Estimator::q_track), array_setter(&Estimator::q_track, "q_track"))
+      .def_prop_rw("v_track", array_getter(&Estimator::v_track), array_setter(&Estimator::v_track, "v_track"))
+      .def_prop_rw("q", array_getter(&Estimator::q), array_setter(&Estimator::q, "q"))
+      .def_prop_rw("v", array_getter(&Estimator::v), array_setter(&Estimator::v, "v"))
+      .def_prop_rw("bias", array_getter(&Estimator::bias), array_setter(&Estimator::bias, "bias"))
+      .def_rw("t_last", &Estimator::t_last)
       .def_ro("observed", &Estimator::observed)
       .def_ro("residual", &Estimator::residual)
       .def_ro("assembly_mode", &Estimator::assembly_mode)
@@ -154,25 +177,22 @@ NB_MODULE(_pctc_native, m) {
       .def_ro("beta", &Estimator::beta)
       .def_ro("rank_loss", &Estimator::rank_loss)
       .def_prop_ro("conds", [](const Estimator& e) { return std::make_tuple(e.cond_A, e.cond_B, e.cond_J); })
-      .def_prop_ro("attenuate", [](const Estimator& e) { return e.p.attenuate; })
-      .def_prop_ro("eps", [](const Estimator& e) { return e.p.eps; })
-      .def_prop_ro("alpha", [](const Estimator& e) { return e.p.alpha; })
-      .def_prop_ro("tol", [](const Estimator& e) { return e.p.tol; })
-      .def_prop_ro("accept_residual", [](const Estimator& e) { return e.p.accept_residual; })
-      .def_prop_ro("bias_time", [](const Estimator& e) { return e.p.bias_time; })
-      .def_prop_ro("band_scale", [](const Estimator& e) { return e.p.band_scale; });
+#define SETTING(name)                                                                       \
+  def_prop_rw(#name, [](const Estimator& e) { return e.p.name; },                          \
+              [](Estimator& e, decltype(EstimatorParams::name) x) { e.p.name = x; })
+      .SETTING(attenuate)
+      .SETTING(eps)
+      .SETTING(alpha)
+      .SETTING(tol)
+      .SETTING(accept_residual)
+      .SETTING(bias_time)
+      .SETTING(band_scale);
+#undef SETTING
   m.def("make_estimator", [](std::shared_ptr<Workspace> ws, double eps, double alpha, bool attenuate,
                              double accept_residual, double tol, double bias_time, double band_scale) {
     auto e = std::make_shared<Estimator>(std::move(ws), EstimatorParams{eps, alpha, attenuate, accept_residual, tol,
                                                                         bias_time, band_scale});
-    nb::object own = owner_of(e);
-    nb::dict d;
-    d["q"] = view(e->q, own);
-    d["v"] = view(e->v, own);
-    d["q_track"] = view(e->q_track, own);
-    d["v_track"] = view(e->v_track, own);
-    d["bias"] = view(e->bias, own);
-    return std::make_pair(e, d);
+    return e;
   });
 
   // ------------------------------------------------------------------ controller
@@ -184,6 +204,11 @@ NB_MODULE(_pctc_native, m) {
         c.reference_at(t);
         return std::make_tuple(c.q_d, c.qd_d, c.qdd_d, c.xd_d, c.xdd_d);
       })
+      .def_prop_ro("tau", array_getter(&Controller::tau))
+      .def_prop_ro("u", array_getter(&Controller::u))
+      .def_prop_ro("e", array_getter(&Controller::e))
+      .def_prop_ro("q_d", array_getter(&Controller::q_d))
+      .def_prop_ro("qd_d", array_getter(&Controller::qd_d))
       .def_ro("law", &Controller::law)
       .def_ro("sigma", &Controller::sigma)
       .def_ro("delta", &Controller::delta)
@@ -195,14 +220,7 @@ NB_MODULE(_pctc_native, m) {
                               const CMat& qdd_a, const CMat& xd, const CMat& xdd) {
     auto c = std::make_shared<Controller>(std::move(est), law, kp, kv, eps, alpha, eta, time, q_a, qd_a, qdd_a, xd,
                                           xdd);
-    nb::object own = owner_of(c);
-    nb::dict d;
-    d["tau"] = view(c->tau, own);
-    d["u"] = view(c->u, own);
-    d["e"] = view(c->e, own);
-    d["q_d"] = view(c->q_d, own);
-    d["qd_d"] = view(c->qd_d, own);
-    return std::make_pair(c, d);
+    return c;
   });
 
   // ------------------------------------------------------------------ plant
@@ -231,16 +249,14 @@ NB_MODULE(_pctc_native, m) {
       .def("reset", [](Plant& p, const CVec& q0, std::optional<Vec> v0) { p.reset(q0, v0); },
            nb::arg("q0"), nb::arg("v0") = nb::none())
       .def("period", &Plant::period)
+      .def_prop_rw("q", array_getter(&Plant::q), array_setter(&Plant::q, "plant q"))
+      .def_prop_rw("v", array_getter(&Plant::v), array_setter(&Plant::v, "plant v"))
+      .def_prop_ro("lam", array_getter(&Plant::lam))
       .def_ro("t", &Plant::t)
       .def_ro("max_residual", &Plant::max_residual);
   m.def("make_plant", [](const Core& core, nb::bytes model, const std::vector<ConstraintIn>& cms,
                          const PlantSettings& s) {
     auto p = std::make_shared<Plant>(core.robot, std::string(model.c_str(), model.size()), cms, s);
-    nb::object own = owner_of(p);
-    nb::dict d;
-    d["q"] = view(p->q, own);
-    d["v"] = view(p->v, own);
-    d["lam"] = view(p->lam, own);
-    return std::make_pair(p, d);
+    return p;
   });
 }

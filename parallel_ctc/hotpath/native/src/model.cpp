@@ -71,14 +71,19 @@ std::shared_ptr<const Robot> make_robot(const SpecIn& spec) {
   r->free_idx[1] = cat({&spec.idx_a, &spec.idx_d});
   r->free_idx[2] = cat({&spec.idx_d});
   r->free_idx[3] = cat({&spec.idx_a, &spec.idx_d, &spec.idx_x});
-  for (int i = 0; i < spec.nv; ++i)
-    if (spec.friction[i] != 0.0 || spec.damping[i] != 0.0) r->fric.push_back({i, spec.friction[i], spec.damping[i]});
+  set_friction(*r, spec.friction, spec.damping);
   for (int i = 0; i < spec.n; ++i)
     if (spec.s_a[i] != spec.s_a[0]) r->s_a_uniform = false;
   return r;
 }
 
 const SpecIn& robot_spec(const Robot& r) { return r.spec; }
+
+void set_friction(const Robot& r, const CVec& fs, const CVec& fv) {
+  r.fric.clear();
+  for (int i = 0; i < r.nv; ++i)
+    if (fs[i] != 0.0 || fv[i] != 0.0) r.fric.push_back({i, fs[i], fv[i]});
+}
 
 Workspace::Workspace(std::shared_ptr<const Robot> r) : robot(std::move(r)) {
   const Robot& R = *robot;
@@ -128,6 +133,11 @@ void integrate(const Robot& r, const CVec& q, const CVec& v, Vec& out) {
   Vec res(r.nq);
   pin::integrate(r.model, qq, vv, res);
   out = res;
+}
+
+void integrate(const Robot& r, const Vec& q, const Vec& v, Vec& out) {
+  out.resize(r.nq);
+  pin::integrate(r.model, q, v, out);
 }
 
 void difference(const Robot& r, const CVec& q0, const CVec& q1, Vec& out) {

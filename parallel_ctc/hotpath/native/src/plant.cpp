@@ -207,7 +207,7 @@ int Plant::period(const CVec& tau_applied) {
   Vec tau_motor = Vec::Zero(nv);
   for (int i = 0; i < R.n; ++i) tau_motor[R.spec.idx_a[i]] = tau_applied[i];
   const bool passive = s.passive_friction > 0;
-  Vec qq = q, vv = v, tau(nv), qn(R.nq);
+  Vec qq = q, vv = v, tau(nv), qn(R.nq), dq(nv);
   for (int sub = 0; sub < s.nsub; ++sub) {
     // tau = tau_motor - fs v / sqrt(v^2 + vs^2) - fv v, and the armature of the implicit step
     tau = tau_motor;
@@ -221,10 +221,10 @@ int Plant::period(const CVec& tau_applied) {
     if (passive) tau = tau + passive_friction(*this, qq, vv);
     const Vec& a = pin::constraintDynamics(I.model, *I.data, qq, vv, tau, I.cms, I.cds, I.prox);
     if (passive) lam = I.data->lambda_c;
-    vv = vv + dt * a;
-    const Vec dq = dt * vv;
+    vv += dt * a;
+    dq = dt * vv;
     integrate(R, qq, dq, qn);
-    qq = qn;
+    qq.swap(qn);
   }
   if (!passive) lam = I.data->lambda_c;
   t += s.nsub * dt;

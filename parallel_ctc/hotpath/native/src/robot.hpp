@@ -52,7 +52,9 @@ struct Robot {
   IVec adx;      // [idx_a, idx_d, idx_x]: the columns of K in the order [K_a K_d K_x]
   IVec free_idx[4];
   struct Fric { int i; double fs, fv; };
-  std::vector<Fric> fric;
+  // the joint friction of the model (mutable: a user may change model.friction / damping in
+  // Python; the Python wrapper re-syncs it, see set_friction)
+  mutable std::vector<Fric> fric;
   bool s_a_uniform = true;
   int n = 0, m = 0, nc = 0, nq = 0, nv = 0;
 };
