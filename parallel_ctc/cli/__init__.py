@@ -22,7 +22,7 @@ from .common import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, E
 # ------------------------------------------------------------------------------ main
 def build_parser() -> argparse.ArgumentParser:
     # importing the command modules registers their commands (in this order in --help)
-    from . import campaign, export, queries, runs, viewer  # noqa: F401
+    from . import campaign, export, native, queries, runs, viewer  # noqa: F401
 
     parser = CliParser(
         prog="parallel-ctc",
@@ -35,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     for name, (setup, fn, help) in COMMANDS.items():
         p = sub.add_parser(name, help=help, description=help)
         setup(p)
+        if name != "build-native":
+            native.add_backend_arg(p)  # --backend auto|python|native on every command (docs/native-backend.md)
         p.set_defaults(_fn=fn)
     return parser
 
@@ -71,6 +73,9 @@ def main(argv=None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _keep
+            from .native import apply_backend
+
+            apply_backend(args)  # before any robot is loaded
             status = int(args._fn(args) or 0)
         for text in pending:  # a failure prints its one error line only (it names the problem itself)
             print(text, file=sys.stderr)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .common import _coordinate, _fmt, _print_json, add_pose_args, add_working_mode_arg, arg_number, command
+from .native import backend_line
 
 
 # ------------------------------------------------------------------------------ check
@@ -34,6 +35,7 @@ def _check(args) -> int:
             "mobility": robot.model.nv - robot.nc, "q": robot.q_ref, "actuated": robot.actuated(robot.q_ref),
             "platform": robot.platform_coordinates(robot.q_ref), "closure_residual": res,
             "singularity": rep.singularity, "delta": rep.delta,
+            "backend": backend_line(robot)[0], "backend_reason": backend_line(robot)[1],
             "idle_motions": [{"joints": list(m.joints), "direction": list(m.direction), "locked_joint": m.locked_joint,
                               "locked_value": m.locked_value, "unit": m.unit} for m in robot.idle_motions],
             "joint_conversions": [{"joint": j, "type": t} for j, t in robot.joint_conversions],
@@ -49,6 +51,8 @@ def _check(args) -> int:
     print(f"  platform = {_fmt(robot.platform_coordinates(robot.q_ref))}")
     print(f"  closure residual = {res:.2e}, working mode {working_mode(robot, data, robot.q_ref)}")
     print(f"  singularity: {rep.singularity}, delta = {rep.delta:.4f}")
+    backend, why = backend_line(robot)
+    print(f"hot-path backend: {backend}" + (f" ({why})" if why else " (C++ kernels, docs/native-backend.md)"))
     return 0
 
 
