@@ -190,10 +190,9 @@ class NativeKernels:
     def estimator(self, eps, alpha, attenuate, accept_residual, tol, bias_time, band_scale, ws=None):
         self._sync_friction()  # (the controller steps use the friction of the model as it is now)
         ws = self.workspace() if ws is None else ws
-        est = self._m.make_estimator(ws, float(eps), float(alpha), bool(attenuate), float(accept_residual),
-                                     float(tol), float(bias_time), float(band_scale))
-        est.ws = ws
-        return est
+        est, views = self._m.make_estimator(ws, float(eps), float(alpha), bool(attenuate), float(accept_residual),
+                                            float(tol), float(bias_time), float(band_scale))
+        return NativeEstimator(est, views, ws)
 
     def controller(self, law, kp, kv, eps, alpha, eta, ref, estimator_params, sigma_fn=None):
         """``ref`` = (time, q_a, qd_a, qdd_a, xd, xdd) arrays of the reference."""
@@ -207,12 +206,9 @@ class NativeKernels:
         def mat(a):
             return np.ascontiguousarray(np.asarray(a, dtype=float).reshape(-1, n))
 
-        ctl = self._m.make_controller(est, law, _vec(kp), _vec(kv), float(eps), float(alpha), _vec(eta),
-                                      _vec(time), mat(q_a), mat(qd_a), mat(qdd_a), mat(xd), mat(xdd))
-        ctl.estimator = est
-        ctl.ws = est.ws
-        ctl.bad_sigma = float("nan")
-        return ctl
+        ctl, views = self._m.make_controller(est._e, law, _vec(kp), _vec(kv), float(eps), float(alpha), _vec(eta),
+                                             _vec(time), mat(q_a), mat(qd_a), mat(qdd_a), mat(xd), mat(xdd))
+        return NativeController(ctl, views, est)
 
     def plant(self, model, cms, cds, *, dt, nsub, coulomb_velocity, passive_friction, pin_radius,
               closure_stiffness, closure_damping, lam_rows, leg_passive):
@@ -243,6 +239,111 @@ class NativeKernels:
         s.lam_rows = [(int(sl.start), int(sl.stop - sl.start)) for sl in lam_rows]
         s.leg_passive = [_ints(j) for j in leg_passive]
         archive = model.saveToString()
-        pl = m.make_plant(self._core, archive.encode() if isinstance(archive, str) else bytes(archive), cin, s)
-        pl.model = model
-        return pl
+        pl, views = m.make_plant(self._core, archive.encode() if isinstance(archive, str) else bytes(archive), cin, s)
+        return NativePlant(pl, views, model)
+
+
+def _copy_of(name):
+    """A read-only attribute giving a new array: a copy of the C++ buffer's view ``name``."""
+    return property(lambda self: self._views[name].copy(), doc=f"{name} (a new array, a copy of the state)")
+
+
+def _settable(name):
+    """An attribute giving a new array, and setting the C++ state from an array of the same size."""
+
+    def fset(self, value):
+        self._views[name][:] = np.asarray(value, dtype=float)
+
+    return property(lambda self: self._views[name].copy(), fset, doc=f"{name} (new arrays; settable)")
+
+
+def _forward(name, writable=False):
+    """A scalar attribute of the C++ object."""
+    if writable:
+        return property(lambda self: getattr(self._e, name), lambda self, x: setattr(self._e, name, x))
+    return property(lambda self: getattr(self._e, name))
+
+
+class NativeEstimator:
+    """The C++ platform estimator with the attributes of the Python kernels' Estimator (arrays read
+    as new copies of the state; q_track, v_track, t_last and the settings writable)."""
+
+    __slots__ = ("_e", "_views", "ws", "estimate")
+
+    def __init__(self, est, views, ws):
+        self._e = est
+        self._views = views
+        self.ws = ws
+        self.estimate = est.estimate  # (q_a, qd_a, xd_des, t=None) -> (status, residual, assembly_mode)
+
+    def reset(self, q0, v0=None):
+        self._e.reset(np.asarray(q0, dtype=float), None if v0 is None else np.asarray(v0, dtype=float))
+
+    q, v, bias = _copy_of("q"), _copy_of("v"), _copy_of("bias")
+    q_track, v_track = _settable("q_track"), _settable("v_track")
+    t_last = _forward("t_last", True)
+    residual, observed, assembly_mode = _forward("residual"), _forward("observed"), _forward("assembly_mode")
+    flags, delta, beta, rank_loss, conds = (_forward("flags"), _forward("delta"), _forward("beta"),
+                                            _forward("rank_loss"), _forward("conds"))
+    eps, alpha, attenuate, tol = _forward("eps", True), _forward("alpha", True), _forward("attenuate", True), \
+        _forward("tol", True)
+    accept_residual, bias_time, band_scale = (_forward("accept_residual", True), _forward("bias_time", True),
+                                              _forward("band_scale", True))
+
+
+class NativeController:
+    """The C++ controller step (estimate + law) with the attributes of the Python ControllerKernel."""
+
+    __slots__ = ("_e", "_views", "estimator", "ws", "step", "bad_sigma")
+
+    def __init__(self, ctl, views, est):
+        self._e = ctl
+        self._views = views
+        self.estimator = est
+        self.ws = est.ws
+        self.step = ctl.step  # (t, q_a, qd_a) -> status
+        self.bad_sigma = float("nan")
+
+    def reset(self, q0, v0=None):
+        self.estimator.reset(q0, v0)
+
+    def reference_at(self, t):
+        return self._e.reference_at(float(t))
+
+    tau, u, e, q_d, qd_d = _copy_of("tau"), _copy_of("u"), _copy_of("e"), _copy_of("q_d"), _copy_of("qd_d")
+    sigma, delta, law = _forward("sigma"), _forward("delta"), _forward("law")
+
+
+class NativePlant:
+    """The C++ plant period with the attributes of the Python PlantKernel: ``q``, ``v``, ``lam``
+    (new arrays after every period, the same objects between periods), ``t``, ``max_residual``;
+    ``q`` / ``v`` set from outside between periods are copied into the C++ state."""
+
+    __slots__ = ("_p", "_views", "model", "q", "v", "lam", "t", "max_residual", "_q", "_v")
+
+    def __init__(self, plant, views, model):
+        self._p = plant
+        self._views = views
+        self.model = model
+        self._pull()
+
+    def _pull(self):
+        p, w = self._p, self._views
+        self.q, self.v, self.lam = w["q"].copy(), w["v"].copy(), w["lam"].copy()
+        self.t, self.max_residual = p.t, p.max_residual
+        self._q, self._v = self.q, self.v
+
+    def reset(self, q0, v0=None):
+        self._p.reset(np.asarray(q0, dtype=float), None if v0 is None else np.asarray(v0, dtype=float))
+        self._pull()
+
+    def period(self, tau_applied):
+        """One control period with the torques (n,) held; 0, or 1 for a non-finite state."""
+        p = self._p
+        if self.q is not self._q:
+            self._views["q"][:] = np.asarray(self.q, dtype=float)
+        if self.v is not self._v:
+            self._views["v"][:] = np.asarray(self.v, dtype=float)
+        status = p.period(tau_applied)
+        self._pull()
+        return status

@@ -188,11 +188,20 @@ NB_MODULE(_pctc_native, m) {
       .SETTING(bias_time)
       .SETTING(band_scale);
 #undef SETTING
+  // (object, views): views of the state buffers made once (creating an array through nanobind
+  // costs ~1.5 us; the Python wrappers copy from these views with numpy instead, ~0.3 us)
   m.def("make_estimator", [](std::shared_ptr<Workspace> ws, double eps, double alpha, bool attenuate,
                              double accept_residual, double tol, double bias_time, double band_scale) {
     auto e = std::make_shared<Estimator>(std::move(ws), EstimatorParams{eps, alpha, attenuate, accept_residual, tol,
                                                                         bias_time, band_scale});
-    return e;
+    nb::object own = owner_of(e);
+    nb::dict d;
+    d["q"] = view(e->q, own);
+    d["v"] = view(e->v, own);
+    d["q_track"] = view(e->q_track, own);
+    d["v_track"] = view(e->v_track, own);
+    d["bias"] = view(e->bias, own);
+    return std::make_pair(e, d);
   });
 
   // ------------------------------------------------------------------ controller
@@ -220,7 +229,14 @@ NB_MODULE(_pctc_native, m) {
                               const CMat& qdd_a, const CMat& xd, const CMat& xdd) {
     auto c = std::make_shared<Controller>(std::move(est), law, kp, kv, eps, alpha, eta, time, q_a, qd_a, qdd_a, xd,
                                           xdd);
-    return c;
+    nb::object own = owner_of(c);
+    nb::dict d;
+    d["tau"] = view(c->tau, own);
+    d["u"] = view(c->u, own);
+    d["e"] = view(c->e, own);
+    d["q_d"] = view(c->q_d, own);
+    d["qd_d"] = view(c->qd_d, own);
+    return std::make_pair(c, d);
   });
 
   // ------------------------------------------------------------------ plant
@@ -257,6 +273,11 @@ NB_MODULE(_pctc_native, m) {
   m.def("make_plant", [](const Core& core, nb::bytes model, const std::vector<ConstraintIn>& cms,
                          const PlantSettings& s) {
     auto p = std::make_shared<Plant>(core.robot, std::string(model.c_str(), model.size()), cms, s);
-    return p;
+    nb::object own = owner_of(p);
+    nb::dict d;
+    d["q"] = view(p->q, own);
+    d["v"] = view(p->v, own);
+    d["lam"] = view(p->lam, own);
+    return std::make_pair(p, d);
   });
 }

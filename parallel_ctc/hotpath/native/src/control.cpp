@@ -109,7 +109,9 @@ void Estimator::reset(const CVec& q0, const std::optional<Vec>& v0) {
   const Robot& R = *ws->robot;
   q = q0;
   q_track = q;
-  v_track = v0 ? *v0 : Vec::Zero(R.nv);
+  // (assignments into the state copy: a move would swap the buffers away from their numpy views)
+  if (v0) v_track = *v0;
+  else v_track.setZero(R.nv);
   v = Vec::Zero(R.nv);
   t_last.reset();
   observed = 1.0;

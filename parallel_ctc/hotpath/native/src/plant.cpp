@@ -192,7 +192,8 @@ Plant::Plant(std::shared_ptr<const Robot> robot_, const std::string& model_str, 
 
 void Plant::reset(const CVec& q0, const std::optional<Vec>& v0) {
   q = q0;
-  v = v0 ? *v0 : Vec::Zero(robot->nv);
+  if (v0) v = *v0;  // (a copy into the buffer, not a move: see control.cpp)
+  else v.setZero(robot->nv);
   lam = Vec::Zero(impl->nlam);
   t = 0.0;
   max_residual = 0.0;
