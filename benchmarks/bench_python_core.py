@@ -19,6 +19,10 @@ this checkout is faster). Hot paths:
   for the five-bar, along a slow motion about the reference for the others;
 - plant period: ``Plant.step`` (10 substeps of 0.1 ms of constrained dynamics + projection);
 - experiment: the five-bar's 0.8 s paper run of (27) (``simulate``, 801 control periods).
+
+``--memory SECONDS`` (this checkout only): a closed loop of (27) step + plant period on the five-bar
+for SECONDS of simulated time (the paper trajectory repeated), printing the traced Python memory
+(tracemalloc) and the peak RSS every simulated second: flat figures mean no per-step allocation growth.
 """
 
 from __future__ import annotations
@@ -144,6 +148,43 @@ def experiment(pkg, robot, js):
     return run
 
 
+def memory(seconds):
+    """Traced memory and peak RSS along a long closed loop of (27) + plant periods (five-bar)."""
+    import resource
+    import tracemalloc
+
+    import parallel_ctc as pc
+    from parallel_ctc.control import Reference, make_controller
+    from parallel_ctc.experiments import DEMO_PLANT, demo_config
+    from parallel_ctc.planning import paper_trajectory
+    from parallel_ctc.simulation import Plant
+
+    robot = pc.load_robot("fivebar", backend="python")
+    js = paper_trajectory(robot).sample(np.arange(0.0, 0.8 + 1e-9, 1e-3))
+    ctrl = make_controller("overconstraint_free", robot, Reference.from_joint_trajectory(js), demo_config(robot),
+                           q0=js.q[0])
+    plant = Plant(robot, DEMO_PLANT, q0=js.q[0])
+    per_s = int(round(1.0 / DEMO_PLANT.control_period))
+    tracemalloc.start()
+    print(f"memory: (27) + plant period, five-bar, {seconds:g} s simulated ({per_s} periods per s)")
+    print(f"{'simulated [s]':>14s} {'traced [kB]':>12s} {'traced peak [kB]':>17s} {'max RSS [MB]':>13s}")
+    k = 0
+    for sec in range(1, int(seconds) + 1):
+        for _ in range(per_s):
+            kk = k % len(js.time)
+            if kk == 0:
+                plant.reset(js.q[0])
+                ctrl.reset(js.q[0])
+            q_a, qd_a = plant.measure()
+            tau, _ = plant.saturate(ctrl.step(js.time[kk], q_a, qd_a))
+            plant.step(tau)
+            k += 1
+        cur, peak = tracemalloc.get_traced_memory()
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        print(f"{sec:14d} {cur / 1024:12.1f} {peak / 1024:17.1f} {rss:13.1f}", flush=True)
+    tracemalloc.stop()
+
+
 def time_calls(fn, number):
     ts = np.empty(number)
     for i in range(number):
@@ -161,7 +202,10 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=9)
     ap.add_argument("--number", type=int, default=40)
     ap.add_argument("--experiments", type=int, default=3)
+    ap.add_argument("--memory", type=float, default=0.0, help="only the memory run, of this many simulated seconds")
     args = ap.parse_args(argv)
+    if args.memory > 0:
+        return memory(args.memory)
 
     import parallel_ctc as new
 

@@ -216,9 +216,13 @@ def solve_closure(robot, data, q0, free="passive_platform", *, tol=1e-11, max_it
     the workspace (``data.phi`` and ``data.K_full`` with the Python backend) holds Phi and K
     at the solution (cheaper than a separate evaluation when the caller needs K there).
     """
-    code = _free_code(free)
-    q = np.array(q0, dtype=float)
-    if q.shape != (robot.model.nq,) or not np.all(np.isfinite(q)):
+    return _solve_closure(robot, data, np.array(q0, dtype=float), free, _free_code(free), tol, max_iter, max_step,
+                          jacobian_at_solution)
+
+
+def _solve_closure(robot, data, q, free, code, tol, max_iter, max_step, jacobian_at_solution):
+    """:func:`solve_closure` on q (a float array of the caller's, not kept by it)."""
+    if q.shape != (robot.model.nq,) or not all(map(math.isfinite, q.tolist())):
         raise InvalidInputError(
             f"configuration must be a finite vector of size nq={robot.model.nq}, got shape {q.shape}"
         )
@@ -299,6 +303,12 @@ def working_mode(robot, data, q, K=None) -> tuple[int, ...]:
 
 # ------------------------------------------------------------------------ FGM / IGM
 def _check_vec(v, n, what, names=None):
+    """v as a finite (n,) float vector with entries of magnitude at most MAX_ENTRY (InvalidInputError
+    naming ``what`` otherwise); a float64 (n,) array passes as is."""
+    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (n,):
+        lim = MAX_ENTRY
+        if all(-lim <= x <= lim for x in v.tolist()):  # NaN fails both comparisons
+            return v
     if isinstance(v, (str, bytes)):
         raise InvalidInputError(f"{what} must be {n} numbers, got the text {bounded_repr(v)}")
     try:
@@ -326,7 +336,7 @@ def close_actuated(robot, data, q_a, guess=None, *, tol=1e-11, max_iter=60):
     if q0.shape != (robot.model.nq,):
         raise InvalidInputError(f"guess must have nq={robot.model.nq} entries, got shape {q0.shape}")
     q0[robot.idx_qa] = q_a
-    return solve_closure(robot, data, q0, "passive_platform", tol=tol, max_iter=max_iter)
+    return _solve_closure(robot, data, q0, "passive_platform", 0, tol, max_iter, 0.5, False)
 
 
 def inverse_geometry(robot, data, x, guess=None, *, working_mode=None, tol=1e-11, max_iter=60):

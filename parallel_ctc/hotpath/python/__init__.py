@@ -92,6 +92,12 @@ class PythonKernels(ClosureKernels, AnalysisKernels, ModelKernels):
         self.row_scale = spec.row_scale
         self.has_angle_chain = spec.has_angle_chain
         self.b_monomial = spec.b_monomial
+        # with a monomial B: the flat index (row * n + column) of column j's nonzero, the N row of the
+        # closure whose leg holds actuator j
+        self.b_diag = None
+        if spec.b_monomial:
+            rows = [next(k for k, c in enumerate(spec.closures) if int(v) in c.leg_joints) for v in spec.idx_a]
+            self.b_diag = np.array([rows[j] * spec.n + j for j in range(spec.n)], dtype=np.int64)
         self.body_joint_ids = spec.body_joint_ids
         self.s_a, self.s_x_inv = spec.s_a, spec.s_x_inv
         self.s_a_col, self.s_x_row = spec.s_a[:, None].copy(), spec.s_x_inv[None, :].copy()
@@ -102,6 +108,7 @@ class PythonKernels(ClosureKernels, AnalysisKernels, ModelKernels):
         self.cplan = ClosurePlan(spec)
         self.nplan = null_plan(spec)
         adx = np.concatenate([spec.idx_a, spec.idx_d, spec.idx_x]).astype(np.int64)
+        self.adx = adx  # f.take(adx) = [f_a f_d f_x]
         self.perm_P = _permutation(spec.nv, adx)  # K @ P = [K_a K_d K_x]; P @ [w_a; w_d; w_x] = w
         self.dx_cols = np.concatenate([spec.idx_d, spec.idx_x]).astype(np.int64)
         free = {0: (spec.idx_d, spec.idx_x), 1: (spec.idx_a, spec.idx_d), 2: (spec.idx_d,),

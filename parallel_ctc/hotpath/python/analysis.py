@@ -57,6 +57,12 @@ def null_plan(spec):
         "g2_only": (tuple((int(i), int(r0), int(r1), int(c)) for i, r0, r1, c in g2)
                     if g2 and not g1 and not g3 else None),
         "g3_only": (tuple(tuple(int(v) for v in t) for t in g3) if g3 and not g1 and not g2 else None),
+        # per g3 block: K_d[(r0, r1, r2), c0] then K_d[(r0, r1, r2), c1]; N's (row, column) of x, y, z
+        "g3_gather": (np.array([r for (i, r0, r1, r2, c0, c1) in g3 for r in (r0, r1, r2, r0, r1, r2)], dtype=np.int64),
+                      np.array([c for (i, r0, r1, r2, c0, c1) in g3 for c in (c0, c0, c0, c1, c1, c1)], dtype=np.int64),
+                      np.array([i for (i, *_) in g3 for _ in range(3)], dtype=np.int64),
+                      np.array([r for (i, r0, r1, r2, c0, c1) in g3 for r in (r0, r1, r2)], dtype=np.int64))
+        if g3 else None,
     }
 
 
@@ -79,23 +85,24 @@ def left_null_space(n, plan, K_d):
             row[r0], row[r1] = u / nn, w / nn
         return np.array(rows), leg_sing
     if plan is not None and plan["g3_only"] is not None:
-        # spatial point closures, two passive columns each (6-UPS): the cross product in floats
-        Kl = K_d.tolist()
-        scale = max(float(np.abs(K_d).max()), 1e-300) if m else 1.0
+        # spatial point closures, two passive columns each (6-UPS): the cross product in floats, the
+        # block entries read in one gather and N written in one scatter
+        rr, cc, ni, nr = plan["g3_gather"]
+        vals = K_d[rr, cc].tolist() if m else []
+        scale = max(float(K_d.max()), -float(K_d.min()), 1e-300) if m else 1.0
         tol = RANK_TOL * scale * scale
-        rows = [[0.0] * nc for _ in range(n)]
+        out = []
         leg_sing = False
-        for i, r0, r1, r2, c0, c1 in plan["g3_only"]:
-            R0, R1, R2 = Kl[r0], Kl[r1], Kl[r2]
-            a0, a1, a2 = R0[c0], R1[c0], R2[c0]
-            b0, b1, b2 = R0[c1], R1[c1], R2[c1]
+        for k in range(0, len(vals), 6):
+            a0, a1, a2, b0, b1, b2 = vals[k:k + 6]
             x, y, z = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
             nn = math.sqrt(x * x + y * y + z * z)
             if nn <= tol:
                 leg_sing, nn = True, 1.0
-            row = rows[i]
-            row[r0], row[r1], row[r2] = x / nn, y / nn, z / nn
-        return np.array(rows), leg_sing
+            out += (x / nn, y / nn, z / nn)
+        N = np.zeros((n, nc))
+        N[ni, nr] = out
+        return N, leg_sing
     if plan is not None:
         N = np.zeros((n, nc))
         scale = max(float(max(K_d.max(), -K_d.min())), 1e-300) if K_d.size else 1.0
@@ -150,17 +157,6 @@ def type1_proximity(kern, K_a, K_d, N, orthonormal, B):
                 return float(beta), None, None
             D = np.array([d0, d1])
             return float(beta), B / D, D
-    if r is None and orthonormal and B is not None and kern.b_monomial:
-        # one actuator per closure block (6-UPS, 3-RRR): B is a permuted diagonal matrix, beta the
-        # smallest column max of |B_n| (float arithmetic; the same operations as the array path below)
-        cols = K_a.T.tolist()
-        D = [math.sqrt(sum(x * x for x in c)) for c in cols]
-        Dmax = max(D) if D else 0.0
-        if D and min(D) > 1e-12 * Dmax:
-            Bl = B.tolist()
-            beta = min(max(abs(row[j] / D[j]) for row in Bl) for j in range(len(D)))
-            if beta > TYPE1_TOL:
-                return float(beta), None, None
     if r is None:
         Ka = K_a
         Nh = N if orthonormal else _orthonormal_rows(N)
@@ -177,7 +173,8 @@ def type1_proximity(kern, K_a, K_d, N, orthonormal, B):
     if Bn.shape == (2, 2):
         beta = sv2(*Bn.ravel().tolist())[1]
     elif orthonormal and r is None and kern.b_monomial:
-        beta = float(np.abs(Bn).max(axis=0).min())
+        # one nonzero per column of B (row: the closure of that actuator): the column max of |B_n|
+        beta = float(np.abs(Bn.take(kern.b_diag)).min())
     else:
         beta = float(svd_values(Bn)[-1])
     return float(beta), Bn, D

@@ -147,6 +147,11 @@ class ClosureKernels:
             return r_inf
         return float(np.max(np.abs(ws.phi * self.cplan.row_scale))) if self.nc else 0.0
 
+    def jacobian_only(self, ws, q):
+        """One kinematics pass at q and ws.K (ws.phi untouched)."""
+        _cjj(self.model, ws.pin_data, q)
+        self._jacobian(ws)
+
     def closure(self, ws, q, jacobian):
         """One kinematics pass at q: ws.phi (and ws.K with ``jacobian``); returns (max|Phi|, closure error)."""
         if jacobian:

@@ -68,9 +68,12 @@ class ModelKernels:
     def friction_into(self, v, out):
         """out += fs sign(v) + fv v (nv,), the joint friction of the URDF ``<dynamics>``.
 
-        Read from the model at every call (a user may change ``model.friction`` / ``damping``)."""
+        Read from the model at every call (a user may change ``model.friction`` / ``damping``); a model
+        without joint friction adds nothing (the sum would add exact zeros)."""
         model = self.model
-        out += model.friction * np.sign(v) + model.damping * v
+        fs, fv = model.friction, model.damping
+        if fs.any() or fv.any():
+            out += fs * np.sign(v) + fv * v
         return out
 
     def closure_drift(self, ws, q, v):
@@ -172,10 +175,9 @@ class ModelKernels:
     # ------------------------------------------------------------------ (4)-(6)
     def wrenches(self, ws, q, v, a):
         """f, lambda_d, w_b, w_p (eqs. 4, 5) into ws at the state of the last analyze."""
-        f = ws.f
-        np.copyto(f, _rnea(self.model, ws.pin_data, q, v, a))
+        f = ws.f = _rnea(self.model, ws.pin_data, q, v, a)  # a new array (Pinocchio's binding copies)
         self.friction_into(v, f)
-        fp = f @ self.perm_P  # [f_a f_d f_x] (exact: a permutation)
+        fp = f.take(self.adx)  # [f_a f_d f_x]
         n, m = self.n, self.m
         lam = ws.lam
         f_d = fp[n:n + m]
@@ -191,7 +193,7 @@ class ModelKernels:
         """tau (6) into ws.tau (and the wrenches); 0, or 1 when A^T mu = w_p is singular / not finite."""
         self.wrenches(ws, q, v, a)
         mu = solve_or_none(ws.A.T, ws.w_p)
-        if mu is None or not np.isfinite(mu).all():
+        if mu is None or not all(map(math.isfinite, mu.tolist())):
             return 1
         np.subtract(ws.w_b, ws.B.T @ mu, out=ws.tau)
         return 0

@@ -120,7 +120,7 @@ class PlantKernel:
         if r > 1e-13:
             dq = -K.T @ solve(K @ K.T, phi)
             self.q = _integrate(self.model, self.q, dq)
-            kern.closure(ws, self.q, True)
+            kern.jacobian_only(ws, self.q)  # K at the projected q (its residual is not used)
         self.v = self.v - K.T @ solve(K @ K.T, K @ self.v)
 
     # ------------------------------------------------------------------ periods
