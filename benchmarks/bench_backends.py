@@ -11,7 +11,8 @@ analyze, tau (6) incl. kinematics, the (27) controller step with its estimate, o
 ``rounds`` times, so that the load of a shared machine weighs on both alike. Printed per case:
 median per call (us), the ratio native / python (below 1: native faster) and, where issue 10
 sets one, the target. Then the five-bar's whole 0.8 s paper experiment of (27) (``simulate``, 801
-periods) on both backends, its real-time factor and experiments per second on one core.
+periods) on both backends, its real-time factor and experiments per second on one core, and the
+same run with the loop itself in C++ (``kern.run_periods``).
 """
 
 from __future__ import annotations
@@ -51,6 +52,28 @@ def _verdict(name, label, mp, mn):
     kind, val = t
     ok = (mn / mp <= val) if kind == "ratio" else (mn <= val)
     return f"  target {'<=' if kind else ''}{val:g}{'x' if kind == 'ratio' else ' us'}: {'met' if ok else 'NOT met'}"
+
+
+def _cpp_loop(pc, robot, js):
+    """The five-bar's paper run of (27) on the native kernels with the loop in C++ (the logs in arrays)."""
+    from parallel_ctc.control import Reference, make_controller
+    from parallel_ctc.experiments import DEMO_PLANT, demo_config
+    from parallel_ctc.simulation import Plant
+
+    ctrl = make_controller("overconstraint_free", robot, Reference.from_joint_trajectory(js), demo_config(robot),
+                           q0=js.q[0])
+    plant = Plant(robot, DEMO_PLANT, q0=js.q[0])
+    kern, N = robot.kernels, len(js.time)
+
+    def run():
+        ctrl.reset(js.q[0])
+        plant.reset(js.q[0])
+        rows, cs, ps, log = kern.run_periods(ctrl._k, plant._k, DEMO_PLANT.control_period, 0, N,
+                                             DEMO_PLANT.torque_limit)
+        assert rows == N and not cs and not ps
+        return log
+
+    return run
 
 
 def main(argv=None):
@@ -111,6 +134,17 @@ def main(argv=None):
         print(f"{'':14s} {'  faster than real time':30s} {T / mp:12.1f} {T / mn:12.1f}"
               f"  target >= 8: {'met' if T / mn >= 8 else 'NOT met'}")
         print(f"{'':14s} {'  experiments/s (one core)':30s} {1 / mp:12.2f} {1 / mn:12.2f}")
+        # the same run with the loop itself in C++ (kern.run_periods: no Python between the periods)
+        loop = _cpp_loop(pc, rn, js_n)
+        loop()
+        wl = []
+        for _ in range(args.experiments):
+            t0 = time.perf_counter()
+            loop()
+            wl.append(time.perf_counter() - t0)
+        ml = np.median(wl)
+        print(f"{'':14s} {'  loop in C++ (run_periods) [ms]':30s} {'':12s} {ml * 1e3:12.1f} {ml / mp:7.3f}"
+              f"  {T / ml:.1f}x real time, {1 / ml:.1f} experiments/s")
         sp, sn = res_p.summary(), res_n.summary()
         same = all(sp[k] == sn[k] for k in ("crossed", "returned", "assembly_modes"))
         err = float(np.max(np.abs(res_n.q - res_p.q))) if res_n.q.shape == res_p.q.shape else float("nan")

@@ -515,3 +515,49 @@ def test_closed_loop_paper_experiment(law):
         # the crossing happened: the platform went through the Type-2 point and back
         x = Qn[:, robot.idx_qx]
         assert x[:, 1].min() < X_T2 < x[:, 1].max()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law", [0, 2])
+def test_run_periods_is_the_loop_in_cpp(law):
+    """kern.run_periods (the whole loop in C++) gives exactly the native step-by-step loop (same
+    operations: bit for bit) and the Python loop within the closed-loop tolerances above."""
+    from parallel_ctc.simulation import Plant
+
+    factory = _native_factory()
+    robot, js, cfg, plant_cfg, _ = _paper()
+    spec = build_spec(robot)
+    Nk = factory(spec)
+    Qs, Ts, Ss, ss = _closed_loop(Nk, robot, js, cfg, plant_cfg, law)
+    Qp, Tp, _, sp = _closed_loop(PythonKernels(spec), robot, js, cfg, plant_cfg, law)
+    pub = Plant(robot, plant_cfg, q0=js.q[0])
+    kw = dict(dt=plant_cfg.dt, nsub=pub.nsub, coulomb_velocity=plant_cfg.coulomb_velocity,
+              passive_friction=plant_cfg.passive_friction, pin_radius=plant_cfg.pin_radius,
+              closure_stiffness=plant_cfg.closure_stiffness, closure_damping=plant_cfg.closure_damping,
+              lam_rows=pub._lam_rows, leg_passive=pub._leg_passive)
+    pl = Nk.plant(pin.Model(pub.model), pub.cms, pub.cds, **kw)
+    pl.reset(js.q[0])
+    ctl = _controller(Nk, law, js, cfg, robot)
+    N = len(js.time)
+    logs, k, status = [], 0, (0, 0)
+    while k < N:  # in chunks, as a caller reporting progress would
+        rows, cs, ps, log = Nk.run_periods(ctl, pl, plant_cfg.control_period, k, min(k + 100, N),
+                                           plant_cfg.torque_limit, last_is_final=min(k + 100, N) == N)
+        logs.append({key: np.array(val) for key, val in log.items()})
+        k += rows
+        if cs or ps:
+            status = (cs, ps)
+            break
+    Q = np.concatenate([g["q"] for g in logs])
+    T = np.concatenate([g["tau_c"] for g in logs])
+    S = np.concatenate([g["sigma"] for g in logs])
+    assert status == (ss, 0) and len(Q) == len(Qs) == len(Qp)
+    np.testing.assert_array_equal(Q, Qs)
+    np.testing.assert_array_equal(T, Ts)
+    np.testing.assert_array_equal(S, Ss)
+    assert np.max(np.abs(Q - Qp)) <= 1e-9
+    assert np.max(np.abs(T - Tp) / np.maximum(1.0, np.abs(Tp))) <= 1e-6
+    tau_a = np.concatenate([g["tau_a"] for g in logs])
+    lim = np.asarray(plant_cfg.torque_limit)
+    np.testing.assert_array_equal(tau_a, np.clip(T, -lim, lim))
+    np.testing.assert_array_equal(np.concatenate([g["sat"] for g in logs]).astype(bool), np.any(np.abs(T) > lim, axis=1))

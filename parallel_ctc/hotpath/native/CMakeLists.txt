@@ -17,7 +17,7 @@ find_package(pinocchio CONFIG REQUIRED)  # from the pin wheel's prefix (python -
 
 # the kernels: one object library sharing a precompiled header of the Pinocchio headers
 add_library(pctc_core OBJECT
-  src/model.cpp src/closure.cpp src/analyze.cpp src/models.cpp src/control.cpp src/plant.cpp)
+  src/model.cpp src/closure.cpp src/analyze.cpp src/models.cpp src/control.cpp src/plant.cpp src/run.cpp)
 target_link_libraries(pctc_core PUBLIC pinocchio::pinocchio_default)
 target_compile_options(pctc_core PRIVATE -Wno-deprecated-declarations)
 set_target_properties(pctc_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -210,6 +210,22 @@ class NativeKernels:
                                              _vec(time), mat(q_a), mat(qd_a), mat(qdd_a), mat(xd), mat(xdd))
         return NativeController(ctl, views, est)
 
+    def run_periods(self, ctl, pl, dtc, k0, k1, torque_limit=None, last_is_final=True):
+        """Control periods k0 <= k < k1 (t = k dtc) with no Python in between: exact encoder readings
+        (q_a = pl.q[idx_qa], qd_a = pl.v[idx_a]), ``ctl.step``, the torques clipped to +-torque_limit
+        (n,) (None: no limit), the log row, ``pl.period`` (not after row k1 - 1 with last_is_final,
+        the last period of a run). Returns ``(rows, ctl_status, plant_status, log)``: the rows logged,
+        the controller's status code at row ``rows`` where it stopped (0 none, 100 a non-finite
+        measurement), the plant's (0, or 1 for a non-finite state after the period of row rows - 1),
+        and ``log``, a dict of arrays with ``rows`` rows: q (plant q before the step), q_a, qd_a,
+        q_a_d, qd_a_d, tau_c, tau_a, sigma, delta_est, mode_est, est_res, q_est (estimated q),
+        lam (the plant's closure forces at logging time, Pinocchio's layout), res (max closure
+        residual so far), sat (0/1)."""
+        lim = None if torque_limit is None else _vec(torque_limit)
+        out = self._m.run_periods(ctl._e, pl._p, float(dtc), int(k0), int(k1), lim, bool(last_is_final))
+        pl._pull()
+        return out
+
     def plant(self, model, cms, cds, *, dt, nsub, coulomb_velocity, passive_friction, pin_radius,
               closure_stiffness, closure_damping, lam_rows, leg_passive):
         """The plant of :class:`parallel_ctc.hotpath.python.plant.PlantKernel` (cds unused: the

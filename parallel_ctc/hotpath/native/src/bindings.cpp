@@ -12,6 +12,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "api.hpp"
+#include "run.hpp"
 
 namespace nb = nanobind;
 using namespace pctc;
@@ -280,4 +281,36 @@ NB_MODULE(_pctc_native, m) {
     d["lam"] = view(p->lam, own);
     return std::make_pair(p, d);
   });
+
+  // ------------------------------------------------------------------ a run of periods
+  m.def("run_periods", [](Controller& c, Plant& p, double dtc, int k0, int k1, std::optional<Vec> limit,
+                          bool last_is_final) {
+    auto log = std::make_shared<RunLog>();
+    const auto out = run_periods(c, p, dtc, k0, k1, limit ? *limit : Vec(), last_is_final, *log);
+    const int rows = std::get<0>(out);
+    nb::object own = owner_of(log);
+    nb::dict d;
+    auto rows_of = [&](Mat& M) {
+      size_t shape[2] = {size_t(rows), size_t(M.cols())};
+      return Array(M.data(), 2, shape, own);
+    };
+    auto head_of = [&](Vec& v) {
+      size_t shape[1] = {size_t(rows)};
+      return Array(v.data(), 1, shape, own);
+    };
+    auto ints_of = [&](Eigen::VectorXi& v) {
+      size_t shape[1] = {size_t(rows)};
+      return nb::ndarray<nb::numpy, int>(v.data(), 1, shape, own);
+    };
+#define M_(name) d[#name] = rows_of(log->name)
+#define V_(name) d[#name] = head_of(log->name)
+    M_(q); M_(q_a); M_(qd_a); M_(q_a_d); M_(qd_a_d); M_(tau_c); M_(tau_a); M_(q_est); M_(lam);
+    V_(sigma); V_(delta_est); V_(est_res); V_(res);
+#undef M_
+#undef V_
+    d["mode_est"] = ints_of(log->mode_est);
+    d["sat"] = ints_of(log->sat);
+    return nb::make_tuple(rows, std::get<1>(out), std::get<2>(out), d);
+  }, nb::arg("controller"), nb::arg("plant"), nb::arg("dtc"), nb::arg("k0"), nb::arg("k1"),
+     nb::arg("limit") = nb::none(), nb::arg("last_is_final") = true);
 }
