@@ -561,3 +561,42 @@ def test_run_periods_is_the_loop_in_cpp(law):
     lim = np.asarray(plant_cfg.torque_limit)
     np.testing.assert_array_equal(tau_a, np.clip(T, -lim, lim))
     np.testing.assert_array_equal(np.concatenate([g["sat"] for g in logs]).astype(bool), np.any(np.abs(T) > lim, axis=1))
+
+
+def _rss_bytes():
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="needs /proc (Linux)")
+def test_no_memory_growth_over_many_periods():
+    """The C++ controller step and plant period allocate nothing that outlives a call: the resident
+    memory does not grow over 6000 periods after a warm-up (a leak of 400 bytes per period would
+    show as 2.4 MB)."""
+    from parallel_ctc.simulation import Plant
+
+    factory = _native_factory()
+    robot, js, cfg, plant_cfg, _ = _paper()
+    Nk = factory(build_spec(robot))
+    pub = Plant(robot, plant_cfg, q0=js.q[0])
+    kw = dict(dt=plant_cfg.dt, nsub=pub.nsub, coulomb_velocity=plant_cfg.coulomb_velocity,
+              passive_friction=plant_cfg.passive_friction, pin_radius=plant_cfg.pin_radius,
+              closure_stiffness=plant_cfg.closure_stiffness, closure_damping=plant_cfg.closure_damping,
+              lam_rows=pub._lam_rows, leg_passive=pub._leg_passive)
+    pl = Nk.plant(pin.Model(pub.model), pub.cms, pub.cds, **kw)
+    ctl = _controller(Nk, 2, js, cfg, robot)
+    N = len(js.time)
+
+    def runs(k):
+        for _ in range(k):
+            ctl.reset(js.q[0])
+            pl.reset(js.q[0])
+            rows, cs, ps, _ = Nk.run_periods(ctl, pl, plant_cfg.control_period, 0, N, plant_cfg.torque_limit)
+            assert rows == N and cs == ps == 0
+
+    runs(2)
+    before = _rss_bytes()
+    runs(max(1, 6000 // N))
+    growth = _rss_bytes() - before
+    assert growth < 2_400_000, f"resident memory grew by {growth / 1e6:.2f} MB"
