@@ -222,6 +222,8 @@ class Plant:
             o += cm.residualSize()
         pas = set(int(i) for i in robot.idx_d)
         self._leg_passive = [np.array([j for j in c.leg_joints if j in pas], dtype=int) for c in robot.closures]
+        # the kept rows of every closure in lambda_c (closure_forces)
+        self._kept = np.array([sl.start + r for c, sl in zip(robot.closures, self._lam_rows) for r in c.rows], dtype=np.int64)
         # the periods run in the hot-path plant kernel (the robot's backend when it covers the options)
         kern = robot.kernels
         if ((config.closure_stiffness is not None and not kern.supports("plant_elastic"))
@@ -300,10 +302,7 @@ class Plant:
 
     def closure_forces(self):
         """Closure forces lambda (nc,) in the kept rows of each closure (N; N m for frame rows)."""
-        rows = []
-        for c, sl in zip(self.robot.closures, self._lam_rows):
-            rows.append(self.lam[sl][list(c.rows)])
-        return np.concatenate(rows)
+        return self.lam.take(self._kept)
 
     def internal_force(self, kin):
         """(internal, |lambda|): the overconstraint force and the norm of all closure forces (N).
