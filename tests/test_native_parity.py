@@ -150,9 +150,11 @@ def test_closure_residual_and_jacobian(pair):
                     close(wn.K, wp.K, RTOL, "K")
 
 
-@pytest.mark.parametrize("free", [0, 1])
+@pytest.mark.parametrize("free", [0, 1, 2, 3])
 def test_solve_closure_fgm_igm(pair, free):
-    """FGM (free 0) and IGM (free 1) by Newton from a perturbed guess: same status, iterations, solution."""
+    """FGM (free 0) and IGM (free 1) by Newton from a perturbed guess, and the non-square solves
+    (free 2: passive only, free 3: all coordinates; least squares, minimum norm): same status,
+    iterations and solution."""
     robot, P, Nk = pair
     wp, wn = P.workspace(), Nk.workspace()
     rng = np.random.default_rng(3 + free)
@@ -161,8 +163,10 @@ def test_solve_closure_fgm_igm(pair, free):
         dv = 0.02 * rng.standard_normal(model.nv)
         if free == 0:
             dv[robot.idx_a] = 0.0  # FGM: q_a fixed
-        else:
+        elif free == 1:
             dv[robot.idx_x] = 0.0  # IGM: the platform fixed
+        elif free == 2:
+            dv[robot.idx_a] = dv[robot.idx_x] = 0.0  # only the passive joints moved
         guess = pin.integrate(model, q, dv)
         for jac in (False, True):
             sp = P.solve_closure(wp, guess, free, 1e-11, 60, 0.5, jac)
