@@ -326,6 +326,7 @@ class Controller:
         q0 = robot.q_ref if q0 is None else q0
         # the hot-path controller kernel (estimator + law); a custom sigma function runs on the Python kernels
         kern = robot.kernels if config.sigma is None else robot.python_kernels
+        self._kern = kern
         self._k = self._make_kernel(kern, reference)
         self._ref = reference
         self.estimator = PlatformEstimator(robot, q0, eps=self.eps, alpha=self.alpha, attenuate=self.uses_simplified,
@@ -406,6 +407,11 @@ class Controller:
             raise InvalidInputError(f"{self.name}: the sigma function returned {self._kernel_for_law().bad_sigma} at "
                                     f"delta={delta:.3e}; it must lie in [0, 1]")
         raise SingularityError(f"{self.name}: the controller kernel stopped with status {status}")  # pragma: no cover
+
+    def _on_kernel_path(self) -> bool:
+        """True when step() is one kernel call (the controller's own estimator and reference)."""
+        est = self.estimator
+        return type(est) is PlatformEstimator and est._k is self._k.estimator and self.reference is self._ref
 
     def _kernel_for_law(self):
         return self._law_k if self._law_k is not None else self._k

@@ -115,6 +115,7 @@ class RobotData:
     phi: np.ndarray  # (nc,) closure residual
     extra: dict = field(default_factory=dict)
     ws: Any = None
+    ws_kernels: Any = None  # the kernels ws belongs to (a workspace of other kernels is remade)
 
 
 class ParallelRobot:
@@ -307,23 +308,42 @@ class ParallelRobot:
         return self._py_kernels
 
     def workspace(self, data: RobotData):
-        """The hot-path workspace of ``data`` for this robot's kernels (made on first use)."""
+        """The hot-path workspace of ``data`` for this robot's kernels (made on first use).
+
+        With the Python backend it shares ``data.pin_data``, ``data.K_full`` and ``data.phi``; with
+        the native one ``data.K_full`` and ``data.phi`` become the native workspace's K and Phi
+        (numpy views of its buffers), so that both read the closure kernel's last result."""
+        k = self.kernels
         ws = data.ws
-        if ws is None:
-            k = self.kernels
-            ws = k.workspace(data.pin_data, data.K_full, data.phi) if k.backend == "python" else k.workspace()
-            data.ws = ws
+        if ws is None or data.ws_kernels is not k:
+            if k.backend == "python":
+                ws = k.workspace(data.pin_data, data.K_full, data.phi)
+            else:
+                ws = k.workspace()
+                data.K_full, data.phi = ws.K, ws.phi
+            data.ws, data.ws_kernels = ws, k
         return ws
 
     def python_workspace(self, data: RobotData):
         """A workspace of the Python kernels on ``data`` (the same as :meth:`workspace` with the Python
-        backend); for the paths only the reference implementation covers."""
-        if self.kernels.backend == "python":
+        backend); for the paths only the reference implementation covers. With another backend it has
+        its own K and Phi (the other backend's workspace owns data.K_full and data.phi)."""
+        k = self.kernels
+        if k.backend == "python":
             return self.workspace(data)
+        pk = self.python_kernels
         ws = data.extra.get("_python_ws")
-        if ws is None:
-            ws = data.extra["_python_ws"] = self.python_kernels.workspace(data.pin_data, data.K_full, data.phi)
+        if ws is None or data.extra.get("_python_ws_kernels") is not pk:
+            ws = data.extra["_python_ws"] = pk.workspace(data.pin_data)
+            data.extra["_python_ws_kernels"] = pk
         return ws
+
+    def model_changed(self) -> "ParallelRobot":
+        """Remake the hot-path kernels after ``robot.model`` was edited in place (masses, inertias,
+        friction): compiled kernels hold a copy of the model made when they were built (the Python
+        kernels read it live). Data made before get new workspaces at their next use."""
+        self._kernels = self._py_kernels = None
+        return self
 
     def __getstate__(self):
         state = dict(self.__dict__)

@@ -229,6 +229,7 @@ class Plant:
         if ((config.closure_stiffness is not None and not kern.supports("plant_elastic"))
                 or (config.passive_friction > 0 and not kern.supports("plant_passive_friction"))):
             kern = robot.python_kernels
+        self._kern = kern
         self._k = kern.plant(self.model, self.cms, self.cds, dt=config.dt, nsub=self.nsub,
                              coulomb_velocity=config.coulomb_velocity, passive_friction=config.passive_friction,
                              pin_radius=config.pin_radius, closure_stiffness=config.closure_stiffness,
@@ -504,6 +505,70 @@ class SimulationResult:
         return plot_run(self, path=path, title=title)
 
 
+def _native_loop_ok(robot, controller, plant) -> bool:
+    """Whether simulate may run its periods in the native kernels' loop (``run_periods``): native
+    controller and plant kernels of the robot, the controller on its kernel path, a Plant of this
+    module without encoder quantisation or noise."""
+    kern = robot.kernels
+    return (kern.backend == "native" and hasattr(kern, "run_periods") and type(plant) is Plant
+            and getattr(plant, "_kern", None) is kern and getattr(controller, "_kern", None) is kern
+            and type(controller).step is Controller.step and controller._on_kernel_path()
+            and not plant.config.encoder_resolution and not plant.config.encoder_noise)
+
+
+def _native_loop(robot, controller, plant, ref, N, dtc, progress, log):
+    """The control loop of :func:`simulate` in the native kernels (``run_periods``, 100 periods a
+    call): the same log rows, failures as the Python loop words them. Returns (failure, told)."""
+    kern = robot.kernels
+    ck, pk = controller._k, plant._k
+    ki_scale = 1.0 / (ref.time[1] - ref.time[0])
+    ki_last = len(ref.time) - 1
+    chunks, failure, told, k0 = [], None, 0, 0
+    while k0 < N:
+        k1 = min(N, k0 + 100)
+        rows, ctl_status, plant_status, lg = kern.run_periods(ck, pk, dtc, k0, k1, plant.torque_limit,
+                                                              last_is_final=k1 == N)
+        if rows:
+            chunks.append(lg)
+        if progress is not None and k1 < N and not (ctl_status or plant_status):
+            progress.update(k1 - k0)  # as the Python loop: every 100 periods, the rest at the end
+            told = k1
+        if ctl_status:
+            t = (k0 + rows) * dtc
+            q_a, qd_a = pk.q[robot.idx_qa], pk.v[robot.idx_a]
+            try:
+                if ctl_status == 100:
+                    raise InvalidInputError(f"non-finite measurement: q_a={q_a.tolist()}, qd_a={qd_a.tolist()}")
+                controller._raise(ctl_status, t, ck.delta, None, q_a)
+            except ParallelCtcError as exc:
+                failure = f"controller stopped at t={t:.3f} s: {exc}"
+            break
+        if plant_status:
+            t = (k0 + rows - 1) * dtc
+            failure = f"plant stopped at t={t:.3f} s: plant: non-finite state at t={pk.t:.4f} s"
+            break
+        k0 = k1
+    plant.q, plant.v, plant.lam, plant.t, plant.max_residual = pk.q, pk.v, pk.lam, pk.t, pk.max_residual
+    if not chunks:
+        return failure, told
+    L = {key: np.concatenate([c[key] for c in chunks]) for key in chunks[0]}
+    R = len(L["q"])
+    times = [k * dtc for k in range(R)]
+    log["time"] = times
+    log["q"], log["q_a"], log["qd_a"], log["q_a_d"], log["qd_a_d"] = L["q"], L["q_a"], L["qd_a"], L["q_a_d"], L["qd_a_d"]
+    log["x_d"] = ref.x[[min(int(round(t * ki_scale)), ki_last) for t in times]]
+    log["tau_c"], log["tau_a"], log["sigma"], log["delta_est"] = L["tau_c"], L["tau_a"], L["sigma"], L["delta_est"]
+    log["mode_est"], log["res"], log["sat"], log["est_res"] = L["mode_est"], L["res"], L["sat"], L["est_res"]
+    log["lam"] = L["lam"][:, plant._kept]  # what closure_forces gives
+    log["x_est"] = list(L["q_est"])
+    est = ck.estimator
+    controller.last = {"sigma": float(L["sigma"][-1]), "delta": float(L["delta_est"][-1]), "q": np.array(L["q_est"][-1]),
+                       "v": np.array(est.v), "u": np.array(ck.u), "error": L["q_a"][-1] - L["q_a_d"][-1],
+                       "q_a_desired": L["q_a_d"][-1], "qd_a_desired": L["qd_a_d"][-1],
+                       "assembly_mode": int(L["mode_est"][-1]), "estimate_residual": float(L["est_res"][-1])}
+    return failure, told
+
+
 def _platform_rows(robot, Q):
     """Platform coordinates (N, n) of the configurations Q (N, nq) (robot.platform_coordinates per row)."""
     if not len(Q):
@@ -592,7 +657,11 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
     # closure and overconstraint forces, the platform coordinates) is computed after the run from
     # the logged states (_logged_kinematics)
     logged_q, logged_lam, logged_q_est = log["q"], log["lam"], log["x_est"]
-    for k in range(N):
+    native = _native_loop_ok(robot, controller, plant)
+    if native:  # the whole loop in the native kernels, 100 periods a call
+        failure, told = _native_loop(robot, controller, plant, ref, N, dtc, progress, log)
+        logged_q, logged_lam, logged_q_est = log["q"], log["lam"], log["x_est"]
+    for k in range(0 if native else N):
         t = k * dtc
         if progress is not None and k - told >= 100:
             progress.update(k - told)
