@@ -18,7 +18,7 @@ from parallel_ctc.hotpath.native import build as nb
 
 
 def _run(args, **env):
-    e = dict(os.environ)
+    e = {k: v for k, v in os.environ.items() if k != "PARALLEL_CTC_NATIVE"}  # (a suite run with it off)
     e.update(env)
     return subprocess.run([sys.executable, "-m", "parallel_ctc", *args], capture_output=True, text=True, env=e,
                           timeout=300)
