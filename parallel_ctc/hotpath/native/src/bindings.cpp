@@ -286,7 +286,12 @@ NB_MODULE(_pctc_native, m) {
   m.def("run_periods", [](Controller& c, Plant& p, double dtc, int k0, int k1, std::optional<Vec> limit,
                           bool last_is_final) {
     auto log = std::make_shared<RunLog>();
-    const auto out = run_periods(c, p, dtc, k0, k1, limit ? *limit : Vec(), last_is_final, *log);
+    const Vec lim = limit ? *limit : Vec();
+    std::tuple<int, int, int> out;
+    {
+      nb::gil_scoped_release released;  // no Python object is touched in the loop: other threads may run
+      out = run_periods(c, p, dtc, k0, k1, lim, last_is_final, *log);
+    }
     const int rows = std::get<0>(out);
     nb::object own = owner_of(log);
     nb::dict d;
