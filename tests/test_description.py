@@ -296,7 +296,7 @@ READER_CASES = [
 def test_one_strict_reader_for_descriptions_and_trajectory_files(tmp_path, blob, fragments):
     # the same checks and message bodies; only the exception class and the file's label differ
     from parallel_ctc._yaml import read_yaml
-    from parallel_ctc.validation import load_yaml_file
+    from parallel_ctc._yaml import load_yaml_file
 
     f = write(tmp_path, blob, name="f.yaml")
     with pytest.raises(pc.DescriptionError) as desc:
