@@ -313,20 +313,6 @@ class MujocoPlant(Plant):
         mujoco.mj_forward(m, d)  # the constraint forces of the new state (what the log reads)
         self._sync()
 
-    def measure(self):
-        """Encoder readings (q_a, qd_a) with optional quantisation and noise (as Plant.measure)."""
-        robot, cfg = self.robot, self.config
-        q_a = self.q[robot.idx_qa].copy()
-        qd_a = self.v[robot.idx_a].copy()
-        if cfg.encoder_resolution or cfg.encoder_noise:
-            if cfg.encoder_noise:
-                q_a = q_a + self.rng.normal(0.0, cfg.encoder_noise, q_a.shape)
-            if cfg.encoder_resolution:
-                q_a = np.round(q_a / cfg.encoder_resolution) * cfg.encoder_resolution
-            qd_a = (q_a - self._q_meas_prev) / cfg.control_period
-            self._q_meas_prev = q_a.copy()
-        return q_a, qd_a
-
     def closure_forces(self):
         """Closure forces lambda (nc,) in the kept rows of each closure (N; N m for frame rows)."""
         return np.concatenate([self.lam[sl][list(c.rows)] for c, sl in zip(self.robot.closures, self._lam_rows)])
