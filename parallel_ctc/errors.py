@@ -19,6 +19,7 @@ __all__ = [
     "ConvergenceError",
     "SingularityError",
     "InvalidInputError",
+    "PlanningError",
     "MissingDependencyError",
 ]
 
@@ -69,6 +70,25 @@ class SingularityError(ParallelCtcError, ArithmeticError):
 
 class InvalidInputError(ParallelCtcError, ValueError):
     """An argument has the wrong shape, is not finite, or is outside its domain."""
+
+
+class PlanningError(InvalidInputError):
+    """The waypoints cannot be met as asked, or the planned motion violates a limit.
+
+    Raised by :func:`parallel_ctc.planning.plan_crossing` after it has checked its own
+    output. ``limit`` names what is violated (e.g. ``"actuator"``, ``"joint velocity"``,
+    ``"corridor"``, ``"crossings"``, ``"criterion"``, ``"feasibility"``), ``value`` and
+    ``bound`` are the planned figure and the limit (SI units, None where not a number),
+    ``time`` the instant (s) where it is worst. A subclass of InvalidInputError: the
+    waypoints are the input at fault.
+    """
+
+    def __init__(self, message: str, *, limit: str = "", value=None, bound=None, time=None):
+        super().__init__(message)
+        self.limit = limit
+        self.value = value
+        self.bound = bound
+        self.time = time
 
 
 class MissingDependencyError(ParallelCtcError, ImportError):

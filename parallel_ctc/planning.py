@@ -1,62 +1,89 @@
 """Planning of Type-2 crossing trajectories (section 4.2 and criterion (9)).
 
-A crossing trajectory is a piecewise-polynomial platform trajectory x(t) (n,) through
-waypoints. A *rest* waypoint has zero velocity, acceleration, jerk and snap; a
-*crossing* waypoint sits on a Type-2 singularity and has a free crossing velocity and
-prescribed acceleration, jerk and snap. Each segment is the unique degree-9 polynomial
-matching position and the first four derivatives at both ends, so x(t) is C4 and
-starts and ends at rest.
+A crossing trajectory is a platform trajectory x(t) (n,) through waypoints, a clamped
+B-spline of degree 7 with 16 knot intervals per waypoint interval
+(:class:`~parallel_ctc.splines.SplineTrajectory`), whose control points minimise the
+integral of the squared jerk (``objective="jerk"``, the default) or snap (``"snap"``) of
+every coordinate (rotations weighted by the robot's characteristic length) under
+constraints (a convex quadratic programme, solved with ProxQP; see
+:mod:`parallel_ctc.splines` and docs/control.md):
 
-At a crossing the degeneracy criterion (9) ``t_s^T w_p = 0`` must hold together with
-its first m = 2 time derivatives (the paper's choice), so that the simplified model
-(21) stays exact around the singularity:
+- the waypoints: position at each waypoint time; a *rest* waypoint has zero velocity,
+  acceleration, jerk and snap; a *crossing* waypoint sits on a Type-2 singularity (snapped
+  onto it, see :func:`plan_crossing`) and its velocity is free (optimised with the rest)
+  unless given;
+- the crossing conditions, criterion (9) ``t_s^T w_p = 0`` and its first m = 2 time
+  derivatives at every crossing (the paper's choice, so that the simplified model (21) stays
+  exact around the singularity):
 
-- ``criterion="acceleration"``: xdd = x''' = x'''' = 0 at the crossing, i.e. w_p = 0
-  and its two derivatives when c_x = 0 (the paper's five-bar, a point-mass platform);
-- ``criterion="wrench"``: where c_x is not zero (massive legs, gravity on the
-  platform), the acceleration, jerk and snap at the crossing are solved along the
-  direction ``M^T t_s`` so that ``t_s^T w_p`` and its first two derivatives vanish
-  (Newton on finite differences of the criterion along the plan);
-- ``criterion="auto"`` picks "wrench" when ``t_s^T w_p`` at the crossing with zero
-  acceleration exceeds 1e-9 N (or N m), "acceleration" otherwise.
+  - ``criterion="acceleration"``: xdd = x''' = x'''' = 0 at the crossing, i.e. w_p = 0 and its
+    two derivatives where c_x = 0 (the paper's five-bar, a point-mass platform); linear;
+  - ``criterion="wrench"``: where c_x is not zero (massive legs, gravity on the platform),
+    phi = t_s^T w_p, phi' and phi'' vanish at the crossing. They are nonlinear functions of the
+    jet (x, xd, xdd, x''', x'''') there, linearised around the current plan (finite
+    differences) and solved by sequential quadratic programming;
+  - ``criterion="auto"``: "wrench" when phi at the crossing of the acceleration-form plan
+    exceeds 1e-9 N (or N m), "acceleration" otherwise;
 
-The crossing velocities (free unless given) are chosen to minimise the peak platform
-acceleration norm over the trajectory (``velocity_objective="peak"``: the least-squares
-optimum below, scaled by the factor that minimises the peak), or the integral of ||xdd||^2
-(``velocity_objective="l2"``, a linear least-squares problem since the polynomials are
-linear in them). Peak accelerations set the peak torques, hence saturation.
+- the corridor: along every segment between two waypoints the progress along the segment
+  stays in [0, its length] (no overshoot of either end) and the distance across it below
+  ``corridor`` times its length, so the motion cannot wander into other singular regions.
+
+The planner then verifies its own output and raises
+:class:`~parallel_ctc.errors.PlanningError` (an InvalidInputError) naming the violated
+condition and by how much: the number of Type-2 crossings of the planned path (sign of
+delta, sampled) equals the number of ``cross`` waypoints, each at its waypoint; the
+criterion and its two derivatives at each crossing are below :data:`CRITERION_TOL` times
+their scale; the motion is inside its corridor; and (``check_limits=True``) the actuated
+joint positions and velocities stay within the URDF limits and the planned actuator efforts
+(the overconstraint-free law (27) along the exactly tracked plan: the general model (6)
+away from the singularity, the simplified model (25) G w_b within it, blended by sigma)
+within the robot's actuator limits.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ClosureError, InvalidInputError
+from .errors import ClosureError, InvalidInputError, ParallelCtcError, PlanningError
 from .geometry import continuation, inverse_geometry
 from .kinematics import analyze
+from .splines import DEGREE, SplineTrajectory, basis, cost_matrix, knot_vector, solve_qp
 
-__all__ = ["reference_instance", "Waypoint", "PiecewiseTrajectory", "CrossingPlan", "plan_crossing", "paper_trajectory",
-           "find_singularity_on_line", "JointTrajectory", "check_path_crossings", "path_delta", "UnplannedCrossingWarning"]
-
-_FACT = [math.factorial(k) for k in range(12)]
+__all__ = ["reference_instance", "Waypoint", "SplineTrajectory", "CrossingPlan", "plan_crossing", "paper_trajectory",
+           "find_singularity_on_line", "JointTrajectory", "check_path_crossings", "path_delta", "UnplannedCrossingWarning",
+           "platform_rates", "straight_line_bound", "CRITERION_TOL", "OBJECTIVES"]
 
 #: longest trajectory accepted (s): 600 s is 600 000 control periods at 1 ms, about 15 min of simulation
 MAX_DURATION = 600.0
-#: most waypoints accepted in one trajectory (each crossing adds a least-squares unknown per coordinate)
+#: most waypoints accepted in one trajectory
 MAX_WAYPOINTS = 200
-
-
-def _quintic_basis(T, deg=9):
-    """Matrix mapping coefficients c0..c9 to [p, p', p'', p''', p''''] at 0 and T (10 x 10)."""
-    R = np.zeros((10, deg + 1))
-    for side, t in enumerate((0.0, T)):
-        for k in range(5):
-            for j in range(k, deg + 1):
-                R[5 * side + k, j] = _FACT[j] / _FACT[j - k] * t ** (j - k)
-    return R
+#: relative tolerance on the criterion at a crossing: |phi^(j)| <= CRITERION_TOL * F / tau^j, j = 0, 1, 2, with F
+#: the largest platform wrench |w_p| along the plan (N, N m) and tau the shorter waypoint interval around the crossing (s)
+CRITERION_TOL = 1e-6
+#: the cost: integral of the squared derivative of this order of every coordinate
+OBJECTIVES = {"jerk": 3, "snap": 4}
+#: knot intervals per waypoint interval (fewer for long waypoint lists, so that the unknowns stay below MAX_UNKNOWNS)
+KNOTS_PER_INTERVAL = 16
+#: knot intervals per waypoint interval next to a crossing (the crossing conditions need a fast local change of
+#: the acceleration where c_x is not zero)
+KNOTS_NEAR_CROSSING = 32
+#: corridor samples per waypoint interval in the programme (the check uses 8 times as many)
+CORRIDOR_SAMPLES = 48
+#: tolerance of the corridor check, relative to the segment's length: the corridor rows are exact on the control
+#: points (convex hull) except around a crossing, where they hold at samples (16 per knot interval)
+CORRIDOR_TOL = 1e-4
+#: samples per waypoint interval of the limit check (actuated positions, velocities, efforts)
+LIMIT_SAMPLES = 80
+#: samples per segment of the delta-sign check of :func:`check_path_crossings`
+PATH_SAMPLES = 60
+#: most unknowns (control points x coordinates) of the programme
+MAX_UNKNOWNS = 2400
+_DEBUG = False
 
 
 @dataclass(frozen=True)
@@ -65,7 +92,7 @@ class Waypoint:
 
     ``kind`` is ``"rest"`` (the default) or ``"cross"``; a rest waypoint on the Type-2 locus is
     refused by :func:`plan_crossing`. For a crossing, ``velocity`` (n,) may be given
-    (default: optimised) and ``derivatives`` (3, n) = (xdd, x''', x'''') is set by the planner.
+    (default: optimised with the whole trajectory).
     """
 
     t: float
@@ -74,97 +101,119 @@ class Waypoint:
     velocity: np.ndarray | None = None
 
 
-class PiecewiseTrajectory:
-    """Piecewise degree-9 polynomial x(t) (n,) through boundary states (C4).
+# ------------------------------------------------------------------------------ platform rates
+def platform_rates(robot, x, xd, xdd):
+    """Platform velocity and acceleration in the robot's velocity coordinates (v[idx_x], a[idx_x]).
 
-    ``states[k]`` is a (5, n) array (x, xd, xdd, x''', x'''') at ``times[k]``.
+    ``x``, ``xd``, ``xdd`` (n,) are the platform coordinates and their time derivatives. For
+    1-DoF platform joints the rates are the derivatives themselves; for a free-flyer
+    (x, y, z, roll, pitch, yaw) they are Pinocchio's LOCAL twist (R^T p', omega = J_rpy(rpy) rpy')
+    and its time derivative (R^T p'' - omega x R^T p', J_rpy rpy'' + J_rpy' rpy').
+    Returns two (n,) arrays.
     """
+    x, xd, xdd = (np.asarray(a, dtype=float) for a in (x, xd, xdd))
+    if not robot.free_flyer:
+        return xd, xdd
+    import pinocchio as pin
 
-    def __init__(self, times, states):
-        self.times = np.asarray(times, dtype=float)
-        self.states = [np.asarray(s, dtype=float) for s in states]
-        if np.any(np.diff(self.times) <= 0):
-            from .validation import bounded_repr
-
-            raise InvalidInputError(f"waypoint times must increase strictly, got {bounded_repr(self.times.tolist())}")
-        self.n = self.states[0].shape[1]
-        self.coeffs = []  # per segment (10, n) in local time
-        for k in range(len(self.times) - 1):
-            T = self.times[k + 1] - self.times[k]
-            R = _quintic_basis(T)
-            rhs = np.vstack([self.states[k], self.states[k + 1]])
-            self.coeffs.append(np.linalg.solve(R, rhs))
-
-    @property
-    def duration(self) -> float:
-        return float(self.times[-1] - self.times[0])
-
-    def evaluate(self, t, order: int = 2) -> np.ndarray:
-        """Derivatives 0..order of x at time(s) t: array (order+1, n) or (len(t), order+1, n).
-
-        Outside [t_0, t_end] the trajectory is at rest at its end points.
-        """
-        scalar = np.ndim(t) == 0
-        ts = np.atleast_1d(np.asarray(t, dtype=float))
-        tc = np.clip(ts, self.times[0], self.times[-1])
-        seg = np.clip(np.searchsorted(self.times, tc, side="right") - 1, 0, len(self.coeffs) - 1)
-        tau = (tc - self.times[seg])[:, None]
-        C = np.stack(self.coeffs)[seg]  # (N, 10, n)
-        out = np.zeros((len(ts), order + 1, self.n))
-        for d in range(order + 1):
-            acc = np.zeros((len(ts), self.n))
-            for j in range(9, d - 1, -1):
-                acc = acc * tau + C[:, j, :] * (_FACT[j] / _FACT[j - d])
-            out[:, d] = acc
-        outside = (ts < self.times[0]) | (ts > self.times[-1])
-        out[outside, 1:] = 0.0
-        return out[0] if scalar else out
+    v = np.empty(robot.n)
+    a = np.empty(robot.n)
+    k = 0
+    for i in robot.platform_joint_ids:
+        j = robot.model.joints[i]
+        if j.shortname() == "JointModelFreeFlyer":
+            rpy, rpyd, rpydd = x[k + 3:k + 6], xd[k + 3:k + 6], xdd[k + 3:k + 6]
+            R = pin.rpy.rpyToMatrix(*rpy)
+            J = pin.rpy.computeRpyJacobian(rpy, pin.LOCAL)
+            Jd = pin.rpy.computeRpyJacobianTimeDerivative(rpy, rpyd, pin.LOCAL)
+            lin = R.T @ xd[k:k + 3]
+            om = J @ rpyd
+            v[k:k + 3], v[k + 3:k + 6] = lin, om
+            a[k:k + 3] = R.T @ xdd[k:k + 3] - np.cross(om, lin)
+            a[k + 3:k + 6] = J @ rpydd + Jd @ rpyd
+            k += 6
+        else:
+            v[k:k + j.nv], a[k:k + j.nv] = xd[k:k + j.nv], xdd[k:k + j.nv]
+            k += j.nv
+    return v, a
 
 
-def find_singularity_on_line(robot, data, x_near, direction, *, span=0.02, q_guess=None):
+# ------------------------------------------------------------------------------ singular points
+def find_singularity_on_line(robot, data, x_near, direction, *, span=0.02, q_guess=None, samples=41):
     """The Type-2 point on the line x_near + s * direction closest to x_near (root of delta).
 
-    Brackets a sign change of delta over s in [-span, span] (units of x) and refines it by
-    bisection in the reference working mode.
+    Samples delta at ``samples`` points of s in [-span, span] (units of x), walking outwards
+    from s = 0 by IGM continuation (so the working mode of ``q_guess`` is kept); samples out
+    of reach are skipped (a sign change is only accepted between two reachable neighbours),
+    and the bracket nearest to s = 0 is refined by bisection. Raises
+    :class:`~parallel_ctc.errors.PlanningError` when no sign change is found.
     """
     d = np.asarray(direction, dtype=float)
-    d = d / np.linalg.norm(d)
+    nd = float(np.linalg.norm(d))
+    if not nd > 0 or not np.isfinite(nd):
+        raise InvalidInputError(f"direction must be a nonzero finite vector, got {_fmt(direction)}")
+    d = d / nd
     x0 = np.asarray(x_near, dtype=float)
-    q = q_guess
+    samples = max(3, int(samples) | 1)
+    ss = np.linspace(-span, span, samples)
+    mid = samples // 2
+    vals = np.full(samples, np.nan)
+    qs = [None] * samples
 
-    def delta(s):
-        nonlocal q
-        q = inverse_geometry(robot, data, x0 + s * d, q)
-        return analyze(robot, data, q).delta
+    def solve(s, guess):
+        try:
+            q = inverse_geometry(robot, data, x0 + s * d, guess)
+            return q, analyze(robot, data, q).delta
+        except ParallelCtcError:
+            return None, math.nan
 
-    ss = np.linspace(-span, span, 41)
-    vals = []
-    for s in ss:
-        vals.append(delta(s))
-    vals = np.array(vals)
-    idx = np.where(np.sign(vals[:-1]) * np.sign(vals[1:]) <= 0)[0]
+    start = q_guess
+    q_mid, vals[mid] = solve(0.0, start)
+    qs[mid] = q_mid
+    for step in (1, -1):  # outwards from s = 0, each side from the last reachable sample
+        guess = q_mid if q_mid is not None else start
+        for i in range(mid + step, samples if step > 0 else -1, step):
+            q, vals[i] = solve(ss[i], guess)
+            qs[i] = q
+            if q is not None:
+                guess = q
+    ok = np.isfinite(vals)
+    pair = ok[:-1] & ok[1:] & (np.sign(vals[:-1]) * np.sign(vals[1:]) <= 0)
+    idx = np.flatnonzero(pair)
     if len(idx) == 0:
-        raise ClosureError(f"no Type-2 singularity within {span} of {x0.tolist()} along {d.tolist()}")
-    k = idx[np.argmin(np.abs(ss[idx]))]
+        reach = f"{int(ok.sum())} of {samples} samples reachable"
+        raise PlanningError(f"no Type-2 singularity within {span:g} of {_fmt(x0)} along {_fmt(d)} ({reach}): delta keeps "
+                            "its sign there; put the 'cross' waypoint nearer the singular locus", limit="crossings")
+    k = idx[np.argmin(np.minimum(np.abs(ss[idx]), np.abs(ss[idx + 1])))]
     a, b = ss[k], ss[k + 1]
-    fa = vals[k]
+    fa, qa = vals[k], qs[k]
+    if fa == 0.0:
+        return x0 + a * d
+    if vals[k + 1] == 0.0:
+        return x0 + b * d
     for _ in range(60):
         m = 0.5 * (a + b)
-        fm = delta(m)
+        qm, fm = solve(m, qa)
+        if qm is None:
+            break
         if fm == 0.0:
             a = b = m
             break
         if np.sign(fm) == np.sign(fa):
-            a, fa = m, fm
+            a, fa, qa = m, fm, qm
         else:
             b = m
     return x0 + 0.5 * (a + b) * d
 
 
+# ------------------------------------------------------------------------------ sampled plan
 @dataclass
 class JointTrajectory:
-    """The plan sampled at ``time`` (N,): platform x, xd, xdd (N, n); tree q (N, nq), v, a (N, nv);
-    actuated q_a, qd_a, qdd_a (N, n); delta (N,) and the criterion t_s^T w_p (N,)."""
+    """The plan sampled at ``time`` (N,): platform coordinates x (N, n) and platform rates xd, xdd
+    (N, n) in the robot's velocity coordinates (the time derivatives of x, except for a
+    free-flyer: its LOCAL twist and the twist's derivative, see :func:`platform_rates`);
+    tree q (N, nq), v, a (N, nv); actuated q_a, qd_a, qdd_a (N, n); delta (N,) and the
+    criterion t_s^T w_p (N,) (N or N m)."""
 
     time: np.ndarray
     x: np.ndarray
@@ -182,10 +231,15 @@ class JointTrajectory:
 
 @dataclass
 class CrossingPlan:
-    """A planned crossing: the platform trajectory, its waypoints, and the robot it is for."""
+    """A planned crossing: the platform trajectory, its waypoints, and the robot it is for.
+
+    ``info`` holds the planner's figures (crossing points and velocities, peak speed and
+    acceleration, the straight-line bounds, the criterion at the crossings and its tolerance,
+    the corridor deviation, the limit checks); see :func:`plan_crossing`.
+    """
 
     robot: object
-    trajectory: PiecewiseTrajectory
+    trajectory: SplineTrajectory
     waypoints: list
     crossing_times: list
     criterion_mode: str
@@ -198,93 +252,364 @@ class CrossingPlan:
         Smooth through the singularity (only [K_a K_d] is inverted, which stays regular at a
         Type-2 singularity).
         """
-        from .dynamics import state_from_platform, wrenches
+        return _sample(self, times, data)[0]
 
-        robot = self.robot
-        data = data or robot.create_data()
-        times = np.asarray(times, dtype=float)
-        X = self.trajectory.evaluate(times, order=2)
-        Q = continuation(robot, X[:, 0, :], self.q0, kind="igm", data=data)
-        N = len(times)
-        nv = robot.model.nv
-        V = np.zeros((N, nv))
-        A = np.zeros((N, nv))
-        dl = np.zeros(N)
-        cr = np.zeros(N)
-        for k in range(N):
-            V[k], A[k] = state_from_platform(robot, data, Q[k], X[k, 1], X[k, 2])
-            w = wrenches(robot, data, Q[k], V[k], A[k])
-            dl[k] = w.kin.delta
-            cr[k] = float(w.kin.t_s @ w.w_p)
-        return JointTrajectory(
-            time=times, x=X[:, 0].copy(), xd=X[:, 1].copy(), xdd=X[:, 2].copy(), q=Q, v=V, a=A,
-            q_a=Q[:, robot.idx_qa].copy(), qd_a=V[:, robot.idx_a].copy(), qdd_a=A[:, robot.idx_a].copy(),
-            delta=dl, criterion=cr,
-        )
+    def configuration_at(self, t, data=None):
+        """The closed configuration q (nq,) of the plan at time t (IGM continuation from the start)."""
+        data = data or self.robot.create_data()
+        t0 = float(self.trajectory.times[0])
+        tt = np.linspace(t0, float(t), max(2, int(40 * (float(t) - t0) / max(self.trajectory.duration, 1e-12)) + 2))
+        X = self.trajectory.evaluate(tt, order=0)[:, 0, :]
+        return continuation(self.robot, X, self.q0, kind="igm", data=data)[-1]
 
-    def criterion_at(self, t, data=None, h=2e-4):
-        """Criterion phi = t_s^T w_p and its first two time derivatives at t (N or N m, /s, /s^2).
+    def criterion_at(self, t, data=None, h=None):
+        """Criterion phi = t_s^T w_p and its first two time derivatives at t: array (3,) (N or N m, /s, /s^2).
 
-        x(t) is only C4 at a crossing (the fifth derivative jumps), so the derivatives are
-        one-sided: a degree-5 fit of phi on each side (samples t +- k h, k = 0..6); the
-        side with the larger magnitude is returned (conservative).
+        phi depends on (x, xd, xdd), so phi' and phi'' on x up to its fourth derivative: they are
+        computed from the plan's exact derivatives at t, along their Taylor polynomial, by central
+        differences on 7 points of step ``h`` (s; default 1.5 x CRITERION_STEP of the shorter
+        waypoint interval around t). t_s keeps the sign it has at t (its sign is a convention).
         """
-        k = np.arange(7)
-        out = []
-        for sgn in (1.0, -1.0):
-            # stay inside the segment of that side
-            tt = t + sgn * h * k
-            tt[0] = t + sgn * 1e-12
-            js = self.sample(tt, data)
-            c = np.polynomial.polynomial.polyfit(sgn * h * k, js.criterion, 5)
-            out.append(np.array([c[0], c[1], 2 * c[2]]))
-        return np.where(np.abs(out[0]) >= np.abs(out[1]), out[0], out[1])
+        data = data or self.robot.create_data()
+        if h is None:
+            h = 1.5 * CRITERION_STEP * _interval_around(self.trajectory.times, t)
+        q_t = self.configuration_at(t, data)
+        ref = analyze(self.robot, data, q_t).t_s
+        J = self.trajectory.evaluate(float(t), order=4)
+        return _criterion_jet(self.robot, data, J[0], J[1:], q_t, ref, h, points=7)
 
 
-def _build(waypoints, cross_vel, cross_der):
-    times, states = [], []
-    ci = 0
-    for w in waypoints:
-        s = np.zeros((5, len(w.x)))
-        s[0] = w.x
-        if w.kind == "cross":
-            s[1] = cross_vel[ci]
-            s[2:] = cross_der[ci]
-            ci += 1
-        times.append(w.t)
-        states.append(s)
-    return PiecewiseTrajectory(times, states)
+def _interval_around(T, t):
+    """The shorter waypoint interval adjacent to t (the one containing t if t is not a waypoint), s."""
+    T = np.asarray(T, dtype=float)
+    k = int(np.clip(np.searchsorted(T, t, side="right") - 1, 0, len(T) - 2))
+    lens = [T[k + 1] - T[k]]
+    if abs(t - T[k]) < 1e-12 and k > 0:
+        lens.append(T[k] - T[k - 1])
+    if abs(t - T[k + 1]) < 1e-12 and k + 2 < len(T):
+        lens.append(T[k + 2] - T[k + 1])
+    return float(min(lens))
 
 
+def _state(robot, data, q, x, xd, xdd):
+    from .dynamics import state_from_platform
+
+    vx, ax = platform_rates(robot, x, xd, xdd)
+    return state_from_platform(robot, data, q, vx, ax)
+
+
+def _criterion_samples(robot, data, jets, q_guess, t_ref, start=0):
+    """phi = t_s^T w_p (sign of t_s aligned with ``t_ref``) at the coordinate jets (m, 3, n):
+    IGM continuation outwards from sample ``start`` (solved from ``q_guess``)."""
+    from .dynamics import wrenches
+
+    m = len(jets)
+    out = np.empty(m)
+    qs = [None] * m
+
+    def one(i, guess):
+        q = inverse_geometry(robot, data, jets[i, 0], guess, tol=1e-13)
+        v, a = _state(robot, data, q, *jets[i])
+        w = wrenches(robot, data, q, v, a)
+        ts = w.kin.t_s if float(w.kin.t_s @ t_ref) >= 0 else -w.kin.t_s
+        out[i] = float(ts @ w.w_p)
+        qs[i] = q
+
+    one(start, q_guess)
+    for rng in (range(start + 1, m), range(start - 1, -1, -1)):
+        g = qs[start]
+        for i in rng:
+            one(i, g)
+            g = qs[i]
+    return out
+
+
+def _sample(plan, times, data=None, efforts=False):
+    """(JointTrajectory, planned efforts (N, n) or None): the plan at ``times``; with
+    ``efforts`` also the effort of (27) along the exactly tracked plan (see plan_crossing)."""
+    from .dynamics import projector_G, sigma_function, wrenches
+
+    robot = plan.robot
+    data = data or robot.create_data()
+    times = np.asarray(times, dtype=float)
+    X = plan.trajectory.evaluate(times, order=2)
+    Q = continuation(robot, X[:, 0, :], plan.q0, kind="igm", data=data)
+    N = len(times)
+    nv, n = robot.model.nv, robot.n
+    V, A = np.zeros((N, nv)), np.zeros((N, nv))
+    dl, cr = np.zeros(N), np.zeros(N)
+    tau = np.zeros((N, n)) if efforts else None
+    for k in range(N):
+        V[k], A[k] = _state(robot, data, Q[k], *X[k])
+        w = wrenches(robot, data, Q[k], V[k], A[k])
+        kin = w.kin
+        dl[k] = kin.delta
+        cr[k] = float(kin.t_s @ w.w_p)
+        if efforts:
+            s = sigma_function(kin.delta, robot.eps, robot.alpha)
+            t27 = s * (projector_G(robot, kin) @ w.w_b) if s > 0 else np.zeros(n)
+            if s < 1:
+                t6 = w.w_b - kin.B.T @ np.linalg.solve(kin.A.T, w.w_p)
+                t27 = t27 + (1.0 - s) * t6
+            tau[k] = t27
+    js = JointTrajectory(
+        time=times, x=X[:, 0].copy(), xd=V[:, robot.idx_x].copy(), xdd=A[:, robot.idx_x].copy(), q=Q, v=V, a=A,
+        q_a=Q[:, robot.idx_qa].copy(), qd_a=V[:, robot.idx_a].copy(), qdd_a=A[:, robot.idx_a].copy(),
+        delta=dl, criterion=cr,
+    )
+    return js, tau
+
+
+# ------------------------------------------------------------------------------ the programme
+class _Programme:
+    """The quadratic programme of a plan: knots, cost, rows of the waypoint conditions, corridor."""
+
+    def __init__(self, robot, wps, objective, corridor):
+        self.robot, self.wps = robot, wps
+        self.n = n = robot.n
+        self.times = np.array([w.t for w in wps])
+        self.X = np.array([w.x for w in wps], dtype=float)
+        self.kinds = [w.kind for w in wps]
+        L = float(robot.characteristic_length)
+        self.scale = np.where(np.asarray(robot.platform_is_rotation, dtype=bool), L, 1.0)
+        n_int = len(wps) - 1
+        near = [self.kinds[k] == "cross" or self.kinds[k + 1] == "cross" for k in range(n_int)]
+        want = np.array([KNOTS_NEAR_CROSSING if c else KNOTS_PER_INTERVAL for c in near], dtype=float)
+        budget = (MAX_UNKNOWNS / n - DEGREE)
+        if want.sum() > budget:  # long waypoint lists: fewer knots, at least 4 per interval
+            want = want * budget / want.sum()
+        per = [int(max(4, math.floor(w))) for w in want]
+        self.per = per
+        # a crossing in the middle of a knot interval: x is a polynomial around it, so phi is smooth there
+        self.knots = knot_vector(self.times, per, centred=[i for i, k in enumerate(self.kinds) if k == "cross"])
+        self.nb = nb = len(self.knots) - DEGREE - 1
+        Q = cost_matrix(self.knots, OBJECTIVES[objective])
+        self.H = np.kron(np.diag(self.scale**2), Q)
+        self.H /= max(float(np.abs(self.H).max()), 1e-300)
+        self.nz = n * nb
+        self.blocks = [np.arange(j * nb, (j + 1) * nb) for j in range(n)]  # z: the control points coordinate by coordinate
+        self.corridor = corridor
+        self._polys = [self._polytope(k) for k in range(n_int)]
+        #: segments that stay at one point (a dwell between two rest waypoints)
+        self._dwells = [k for k in range(n_int) if np.all(self.X[k] == self.X[k + 1])]
+
+    # rows -----------------------------------------------------------------
+    def jet_rows(self, t, orders):
+        """Rows (len(orders) * n, nz) giving the derivatives ``orders`` of every coordinate at t."""
+        rows = np.zeros((len(orders) * self.n, self.nz))
+        for i, d in enumerate(orders):
+            b = basis(self.knots, [t], d)[0]
+            for j in range(self.n):
+                rows[i * self.n + j, j * self.nb:(j + 1) * self.nb] = b
+        return rows
+
+    def equalities(self, crossing_rows=True):
+        """Positions at the waypoints, rest conditions, given crossing velocities and (with
+        ``crossing_rows``) the acceleration form of the crossing conditions."""
+        A, b = [], []
+        for w in self.wps:
+            A.append(self.jet_rows(w.t, [0]))
+            b.append(np.asarray(w.x, dtype=float))
+            if w.kind == "rest":
+                A.append(self.jet_rows(w.t, [1, 2, 3, 4]))
+                b.append(np.zeros(4 * self.n))
+            else:
+                if w.velocity is not None:
+                    A.append(self.jet_rows(w.t, [1]))
+                    b.append(np.asarray(w.velocity, dtype=float))
+                if crossing_rows:
+                    A.append(self.jet_rows(w.t, [2, 3, 4]))
+                    b.append(np.zeros(3 * self.n))
+        for k in self._dwells:  # a rest between two rest waypoints at one point: every control point there at it
+            for i in range(self.nb):
+                if self.knots[i] < self.times[k + 1] and self.knots[i + DEGREE + 1] > self.times[k]:
+                    for j in range(self.n):
+                        row = np.zeros(self.nz)
+                        row[j * self.nb + i] = 1.0
+                        A.append(row[None, :])
+                        b.append(self.X[k, j:j + 1])
+        return np.vstack(A), np.concatenate(b)
+
+    def _polytope(self, k):
+        """Corridor of segment k as rows (vec (n,), lo, hi) on the scaled coordinates S x."""
+        a, b = self.scale * self.X[k], self.scale * self.X[k + 1]
+        L = float(np.linalg.norm(b - a))
+        if L <= 1e-12 * max(1.0, float(np.abs(a).max())):
+            w = 1e-6 * max(self._path_scale(), 1e-9)
+            return [(e, float(e @ a) - w, float(e @ a) + w) for e in np.eye(self.n)]
+        u = (b - a) / L
+        U = np.linalg.svd(u[:, None])[0][:, 1:]
+        w = self.corridor * L
+        return [(u, float(u @ a), float(u @ a) + L)] + [(U[:, i], float(U[:, i] @ a) - w, float(U[:, i] @ a) + w)
+                                                        for i in range(self.n - 1)]
+
+    def _path_scale(self):
+        d = np.diff(self.scale * self.X, axis=0)
+        return float(np.linalg.norm(d, axis=1).sum())
+
+    def _rows_for(self, B0, poly):
+        C, lo, hi = [], [], []
+        for vec, l, h in poly:
+            M = np.zeros((len(B0), self.nz))
+            for j in range(self.n):
+                if vec[j] != 0.0:
+                    M[:, j * self.nb:(j + 1) * self.nb] = (vec[j] * self.scale[j]) * B0
+            C.append(M)
+            lo.append(np.full(len(B0), l))
+            hi.append(np.full(len(B0), h))
+        return C, lo, hi
+
+    def inequalities(self):
+        """The corridor: sampled rows in every interval, and rows on the control points whose
+        support lies in one interval or straddles a rest waypoint (exact by the convex-hull
+        property of B-splines)."""
+        C, lo, hi = [], [], []
+        T = self.times
+        for k in range(len(T) - 1):
+            if k in self._dwells:
+                continue
+            ts = np.linspace(T[k], T[k + 1], max(CORRIDOR_SAMPLES, 4 * self.per[k]) + 1)[1:-1]
+            # where the along-track rows are sampled only (the supports of the control points that straddle a
+            # crossing), 16 samples per knot interval
+            for j in (k, k + 1):
+                if self.kinds[j] == "cross":
+                    brk = np.unique(self.knots)
+                    i = int(np.searchsorted(brk, T[j]))
+                    a, b = brk[max(i - DEGREE - 1, 0)], brk[min(i + DEGREE, len(brk) - 1)]
+                    a, b = max(a, T[k]), min(b, T[k + 1])
+                    if b > a:
+                        ts = np.concatenate([ts, np.linspace(a, b, 16 * (DEGREE + 1) + 1)[1:-1]])
+            ts = np.unique(ts)
+            c, l, h = self._rows_for(basis(self.knots, ts, 0), self._polys[k])
+            C += c
+            lo += l
+            hi += h
+        for i in range(self.nb):
+            s0, s1 = self.knots[i], self.knots[i + DEGREE + 1]
+            inner = [k for k in range(1, len(T) - 1) if s0 < T[k] < s1]
+            e = np.zeros((1, self.nb))
+            e[0, i] = 1.0
+            straddles = any(self.kinds[k] == "cross" for k in inner)
+            for k in range(len(T) - 1):
+                if T[k] < s1 and T[k + 1] > s0 and k not in self._dwells:
+                    poly = self._polys[k]
+                    if straddles:
+                        # the along-track rows of the two sides of a crossing meet only at the crossing point:
+                        # only the across rows, and only where both sides share them (a straight path)
+                        if not self._straight_through(inner):
+                            continue
+                        poly = poly[1:]
+                    c, l, h = self._rows_for(e, poly)
+                    C += c
+                    lo += l
+                    hi += h
+        if not C:
+            return np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
+        return np.vstack(C), np.concatenate(lo), np.concatenate(hi)
+
+    def _straight_through(self, inner):
+        """Whether the path is straight (the two segments collinear, same direction) through every
+        crossing waypoint of index in ``inner``."""
+        for k in inner:
+            if self.kinds[k] != "cross":
+                continue
+            u1 = self._polys[k - 1][0][0]
+            u2 = self._polys[k][0][0]
+            if len(self._polys[k - 1]) != self.n or len(self._polys[k]) != self.n or float(u1 @ u2) < 1 - 1e-9:
+                return False
+        return True
+
+    def trajectory(self, z):
+        return SplineTrajectory(self.times, self.knots, z.reshape(self.n, self.nb).T)
+
+    def corridor_deviation(self, traj, samples=8 * CORRIDOR_SAMPLES):
+        """Largest corridor violation along ``traj`` (scaled units, >= 0 inside) and where:
+        (excess, time, segment index, allowed width)."""
+        worst = (0.0, float(self.times[0]), 0, 0.0)
+        for k in range(len(self.times) - 1):
+            ts = np.linspace(self.times[k], self.times[k + 1], samples + 1)
+            Y = traj.evaluate(ts, order=0)[:, 0, :] * self.scale
+            for vec, l, h in self._polys[k]:
+                p = Y @ vec
+                ex = np.maximum(l - p, p - h)
+                i = int(np.argmax(ex))
+                if ex[i] > worst[0]:
+                    worst = (float(ex[i]), float(ts[i]), k, float(h - l))
+        return worst
+
+
+def _criterion_jet(robot, data, x_c, jet, q_c, t_ref, h, points=5):
+    """(phi, phi', phi'') at a point from the jet (xd, xdd, jerk, snap) (4, n) of x there.
+
+    phi = t_s^T w_p depends on (x, xd, xdd), so phi' and phi'' depend on x up to its fourth
+    derivative only: any motion with this jet has the same three values. They are taken along the
+    jet's Taylor polynomial (degree 4), by central differences of step h (s) on ``points`` = 5 or
+    7 samples (the derivatives at 0 of the interpolating polynomial).
+    """
+    m = points // 2
+    taus = h * np.arange(-m, m + 1)
+    jets = np.empty((len(taus), 3, len(x_c)))
+    for i, tau in enumerate(taus):
+        p = [tau, tau**2 / 2, tau**3 / 6, tau**4 / 24]
+        jets[i, 0] = x_c + sum(c * jet[k] for k, c in enumerate(p))
+        jets[i, 1] = jet[0] + tau * jet[1] + p[1] * jet[2] + p[2] * jet[3]
+        jets[i, 2] = jet[1] + tau * jet[2] + p[1] * jet[3]
+    f = _criterion_samples(robot, data, jets, q_c, t_ref, start=m)
+    c = np.polynomial.polynomial.polyfit(np.arange(-m, m + 1), f, 2 * m)
+    return np.array([f[m], c[1] / h, 2.0 * c[2] / h**2])
+
+
+#: step of the differences in time of the criterion: this fraction of the waypoint interval around the crossing
+#: (the planner's; the check of :meth:`CrossingPlan.criterion_at` uses 1.5 times it on 7 points)
+CRITERION_STEP = 1e-3
+
+
+# ------------------------------------------------------------------------------ the planner
 def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, snap_to_singularity=True,
-                  velocity_objective="peak", allow_unplanned_crossings=False) -> CrossingPlan:
-    """Plan a C4 platform trajectory through ``waypoints`` (list of :class:`Waypoint` or tuples
+                  objective="jerk", corridor=0.1, allow_unplanned_crossings=False, check_limits=True) -> CrossingPlan:
+    """Plan a smooth platform trajectory through ``waypoints`` (list of :class:`Waypoint` or tuples
     ``(t, x, kind)``), crossing Type-2 singularities with the criterion (9) and its first two
-    derivatives satisfied at every ``"cross"`` waypoint.
+    derivatives satisfied at every ``"cross"`` waypoint (see the module docstring).
 
-    With ``snap_to_singularity`` each crossing point is moved along the local travel
-    direction onto the nearest exact Type-2 point (the paper's P_s = (0, 0.084) m becomes
+    ``objective``: ``"jerk"`` or ``"snap"``, the integral minimised. ``corridor`` (> 0,
+    dimensionless): half-width across each segment as a fraction of its length (rotations
+    counted as L metres per rad, L the robot's characteristic length). ``check_limits``:
+    refuse a plan that exceeds the actuated joint limits or the actuator limits (False:
+    plan anyway and report them in ``info["limits"]``).
+
+    With ``snap_to_singularity`` each crossing point is moved along the line joining its
+    neighbours onto the nearest exact Type-2 point (the paper's P_s = (0, 0.084) m becomes
     (0, 0.0844926032) m on the DexTAR).
 
-    The plan is checked, each failure an :class:`~parallel_ctc.errors.InvalidInputError`
-    naming the waypoint or segment:
+    Refused with :class:`~parallel_ctc.errors.InvalidInputError` (bad waypoints) or
+    :class:`~parallel_ctc.errors.PlanningError` (its subclass: conditions that cannot be met),
+    each naming the waypoint, segment or limit:
 
-    - a snapped crossing point must lie strictly between its two neighbours (its projection
-      on the line joining them), else the plan would cross somewhere the user did not ask for;
-    - a ``"rest"`` waypoint must be off the Type-2 locus, |delta| >= ``robot.eps`` (a robot
-      cannot be held at rest on or next to a Type-2 singularity);
-    - along the path (IGM continuation from the start, ``PATH_SAMPLES`` points per segment)
-      delta keeps its sign inside every segment and changes sign across every ``"cross"``
-      waypoint. A segment whose delta changes sign has an unplanned crossing: an error, or
-      with ``allow_unplanned_crossings=True`` a :class:`UnplannedCrossingWarning` (to
-      simulate a deliberately unplanned crossing, e.g. plain CTC through the locus).
+    - a ``"cross"`` waypoint with no Type-2 point near it, or whose snapped point is not
+      strictly between its two neighbours (projection on the line joining them);
+    - a ``"rest"`` waypoint on the Type-2 locus, |delta| < ``robot.eps`` (a robot cannot be
+      held at rest on or next to a Type-2 singularity);
+    - a planned path whose delta (IGM continuation from the start, ``PATH_SAMPLES`` points per
+      segment) changes sign inside a segment (an unplanned crossing: an error, or with
+      ``allow_unplanned_crossings=True`` an :class:`UnplannedCrossingWarning`) or does not
+      change sign across a ``"cross"`` waypoint;
+    - constraints without solution (a given crossing velocity against the corridor, ...);
+    - the criterion at a crossing above its tolerance, the motion outside its corridor, the
+      actuated joint or actuator limits exceeded (``check_limits``).
+
+    ``info``: crossing points and velocities, ``peak_speed``, ``peak_acceleration`` (norms over
+    the coordinates, robot units), ``straight_line_bound`` (see :func:`straight_line_bound`),
+    ``criterion_at_crossings`` and ``criterion_tolerance`` ((3,) per crossing), ``locus_crossings``,
+    ``corridor_deviation``, ``limits`` (per limit: worst value, bound, time, joint).
     """
-    from .validation import bounded_repr, check_number, check_vector
+    from .validation import bounded_repr, check_in_range, check_number, check_vector
 
-    if velocity_objective not in ("peak", "l2"):
-        raise InvalidInputError(f"velocity_objective must be 'peak' or 'l2', got {bounded_repr(velocity_objective)}")
+    if objective not in OBJECTIVES:
+        raise InvalidInputError(f"objective must be one of {', '.join(OBJECTIVES)}, got {bounded_repr(objective)}")
     if criterion not in ("auto", "acceleration", "wrench"):
         raise InvalidInputError(f"criterion must be 'auto', 'acceleration' or 'wrench', got {bounded_repr(criterion)}")
+    corridor = check_in_range("corridor", corridor, 0.0, 10.0, lo_open=True,
+                              fix="a half-width as a fraction of each segment's length, e.g. 0.1")
 
     data = data or robot.create_data()
     try:
@@ -317,93 +642,297 @@ def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, sna
         raise InvalidInputError("a crossing trajectory starts and ends at rest: first and last waypoints must be 'rest'")
     q_start = inverse_geometry(robot, data, wps[0].x, q0)
     if snap_to_singularity:
-        new = []
-        for k, w in enumerate(wps):
-            if w.kind == "cross":
-                direction = np.asarray(wps[k + 1].x) - np.asarray(wps[k - 1].x)
-                if np.linalg.norm(direction) == 0:
-                    direction = np.asarray(w.x) - np.asarray(wps[k - 1].x)
-                q_near = continuation(robot, np.linspace(wps[0].x, w.x, 30), q_start, kind="igm", data=data)[-1] if k else None
-                xs = find_singularity_on_line(robot, data, w.x, direction, q_guess=q_near)
-                _check_between(k, wps, xs)
-                w = Waypoint(w.t, xs, "cross", w.velocity)
-            new.append(w)
-        wps = new
+        wps = _snap(robot, data, wps, q_start)
     n_cross = sum(w.kind == "cross" for w in wps)
-    zeros_der = [np.zeros((3, robot.n)) for _ in range(n_cross)]
-    # crossing velocities: minimise the integral of |xdd|^2 (linear least squares)
-    tt = np.linspace(wps[0].t, wps[-1].t, 4001)
-    free = [(i, j) for i in range(n_cross) for j in range(robot.n)]
-
-    def accel(vel):
-        return _build(wps, vel, zeros_der).evaluate(tt, order=2)[:, 2, :].ravel()
-
-    base_vel = [np.zeros(robot.n) for _ in range(n_cross)]
-    a0 = accel(base_vel)
-    cols = []
-    for i, j in free:
-        vel = [v.copy() for v in base_vel]
-        vel[i][j] = 1.0
-        cols.append(accel(vel) - a0)
-    sol = np.linalg.lstsq(np.array(cols).T, -a0, rcond=None)[0] if cols else []
-    vel = [np.zeros(robot.n) for _ in range(n_cross)]
-    for (i, j), s in zip(free, sol):
-        vel[i][j] = s
-    if velocity_objective == "peak" and free and np.any(np.asarray(sol) != 0):
-        from scipy.optimize import minimize_scalar
-
-        def peak(scale):
-            vv = [v * scale for v in vel]
-            return float(np.max(np.linalg.norm(accel(vv).reshape(len(tt), robot.n), axis=1)))
-
-        res = minimize_scalar(peak, bounds=(0.2, 5.0), method="bounded", options={"xatol": 1e-7})
-        vel = [v * res.x for v in vel]
-    ci = 0
-    for w in wps:
-        if w.kind == "cross" and w.velocity is not None:
-            vel[ci] = np.asarray(w.velocity, dtype=float)
-        ci += w.kind == "cross"
-    plan = CrossingPlan(robot, _build(wps, vel, zeros_der), wps,
-                        [w.t for w in wps if w.kind == "cross"], "acceleration", q_start)
+    prog = _Programme(robot, wps, objective, corridor)
+    A, b = prog.equalities(crossing_rows=True)
+    C, lo, hi = prog.inequalities()
+    z = solve_qp(prog.H, None, A, b, C, lo, hi, blocks=prog.blocks, what="the acceleration-form plan")
+    crossing_times = [w.t for w in wps if w.kind == "cross"]
+    plan = CrossingPlan(robot, prog.trajectory(z), wps, crossing_times, "acceleration", q_start)
     check_path_crossings(plan, data, allow_unplanned=allow_unplanned_crossings)
-    if criterion == "acceleration" or n_cross == 0:
-        return _report(plan, data)
-    # is c_x zero at the crossings? (t_s^T w_p with zero platform acceleration)
-    phis = [plan.criterion_at(t, data)[0] for t in plan.crossing_times]
-    if criterion == "auto" and max(abs(p) for p in phis) <= 1e-9:
-        return _report(plan, data)
-    # wrench criterion: solve (xdd, x''', x'''') at each crossing along d = M_eff^T t_s
-    der = [np.zeros((3, robot.n)) for _ in range(n_cross)]
-    for it in range(8):
-        plan = CrossingPlan(robot, _build(wps, vel, der), wps, plan.crossing_times, "wrench", q_start)
-        res = np.concatenate([plan.criterion_at(t, data) for t in plan.crossing_times])
-        if np.max(np.abs(res)) < 1e-8:
+    mode = "acceleration"
+    if n_cross and criterion != "acceleration":
+        phis = [plan.criterion_at(t, data)[0] for t in crossing_times]
+        if criterion == "wrench" or max(abs(p) for p in phis) > 1e-9:
+            mode = "wrench"
+            z = _solve_wrench(robot, data, prog, plan, z, C, lo, hi)
+            plan = CrossingPlan(robot, prog.trajectory(z), wps, crossing_times, "wrench", q_start)
+    return _verify(plan, prog, data, allow_unplanned_crossings, check_limits, mode)
+
+
+def _snap(robot, data, wps, q_start):
+    """Each crossing waypoint moved onto the nearest Type-2 point along the line joining its neighbours."""
+    new = []
+    for k, w in enumerate(wps):
+        if w.kind == "cross":
+            direction = np.asarray(wps[k + 1].x) - np.asarray(wps[k - 1].x)
+            if np.linalg.norm(direction) == 0:
+                direction = np.asarray(w.x) - np.asarray(wps[k - 1].x)
+            if np.linalg.norm(direction) == 0:
+                raise InvalidInputError(f"waypoint #{k + 1} (cross, t = {w.t:g} s) is at the same point as its "
+                                        "neighbours: a crossing needs a motion through it")
+            path = np.array([np.asarray(v.x) for v in wps[:k]] + [np.asarray(w.x)])
+            dense = np.vstack([np.linspace(path[i], path[i + 1], 15) for i in range(len(path) - 1)])
+            q_near = continuation(robot, dense, q_start, kind="igm", data=data)[-1]
+            try:
+                xs = find_singularity_on_line(robot, data, w.x, direction, q_guess=q_near)
+            except PlanningError as exc:
+                raise PlanningError(f"waypoint #{k + 1} (cross, t = {w.t:g} s, x = {_fmt(w.x)}): {exc}",
+                                    limit="crossings") from None
+            _check_between(k, wps, xs)
+            w = Waypoint(w.t, xs, "cross", w.velocity)
+        new.append(w)
+    return new
+
+
+def _wrench_scale(plan, data, per=20):
+    """F: the largest |w_p| (N, N m) along the plan (``per`` samples per waypoint interval)."""
+    from .dynamics import wrenches
+
+    T = plan.trajectory.times
+    ts = np.unique(np.concatenate([np.linspace(T[k], T[k + 1], per) for k in range(len(T) - 1)]))
+    js = plan.sample(ts, data)
+    F = 0.0
+    for k in range(len(ts)):
+        F = max(F, float(np.linalg.norm(wrenches(plan.robot, data, js.q[k], js.v[k], js.a[k]).w_p)))
+    return max(F, 1e-12)
+
+
+def _criterion_tolerance(plan, F, t):
+    tau = _interval_around(plan.trajectory.times, t)
+    return CRITERION_TOL * F / tau ** np.arange(3)
+
+
+def _phi0(robot, data, x_c, jet, q_c, t_ref):
+    """phi = t_s^T w_p at the crossing itself (q_c closed at x_c) for the jet (xd, xdd, ...) (>= 2, n)."""
+    from .dynamics import wrenches
+
+    v, a = _state(robot, data, q_c, x_c, jet[0], jet[1])
+    w = wrenches(robot, data, q_c, v, a)
+    ts = w.kin.t_s if float(w.kin.t_s @ t_ref) >= 0 else -w.kin.t_s
+    return float(ts @ w.w_p)
+
+
+def _crossing_jet(robot, data, x_c, v, q_c, t_ref, h, scale, u, corridor):
+    """The acceleration, jerk and snap (3, n) at a crossing with velocity ``v`` that make phi, phi' and
+    phi'' vanish (wrench form), each along d = S^-1 P S^-1 M^T t_s, with S the coordinate weights of
+    the cost and P = u u^T + c^2 (I - u u^T) (u the unit direction of the path through the crossing in
+    scaled coordinates, c the corridor): the least-cost direction in a metric where moving across the
+    path costs 1 / c^2 times more than along it (the corridor is c times the length wide).
+
+    phi is affine in xdd at fixed (x, xd), phi' in the jerk at fixed (x, xd, xdd), phi'' in the snap
+    at fixed lower derivatives, all with the coefficient M^T t_s = dphi / dxdd: three one-dimensional
+    solves in turn give the jet (a second pass removes what the finite differences in time of phi'
+    and phi'' see of the higher derivatives). d is the least-cost direction for phi = 0 in the
+    metric of the cost.
+    """
+    n = len(x_c)
+    jet = np.zeros((4, n))
+    jet[0] = v
+    f0 = _phi0(robot, data, x_c, jet, q_c, t_ref)
+    grad = np.empty(n)
+    for j in range(n):  # exact: phi is affine in xdd
+        jp = jet.copy()
+        jp[1, j] = 1.0
+        grad[j] = _phi0(robot, data, x_c, jp, q_c, t_ref) - f0
+    g_s = grad / scale
+    P = np.outer(u, u) + corridor**2 * (np.eye(n) - np.outer(u, u))
+    d = (P @ g_s) / scale
+    gd = float(grad @ d)
+    if not gd > 0:
+        raise PlanningError("the criterion (9) does not depend on the platform acceleration at this crossing "
+                            "(M^T t_s = 0): the motion cannot make it vanish", limit="criterion")
+    d = d / math.sqrt(gd)
+    for _ in range(2):
+        for k in (1, 2, 3):  # xdd for phi, the jerk for phi', the snap for phi''
+            phi = _criterion_jet(robot, data, x_c, jet, q_c, t_ref, h)[k - 1]
+            jp = jet.copy()
+            jp[k] += d
+            slope = _criterion_jet(robot, data, x_c, jp, q_c, t_ref, h)[k - 1] - phi
+            if slope == 0.0:
+                raise PlanningError("the criterion (9) at a crossing does not respond to the motion", limit="criterion")
+            jet[k] -= (phi / slope) * d
+    return jet[1:]
+
+
+def _solve_wrench(robot, data, prog, plan, z, C, lo, hi, max_iter=8):
+    """The wrench form: at each crossing the jet that zeroes phi, phi', phi'' for the current crossing
+    velocity (:func:`_crossing_jet`), the programme solved with that jet fixed and the velocity free,
+    repeated until the crossing velocities settle; then once more with the velocities fixed at
+    their last value, so that the jet and the velocity at each crossing are consistent."""
+    A0, b0 = prog.equalities(crossing_rows=False)
+    cross = [w for w in prog.wps if w.kind == "cross"]
+    E = [prog.jet_rows(w.t, [1]) for w in cross]
+    R = [prog.jet_rows(w.t, [2, 3, 4]) for w in cross]
+    qc = [plan.configuration_at(w.t, data) for w in cross]
+    ref = [analyze(robot, data, q).t_s for q in qc]
+    hs = [CRITERION_STEP * _interval_around(prog.times, w.t) for w in cross]
+    vscale = max(prog._path_scale(), 1e-9) / max(prog.times[-1] - prog.times[0], 1e-9)
+    idx = [i for i, w in enumerate(prog.wps) if w.kind == "cross"]
+    us = []
+    for i in idx:  # direction of the path through the crossing (scaled), from its neighbours
+        dd = prog.scale * (prog.X[i + 1] - prog.X[i - 1])
+        us.append(dd / max(float(np.linalg.norm(dd)), 1e-300))
+
+    def solve(vel, fix_velocity):
+        rows, rhs = [A0], [b0]
+        for c, w in enumerate(cross):
+            jet = _crossing_jet(robot, data, np.asarray(w.x), vel[c], qc[c], ref[c], hs[c], prog.scale, us[c],
+                                prog.corridor)
+            rows.append(R[c])
+            rhs.append(jet.ravel())
+            if fix_velocity and w.velocity is None:
+                rows.append(E[c])
+                rhs.append(vel[c])
+        return solve_qp(prog.H, None, np.vstack(rows), np.concatenate(rhs), C, lo, hi, blocks=prog.blocks,
+                        what="the wrench-form plan (criterion (9) and its derivatives at the crossings)")
+
+    vel = [E[c] @ z for c in range(len(cross))]
+    for _ in range(max_iter):
+        z = solve(vel, False)
+        new = [E[c] @ z for c in range(len(cross))]
+        change = max(float(np.max(np.abs((a - b) * prog.scale))) for a, b in zip(new, vel))
+        vel = new
+        if _DEBUG:
+            print("wrench iteration: velocity change", change, [np.round(v, 6).tolist() for v in vel])
+        if change < 1e-6 * vscale:
             break
-        # finite-difference Jacobian w.r.t. the scalar amplitudes along t_s at each crossing
-        J = np.zeros((3 * n_cross, 3 * n_cross))
-        dirs = []
-        for t in plan.crossing_times:
-            js = plan.sample(np.array([t]), data)
-            dirs.append(analyze(robot, data, js.q[0]).t_s)
-        h = 1e-3
-        for i in range(n_cross):
-            for k in range(3):
-                der2 = [d.copy() for d in der]
-                der2[i][k] += h * dirs[i] * (10.0 ** (2 * k))
-                p2 = CrossingPlan(robot, _build(wps, vel, der2), wps, plan.crossing_times, "wrench", q_start)
-                J[:, 3 * i + k] = (np.concatenate([p2.criterion_at(t, data) for t in plan.crossing_times]) - res) / h
-        step = np.linalg.lstsq(J, -res, rcond=None)[0]
-        for i in range(n_cross):
-            for k in range(3):
-                der[i][k] += step[3 * i + k] * dirs[i] * (10.0 ** (2 * k))
-    plan = CrossingPlan(robot, _build(wps, vel, der), wps, plan.crossing_times, "wrench", q_start)
-    return _report(plan, data)
+    return solve(vel, True)
 
 
-#: samples per segment of the delta-sign check of :func:`check_path_crossings`
-PATH_SAMPLES = 60
+def _verify(plan, prog, data, allow_unplanned, check_limits, mode):
+    """The planner's checks of its own output (see plan_crossing); fills ``plan.info``."""
+    robot = plan.robot
+    info = {"objective_order": None, "criterion_mode": mode}
+    with warnings.catch_warnings():  # an unplanned crossing was already reported on the first plan
+        warnings.simplefilter("ignore", UnplannedCrossingWarning)
+        times, dl = check_path_crossings(plan, data, allow_unplanned=allow_unplanned)
+    signs = np.sign(dl[dl != 0])
+    info["locus_crossings"] = int(np.sum(signs[1:] != signs[:-1]))
+    n_cross = len(plan.crossing_times)
+    if not allow_unplanned and info["locus_crossings"] != n_cross:
+        raise PlanningError(f"the planned path crosses the Type-2 locus {info['locus_crossings']} times, "
+                            f"{n_cross} crossing(s) were asked for", limit="crossings",
+                            value=info["locus_crossings"], bound=n_cross)
+    # corridor
+    ex, t_ex, seg, width = prog.corridor_deviation(plan.trajectory)
+    seg_len = float(np.linalg.norm(prog.scale * (prog.X[seg + 1] - prog.X[seg])))
+    corr_tol = CORRIDOR_TOL * max(seg_len, prog._path_scale() * 1e-3) + 1e-12
+    info["corridor"] = prog.corridor
+    info["corridor_deviation"] = {"excess": ex, "time": t_ex, "segment": seg + 1, "tolerance": corr_tol}
+    if ex > corr_tol:
+        raise PlanningError(f"segment #{seg + 1}: the planned motion leaves its corridor by {ex:.3g} (scaled units, m "
+                            f"or L x rad) at t = {t_ex:.4g} s (tolerance {corr_tol:.2g}); widen the corridor or give the "
+                            "motion more time", limit="corridor", value=ex, bound=corr_tol, time=t_ex)
+    # criterion at the crossings
+    crit, tols = [], []
+    if n_cross:
+        F = _wrench_scale(plan, data)
+        for k, t in enumerate(plan.crossing_times):
+            phi = plan.criterion_at(t, data)
+            tol = _criterion_tolerance(plan, F, t)
+            crit.append(phi.tolist())
+            tols.append(tol.tolist())
+            bad = np.flatnonzero(np.abs(phi) > tol)
+            if len(bad):
+                j = int(bad[0])
+                what = ("t_s^T w_p", "its first time derivative", "its second time derivative")[j]
+                unit = ("", "/s", "/s^2")[j]
+                raise PlanningError(f"crossing {k + 1} at t = {t:g} s: the criterion (9) {what} is {phi[j]:.3g} N{unit} "
+                                    f"(or N m{unit}), above the tolerance {tol[j]:.3g} (criterion '{mode}'); use "
+                                    "criterion='wrench' or move the crossing", limit="criterion",
+                                    value=float(phi[j]), bound=float(tol[j]), time=t)
+    info["criterion_at_crossings"] = crit
+    info["criterion_tolerance"] = tols
+    # limits along the plan
+    T = plan.trajectory.times
+    ts = np.unique(np.concatenate([np.linspace(T[k], T[k + 1], LIMIT_SAMPLES) for k in range(len(T) - 1)]))
+    js, tau = _sample(plan, ts, data, efforts=True)
+    limits = _limit_report(robot, js, tau)
+    info["limits"] = limits
+    violated = [v for v in limits.values() if v["excess"] > 0]
+    if violated and check_limits:
+        v = max(violated, key=lambda v: v["excess"] / max(abs(v["bound"]), 1e-300))  # violated: bound is a number
+        raise PlanningError(f"the planned motion exceeds the {v['limit']} of '{v['joint']}': {v['value']:.4g} {v['unit']} "
+                            f"at t = {v['time']:.4g} s against {v['bound']:.4g} {v['unit']} (over by {v['excess']:.3g} "
+                            f"{v['unit']}, {100 * v['excess'] / max(abs(v['bound']), 1e-300):.0f} %); give the motion more "
+                            "time (speeds scale as 1/T, efforts about as 1/T^2) or move the waypoints "
+                            "(check_limits=False to plan it anyway)", limit=v["limit"], value=v["value"],
+                            bound=v["bound"], time=v["time"])
+    plan.info = _figures(plan, info)
+    return plan
 
 
+def _limit_report(robot, js, tau):
+    """Worst value of each limit along the sampled plan: actuated positions and velocities (URDF)
+    and the planned efforts (robot.actuator_limits)."""
+    m = robot.model
+    names = list(robot.actuated_joints)
+    units = ["m" if p else "rad" for p in robot.actuated_is_prismatic]
+    out = {}
+
+    def put(key, label, values, bound_lo, bound_hi, unit):
+        ex = np.maximum(bound_lo[None, :] - values, values - bound_hi[None, :])
+        k, j = np.unravel_index(int(np.argmax(ex)), ex.shape)
+        val = float(values[k, j])
+        bound = float(bound_hi[j] if abs(val - bound_hi[j]) <= abs(val - bound_lo[j]) else bound_lo[j])
+        bound = bound if math.isfinite(bound) else None  # no limit on that joint
+        out[key] = {"limit": label, "joint": names[j], "value": val, "bound": bound, "excess": float(max(ex[k, j], 0.0)),
+                    "time": float(js.time[k]), "unit": unit[j], "peak": float(np.max(np.abs(values)))}
+
+    lo = np.asarray(m.lowerPositionLimit)[robot.idx_qa].copy()
+    hi = np.asarray(m.upperPositionLimit)[robot.idx_qa].copy()
+    # a revolute joint whose range spans a full turn or more has no effective position limit (its angle is
+    # defined modulo 2 pi: the IGM may give it outside the written range)
+    free = ~np.asarray(robot.actuated_is_prismatic, dtype=bool) & (hi - lo >= 2 * math.pi - 1e-9)
+    lo[free], hi[free] = -math.inf, math.inf
+    put("position", "joint position limit", js.q_a, lo, hi, units)
+    vl = np.asarray(m.velocityLimit)[robot.idx_a]
+    put("velocity", "joint velocity limit", js.qd_a, -vl, vl, [u + "/s" for u in units])
+    if robot.actuator_limits is not None:
+        el = np.asarray(robot.actuator_limits, dtype=float)
+        put("effort", "actuator limit", tau, -el, el, ["N" if p else "N m" for p in robot.actuated_is_prismatic])
+    else:
+        out["effort"] = {"limit": "actuator limit", "joint": "", "value": float(np.max(np.abs(tau))), "bound": None,
+                         "excess": 0.0, "time": float(js.time[int(np.argmax(np.abs(tau).max(axis=1)))]),
+                         "unit": "", "peak": float(np.max(np.abs(tau)))}
+    return out
+
+
+def straight_line_bound(waypoints) -> dict:
+    """Lower bounds on the peak speed and acceleration of any motion through ``waypoints`` that
+    rests at its rest waypoints: for every move between two consecutive rest waypoints
+    (polyline length D, duration T) the peak speed is at least D / T and the peak acceleration
+    at least 4 D / T^2 (bang-bang); the largest over the moves (norms over the coordinates,
+    robot units)."""
+    v = a = 0.0
+    rest = [i for i, w in enumerate(waypoints) if w.kind == "rest"]
+    for i0, i1 in zip(rest[:-1], rest[1:]):
+        xs = np.array([np.asarray(waypoints[i].x, dtype=float) for i in range(i0, i1 + 1)])
+        D = float(np.linalg.norm(np.diff(xs, axis=0), axis=1).sum())
+        T = float(waypoints[i1].t - waypoints[i0].t)
+        v, a = max(v, D / T), max(a, 4 * D / T**2)
+    return {"speed": v, "acceleration": a}
+
+
+def _figures(plan, info):
+    info = dict(info)
+    info["crossing_points"] = [w.x.tolist() for w in plan.waypoints if w.kind == "cross"]
+    info["crossing_velocity"] = [plan.trajectory.evaluate(t, 1)[1].tolist() for t in plan.crossing_times]
+    tt = np.linspace(plan.trajectory.times[0], plan.trajectory.times[-1], 4001)
+    X = plan.trajectory.evaluate(tt, order=2)
+    info["peak_acceleration"] = float(np.max(np.linalg.norm(X[:, 2], axis=1)))
+    info["peak_speed"] = float(np.max(np.linalg.norm(X[:, 1], axis=1)))
+    bound = straight_line_bound(plan.waypoints)
+    info["straight_line_bound"] = bound
+    info["speed_ratio"] = info["peak_speed"] / bound["speed"] if bound["speed"] > 0 else math.nan
+    info["acceleration_ratio"] = info["peak_acceleration"] / bound["acceleration"] if bound["acceleration"] > 0 else math.nan
+    info.pop("objective_order", None)
+    return info
+
+
+# ------------------------------------------------------------------------------ path checks
 class UnplannedCrossingWarning(UserWarning):
     """A planned segment crosses the Type-2 locus with no ``"cross"`` waypoint there
     (``plan_crossing(..., allow_unplanned_crossings=True)``)."""
@@ -423,48 +952,50 @@ def _check_between(k, wps, xs):
     if not 0.0 < s < 1.0:
         where = "before" if s <= 0 else "beyond"
         nb = k if s <= 0 else k + 2
-        raise InvalidInputError(
+        raise PlanningError(
             f"waypoint #{k + 1} (cross, t = {wps[k].t:g} s, x = {_fmt(wps[k].x)}): the nearest Type-2 point "
             f"{_fmt(xs)} is not between its neighbours #{k} {_fmt(a)} and #{k + 2} {_fmt(b)} "
             f"(it lies {where} #{nb}); move the crossing waypoint or its neighbours so that the locus "
-            "is crossed between them")
+            "is crossed between them", limit="crossings")
 
 
 def path_delta(plan, data=None, samples=PATH_SAMPLES):
     """delta along the plan: (times (N,), delta (N,)) with ``samples`` points per segment
     (its ends included), by IGM continuation from ``plan.q0`` (the working mode of the start)."""
-    from .geometry import continuation as _cont
-
     robot = plan.robot
     data = data or robot.create_data()
     T = plan.trajectory.times
     times = np.unique(np.concatenate([np.linspace(T[k], T[k + 1], samples) for k in range(len(T) - 1)]))
     X = plan.trajectory.evaluate(times, order=0)[:, 0, :]
-    Q = _cont(robot, X, plan.q0, kind="igm", data=data)
+    Q = continuation(robot, X, plan.q0, kind="igm", data=data)
     return times, np.array([analyze(robot, data, q).delta for q in Q])
 
 
 def check_path_crossings(plan, data=None, *, allow_unplanned=False, samples=PATH_SAMPLES):
     """Check the Type-2 crossings of ``plan`` against its waypoints (see :func:`plan_crossing`).
 
-    Raises InvalidInputError for a rest waypoint with |delta| < robot.eps, a ``cross``
-    waypoint where delta does not change sign, and (unless ``allow_unplanned``, then a
-    :class:`UnplannedCrossingWarning`) a segment inside which delta changes sign.
+    Raises PlanningError (an InvalidInputError) for a rest waypoint with |delta| < robot.eps,
+    a ``cross`` waypoint where delta does not change sign, and (unless ``allow_unplanned``,
+    then an :class:`UnplannedCrossingWarning`) a segment inside which delta changes sign.
+    Returns (times, delta) of :func:`path_delta`.
     """
-    import warnings
-
     robot = plan.robot
     wps = plan.waypoints
-    times, dl = path_delta(plan, data, samples)
+    try:
+        times, dl = path_delta(plan, data, samples)
+    except ClosureError as exc:
+        raise PlanningError(f"the planned path leaves the reachable workspace ({exc}); move the waypoints",
+                            limit="workspace") from None
     T = plan.trajectory.times
     for k, w in enumerate(wps):
         if w.kind == "rest":
             d = float(dl[np.argmin(np.abs(times - w.t))])
             if abs(d) < robot.eps:
-                raise InvalidInputError(
+                raise PlanningError(
                     f"waypoint #{k + 1} (rest, t = {w.t:g} s, x = {_fmt(w.x)}) is on the Type-2 locus "
                     f"(|delta| = {abs(d):.3g} < eps = {robot.eps:g}): the robot cannot be held at rest at a "
-                    "Type-2 singularity; move it off the locus, or make it a 'cross' waypoint")
+                    "Type-2 singularity; move it off the locus, or make it a 'cross' waypoint",
+                    limit="crossings", value=abs(d), bound=robot.eps, time=w.t)
     for k in range(len(T) - 1):
         inside = (times > T[k]) & (times < T[k + 1])
         seg_t, seg_d = times[inside], dl[inside]
@@ -478,32 +1009,22 @@ def check_path_crossings(plan, data=None, *, allow_unplanned=False, samples=PATH
                    "'cross' waypoint at the crossing (the planner then makes the criterion (9) hold) or keep the "
                    "path off the locus")
             if not allow_unplanned:
-                raise InvalidInputError(msg + " (allow_unplanned_crossings=True to plan it anyway)")
+                raise PlanningError(msg + " (allow_unplanned_crossings=True to plan it anyway)", limit="crossings",
+                                    time=tc)
             warnings.warn(msg, UnplannedCrossingWarning, stacklevel=3)
     for k, w in enumerate(wps):
         if w.kind == "cross":
             before = dl[(times > T[k - 1]) & (times < w.t)]
             after = dl[(times > w.t) & (times < T[k + 1])]
             if len(before) and len(after) and np.sign(before[-1]) == np.sign(after[0]):
-                raise InvalidInputError(
+                raise PlanningError(
                     f"waypoint #{k + 1} (cross, t = {w.t:g} s, x = {_fmt(w.x)}): the path touches the Type-2 locus "
                     "there without crossing it (delta has the same sign on both sides); make it a 'rest' waypoint "
-                    "off the locus or change its neighbours so the path crosses")
+                    "off the locus or change its neighbours so the path crosses", limit="crossings", time=w.t)
     return times, dl
 
 
-def _report(plan, data):
-    info = {"crossing_points": [w.x.tolist() for w in plan.waypoints if w.kind == "cross"]}
-    info["crossing_velocity"] = [plan.trajectory.evaluate(t, 1)[1].tolist() for t in plan.crossing_times]
-    tt = np.linspace(plan.trajectory.times[0], plan.trajectory.times[-1], 4001)
-    X = plan.trajectory.evaluate(tt, order=2)
-    info["peak_acceleration"] = float(np.max(np.linalg.norm(X[:, 2], axis=1)))
-    info["peak_speed"] = float(np.max(np.linalg.norm(X[:, 1], axis=1)))
-    info["criterion_at_crossings"] = [plan.criterion_at(t, data).tolist() for t in plan.crossing_times]
-    plan.info = info
-    return plan
-
-
+# ------------------------------------------------------------------------------ the paper's trajectory
 def reference_instance() -> dict:
     """The reference instance ``robots/fivebar/reference.yaml`` (what the paper specifies)."""
     import yaml
@@ -513,26 +1034,25 @@ def reference_instance() -> dict:
     return yaml.safe_load((robots_dir() / "fivebar" / "reference.yaml").read_text())
 
 
-def paper_trajectory(robot, *, duration=0.8, data=None, dwell=0.2) -> CrossingPlan:
+def paper_trajectory(robot, *, duration=0.8, data=None, dwell=0.0) -> CrossingPlan:
     """The paper's DexTAR trajectory (section 4.2): P0 = (0, 0.15) m -> Pf = (0, 0.02) m and back,
     crossing the Type-2 point on the y axis at 3/8 and 5/8 of ``duration`` (0.3 s and 0.5 s
     for the paper's 0.8 s), Pf reached at rest at half time. Longer durations scale all
     times (1.6 s, 2.4 s: slower crossings).
 
-    The platform rests at P0 for the first and last ``dwell`` (fraction 0.2 / 0.8 of the
-    duration by default) and moves in between. Reason: the crossing-to-Pf leg (0.1 s for
-    64.5 mm, ending at rest) forces a crossing speed of about 1.2 m/s; a C4 polynomial
-    leaving P0 at rest at t = 0 and reaching that speed with zero acceleration at
-    t = 0.3 s overshoots P0 by 10 to 35 mm, i.e. to y = 0.16-0.19 m, at or beyond the
-    workspace boundary (y_max = sqrt((2 l)^2 - (a/2)^2) = 0.1700 m, a leg singularity).
-    With the dwell the path stays within [Pf, P0].
+    The corridor keeps the path within [Pf, P0] on the y axis: leaving P0 at rest at t = 0
+    and reaching the crossing speed (about 1.2 m/s, forced by the 0.1 s crossing-to-Pf leg)
+    at 0.3 s, the minimum-jerk motion waits near P0 and then accelerates, instead of backing
+    up beyond P0 (a degree-9 polynomial per segment did, by 10 to 35 mm, to the workspace
+    boundary y_max = 0.1700 m). ``dwell`` (fraction of the 0.8 s reference duration, default
+    0) adds a rest at P0 of that length at both ends.
     """
     from .validation import check_in_range
 
     if robot.n != 2:
         raise InvalidInputError(f"the paper's trajectory is for the five-bar (n=2), robot '{robot.name}' has n={robot.n}")
     duration = check_in_range("duration", duration, 0.1, MAX_DURATION, fix="the paper's trajectory lasts 0.8 s")
-    dwell = check_in_range("dwell", dwell, 0.0, 0.3, fix="a fraction of the 0.8 s reference duration, default 0.2")
+    dwell = check_in_range("dwell", dwell, 0.0, 0.3, fix="a fraction of the 0.8 s reference duration, default 0")
     spec = reference_instance()["trajectory"]
     T0 = float(spec["duration"])
     s = duration / T0

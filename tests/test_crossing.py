@@ -40,10 +40,12 @@ def test_planner_boundary_conditions_and_c4(paper):
         right = tr.evaluate(w.t + 1e-9, order=4)
         assert np.all(np.abs(left - right) <= 1e-4 * np.array([1, 1, 10, 1e3, 1e5])[:, None]), (w, left - right)
         np.testing.assert_allclose(tr.evaluate(w.t, 0)[0], w.x, atol=1e-12)
+        # zero to round-off on the scale of each derivative (m/s^k; the snap of this plan reaches ~1e5 m/s^4)
+        atol = 1e-9 * np.array([1.0, 1e2, 1e4, 1e6])[:, None]
         if w.kind == "rest":
-            np.testing.assert_allclose(tr.evaluate(w.t, 4)[1:], 0.0, atol=1e-9)
+            assert np.all(np.abs(tr.evaluate(w.t, 4)[1:]) <= atol), (w, tr.evaluate(w.t, 4)[1:])
         else:  # crossing: xdd, jerk, snap zero (w_p = m_R xdd and its two derivatives)
-            np.testing.assert_allclose(tr.evaluate(w.t, 4)[2:], 0.0, atol=1e-9)
+            assert np.all(np.abs(tr.evaluate(w.t, 4)[2:]) <= atol[1:]), (w, tr.evaluate(w.t, 4)[2:])
             assert abs(w.x[1] - Y_S) < 1e-9  # snapped onto the exact Type-2 point
     assert plan.crossing_times == [0.3, 0.5]
     # the path stays between Pf and P0 (no overshoot to the workspace boundary)
