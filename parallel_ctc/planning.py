@@ -1034,7 +1034,7 @@ def reference_instance() -> dict:
     return yaml.safe_load((robots_dir() / "fivebar" / "reference.yaml").read_text())
 
 
-def paper_trajectory(robot, *, duration=0.8, data=None, dwell=0.0) -> CrossingPlan:
+def paper_trajectory(robot, *, duration=0.8, data=None, dwell=0.0, check_limits=False) -> CrossingPlan:
     """The paper's DexTAR trajectory (section 4.2): P0 = (0, 0.15) m -> Pf = (0, 0.02) m and back,
     crossing the Type-2 point on the y axis at 3/8 and 5/8 of ``duration`` (0.3 s and 0.5 s
     for the paper's 0.8 s), Pf reached at rest at half time. Longer durations scale all
@@ -1045,7 +1045,9 @@ def paper_trajectory(robot, *, duration=0.8, data=None, dwell=0.0) -> CrossingPl
     at 0.3 s, the minimum-jerk motion waits near P0 and then accelerates, instead of backing
     up beyond P0 (a degree-9 polynomial per segment did, by 10 to 35 mm, to the workspace
     boundary y_max = 0.1700 m). ``dwell`` (fraction of the 0.8 s reference duration, default
-    0) adds a rest at P0 of that length at both ends.
+    0) adds a rest at P0 of that length at both ends. ``check_limits`` (default False: the studies
+    run this path on purpose at durations where the +-8 N m saturate; ``info["limits"]`` reports
+    the planned efforts): see :func:`plan_crossing`.
     """
     from .validation import check_in_range
 
@@ -1065,4 +1067,4 @@ def paper_trajectory(robot, *, duration=0.8, data=None, dwell=0.0) -> CrossingPl
     wps += [(t1, Ps, "cross"), (0.5 * (t1 + t2), Pf, "rest"), (t2, Ps, "cross"), (T0 * s - dw, P0, "rest")]
     if dw > 0:
         wps.append((T0 * s, P0, "rest"))
-    return plan_crossing(robot, wps, criterion="acceleration", data=data)
+    return plan_crossing(robot, wps, criterion="acceleration", data=data, check_limits=check_limits)
