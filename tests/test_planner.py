@@ -97,7 +97,7 @@ def test_limits_are_checked_and_named():
     from parallel_ctc.planning import paper_trajectory
 
     five = pc.load_robot("fivebar")
-    # the paper's path in 0.5 s instead of 0.8: efforts scale about as 1 / T^2, 4.6 N m -> about 12 N m > 8 N m
+    # the paper's path in 0.5 s instead of 0.8: about 9.8 N m planned on q2, beyond the 8 N m
     with pytest.raises(PlanningError) as e:
         paper_trajectory(five, duration=0.5, check_limits=True)
     assert e.value.limit == "actuator limit" and e.value.bound in (8.0, -8.0)
