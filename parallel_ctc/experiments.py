@@ -11,11 +11,17 @@ Documented setting of :func:`paper_experiment` (the "demo" plant):
   identified model (the paper's identification errors are 0.5-1.4 %; its model predicts
   the torques within 10 %), rigid closures, saturation +-8 N m, 0.1 ms step, 1 ms
   zero-order hold, no passive-joint friction unless asked.
+
+The other robots that ship a reference crossing (``robots/<name>/reference.yaml``: the 6-UPS
+``gough_stewart`` and the ``delta``) run the same four controllers through
+:func:`reference_experiment` (``parallel-ctc demo ROBOT``), with the trajectory, control
+period, actuator limits, eta and plant effects their file states (:func:`load_reference`).
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -24,7 +30,8 @@ from .errors import InvalidInputError
 from .planning import paper_trajectory
 from .simulation import PlantConfig, simulate
 
-__all__ = ["DEMO_PLANT", "demo_config", "paper_experiment", "overconstraint_study", "PAPER_TARGETS", "STUDY_KEYS"]
+__all__ = ["DEMO_PLANT", "demo_config", "paper_experiment", "overconstraint_study", "PAPER_TARGETS", "STUDY_KEYS",
+           "ReferenceCrossing", "reference_robots", "load_reference", "reference_plan", "reference_experiment"]
 
 from .paper import PAPER_ETA, PAPER_TARGETS, REFERENCE as _REF
 #: the documented demo plant (see the module docstring)
@@ -153,3 +160,224 @@ def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1),
             if progress:
                 progress(row)
     return rows
+
+
+# ------------------------------------------------------------------------------ reference crossings of other robots
+#: the reference file of a robot, in its folder of the robots directory
+REFERENCE_FILE = "reference.yaml"
+_REFERENCE_KEYS = {"robot": True, "title": True, "trajectory": True, "control": True, "plant": False,
+                   "planner": False, "study": False}
+_CONTROL_KEYS = ("period", "torque_limit", "eta", "omega")
+_PLANT_KEYS = ("inertia_scale", "friction_scale", "dt", "passive_friction", "pin_radius")
+#: planner limit checks a reference file may waive (``planner: {waive_limits: [...]}``)
+WAIVABLE_LIMITS = ("position",)
+
+
+def reference_robots() -> list:
+    """Names of the built-in robots that ship a reference crossing (``robots/<name>/reference.yaml``),
+    sorted: the five-bar (the paper's experiment, :func:`paper_experiment`) and the robots of
+    :func:`load_reference`."""
+    from .description import robots_dir
+
+    return sorted(p.parent.name for p in robots_dir().glob(f"*/{REFERENCE_FILE}"))
+
+
+@dataclass(frozen=True)
+class ReferenceCrossing:
+    """A robot's reference crossing, read from ``robots/<robot>/reference.yaml`` by :func:`load_reference`.
+
+    ``waypoints``: ((t s, x (n,) m/rad, kind), ...) of the trajectory file it names
+    (docs/trajectory-format.md), planned with ``criterion``; ``plant``: the simulated true robot
+    (model errors, friction, saturation at ``torque_limit``, N or N m by actuator type, with
+    ``control_period`` s); ``eta`` (n,) the overconstraint of (27) + (I - G) eta (N or N m);
+    ``omega`` rad/s the PD bandwidth (kp = omega^2, kv = 2 omega, eq. 19); ``waive_limits``:
+    planner limit checks not applied (``"position"``: the URDF joint position limits, which the
+    crossing exceeds; velocities and efforts are still checked); ``durations`` (s): the
+    crossing-time study of docs/experiments.md.
+    """
+
+    robot: str
+    title: str
+    path: Path
+    trajectory_path: Path
+    waypoints: tuple
+    criterion: str
+    control_period: float
+    torque_limit: tuple
+    eta: tuple
+    omega: float
+    plant: PlantConfig
+    waive_limits: tuple = ()
+    durations: tuple = ()
+
+    @property
+    def duration(self) -> float:
+        """The trajectory file's own duration (s): the time of its last waypoint."""
+        return float(self.waypoints[-1][0])
+
+    def waypoints_at(self, duration=None) -> list:
+        """The waypoints with every time scaled so that the trajectory lasts ``duration`` s
+        (default its own): a longer duration crosses the singularity more slowly."""
+        s = 1.0 if duration is None else float(duration) / self.duration
+        return [(float(t) * s, list(x), kind) for t, x, kind in self.waypoints]
+
+    def targets(self, duration=None) -> list:
+        """(t s, x) of the rest waypoints: the points the platform must reach (``returned``)."""
+        return [(t, x) for t, x, kind in self.waypoints_at(duration) if kind == "rest"]
+
+
+def _mapping(where, spec, keys, required=()):
+    from .errors import DescriptionError
+    from .validation import bounded_repr
+
+    if not isinstance(spec, dict):
+        raise DescriptionError(f"{where} must be a mapping, got {bounded_repr(spec)}")
+    bad = [k for k in spec if k not in keys]
+    if bad:
+        raise DescriptionError(f"{where}: unknown key {bounded_repr(bad[0])}; valid keys: {', '.join(keys)}")
+    missing = [k for k in required if k not in spec]
+    if missing:
+        raise DescriptionError(f"{where} has no '{missing[0]}' (keys: {', '.join(required)})")
+    return spec
+
+
+def load_reference(name) -> ReferenceCrossing:
+    """The reference crossing of the built-in robot ``name`` (``robots/<name>/reference.yaml``).
+
+    The file names its robot, a title, a trajectory file beside it (``trajectory``,
+    docs/trajectory-format.md), ``control`` (``period`` s, ``torque_limit`` N or N m per actuator,
+    ``eta`` per actuator, ``omega`` rad/s), optionally ``plant`` (``inertia_scale``,
+    ``friction_scale``, ``dt`` s, ``passive_friction`` mu and ``pin_radius`` m: the simulated true
+    robot, as :class:`~parallel_ctc.simulation.PlantConfig`), ``planner`` (``waive_limits``, a
+    subset of :data:`WAIVABLE_LIMITS`) and ``study`` (``durations`` s). Read with the package's strict
+    YAML reader; a missing or unknown key, a wrong length or a value out of range is a
+    :class:`~parallel_ctc.errors.DescriptionError` naming the file and the key. A name without a
+    reference file is an :class:`~parallel_ctc.errors.InvalidInputError` listing those that have one.
+    The five-bar's file is the paper's reference instance: run it with :func:`paper_experiment`.
+    """
+    from ._yaml import read_yaml
+    from .description import robots_dir
+    from .errors import DescriptionError
+    from .validation import bounded_repr, check_in_range, check_vector
+
+    have = reference_robots()
+    if not isinstance(name, str) or name not in have:
+        raise InvalidInputError(f"robot {bounded_repr(name)} has no reference crossing; robots with one: {', '.join(have)}")
+    if name == "fivebar":
+        raise InvalidInputError("the five-bar's reference is the paper's experiment: run it with "
+                                "parallel_ctc.experiments.paper_experiment (parallel-ctc demo fivebar)")
+    path = robots_dir() / name / REFERENCE_FILE
+    where = f"reference file '{name}/{REFERENCE_FILE}'"
+    spec = _mapping(where, read_yaml(path, label=where, what="reference file", doc="docs/experiments.md"),
+                    tuple(_REFERENCE_KEYS), [k for k, req in _REFERENCE_KEYS.items() if req])
+    if spec["robot"] != name:
+        raise DescriptionError(f"{where}: robot is {bounded_repr(spec['robot'])}, expected '{name}' (its folder)")
+
+    def vec(key, value, n=None):
+        try:
+            return check_vector(f"{where}: {key}", value, n)
+        except InvalidInputError as exc:
+            raise DescriptionError(str(exc)) from None
+
+    def num(key, value, lo, hi, lo_open=False):
+        try:
+            return check_in_range(f"{where}: {key}", value, lo, hi, lo_open=lo_open)
+        except InvalidInputError as exc:
+            raise DescriptionError(str(exc)) from None
+
+    traj_name = spec["trajectory"]
+    if not isinstance(traj_name, str) or "/" in traj_name or "\\" in traj_name or not traj_name.endswith(".yaml"):
+        raise DescriptionError(f"{where}: trajectory must name a .yaml trajectory file beside it, got {bounded_repr(traj_name)}")
+    traj_path = path.parent / traj_name
+    tw = f"trajectory file '{name}/{traj_name}'"
+    traj = _mapping(tw, read_yaml(traj_path, label=tw, what="trajectory file", doc="docs/trajectory-format.md"),
+                    ("criterion", "waypoints"), ("waypoints",))
+    raw = traj["waypoints"]
+    if not isinstance(raw, list) or len(raw) < 2:
+        raise DescriptionError(f"{tw}: 'waypoints' must be a list of at least 2 waypoints, got {bounded_repr(raw)}")
+    wps = []
+    for k, w in enumerate(raw, 1):
+        w = _mapping(f"{tw}, waypoint #{k}", w, ("t", "x", "kind"), ("t", "x"))
+        wps.append((num(f"waypoint #{k} t", w["t"], 0.0, 600.0), vec(f"waypoint #{k} x", w["x"]).tolist(),
+                    w.get("kind", "rest")))  # plan_crossing checks the order, the kinds and the lengths
+    criterion = traj.get("criterion", "auto")
+
+    ctl = _mapping(f"{where}: control", spec["control"], _CONTROL_KEYS, _CONTROL_KEYS)
+    period = num("control.period", ctl["period"], 1e-5, 0.1, lo_open=True)
+    limit = vec("control.torque_limit", ctl["torque_limit"])
+    if not np.all(limit > 0):
+        raise DescriptionError(f"{where}: control.torque_limit must be > 0 for every actuator, got {limit.tolist()}")
+    eta = vec("control.eta", ctl["eta"], len(limit))
+    omega = num("control.omega", ctl["omega"], 0.0, 1e4, lo_open=True)
+    pl = _mapping(f"{where}: plant", spec.get("plant") or {}, _PLANT_KEYS)
+    try:
+        plant = PlantConfig(control_period=period, torque_limit=tuple(limit.tolist()),
+                            **{k: float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+                               for k, v in pl.items()})
+    except InvalidInputError as exc:
+        raise DescriptionError(f"{where}: plant: {exc}") from None
+    planner = _mapping(f"{where}: planner", spec.get("planner") or {}, ("waive_limits",))
+    waived = planner.get("waive_limits", [])
+    if not isinstance(waived, list) or any(w not in WAIVABLE_LIMITS for w in waived):
+        raise DescriptionError(f"{where}: planner.waive_limits must be a list of {', '.join(WAIVABLE_LIMITS)}, "
+                               f"got {bounded_repr(waived)}")
+    study = _mapping(f"{where}: study", spec.get("study") or {}, ("durations",))
+    durations = tuple(num("study.durations", v, 0.1, 600.0) for v in vec("study.durations", study.get("durations", [])))
+    return ReferenceCrossing(robot=name, title=str(spec["title"]), path=path, trajectory_path=traj_path,
+                             waypoints=tuple(wps), criterion=criterion, control_period=period,
+                             torque_limit=tuple(limit.tolist()), eta=tuple(eta.tolist()), omega=omega, plant=plant,
+                             waive_limits=tuple(waived), durations=durations)
+
+
+def reference_plan(robot, ref: ReferenceCrossing, duration=None, data=None):
+    """Plan ``ref``'s crossing on ``robot`` (:func:`~parallel_ctc.planning.plan_crossing`), its
+    times scaled to ``duration`` s (default the file's own).
+
+    The planner verifies its own output (crossings, criterion (9) at the crossings, corridor,
+    limits). A limit the file waives (``planner.waive_limits``: the joint position limits) is
+    reported in ``plan.info["limits"]`` and ``plan.info["waived_limits"]`` but does not refuse the
+    plan; the others (joint velocities, actuator efforts along the plan) are checked here with
+    the planner's own figures and refused with the planner's
+    :class:`~parallel_ctc.errors.PlanningError`.
+    """
+    from .errors import PlanningError
+    from .planning import MAX_DURATION, plan_crossing
+    from .validation import check_in_range
+
+    if duration is not None:
+        duration = check_in_range("duration", duration, 0.1, MAX_DURATION, fix=f"the reference lasts {ref.duration:g} s")
+    wps = ref.waypoints_at(duration)
+    if not ref.waive_limits:
+        return plan_crossing(robot, wps, criterion=ref.criterion, data=data)
+    plan = plan_crossing(robot, wps, criterion=ref.criterion, data=data, check_limits=False)
+    limits = plan.info.get("limits", {})
+    for key, v in limits.items():
+        if key in ref.waive_limits or v["excess"] <= 0:
+            continue
+        raise PlanningError(f"the planned motion exceeds the {v['limit']} of '{v['joint']}': {v['value']:.4g} {v['unit']} "
+                            f"at t = {v['time']:.4g} s against {v['bound']:.4g} {v['unit']}; give the motion more time",
+                            limit=v["limit"], value=v["value"], bound=v["bound"], time=v["time"])
+    plan.info["waived_limits"] = {k: limits[k] for k in ref.waive_limits if k in limits}
+    return plan
+
+
+def reference_experiment(robot, ref: ReferenceCrossing, *, controllers=None, duration=None, plant=None, config=None,
+                         plan=None, reference=None, progress=None):
+    """Run the controllers on ``ref``'s crossing, as :func:`paper_experiment` does for the five-bar:
+    returns (plan, sampled plan, {name: SimulationResult}).
+
+    ``plant`` defaults to ``ref.plant`` (model errors, friction, saturation at the actuator
+    limits); ``config`` to gains critically damped at ``ref.omega`` with ``ref.eta`` and the
+    saturation ``ref.torque_limit``; the targets of ``returned`` are the rest waypoints."""
+    plant = plant or ref.plant
+    plan = plan or reference_plan(robot, ref, duration)
+    T = float(plan.trajectory.times[-1])
+    js = reference or plan.sample(np.arange(0.0, T + 1e-9, plant.control_period))
+    cfg = config or ControllerConfig.critically_damped(robot.n, ref.omega, eta=tuple(ref.eta),
+                                                       torque_limit=tuple(ref.torque_limit))
+    targets = [(float(w.t), np.asarray(w.x).tolist()) for w in plan.waypoints if w.kind == "rest"]
+    out = {}
+    for name in controllers or list(CONTROLLERS):
+        ctrl = make_controller(name, robot, Reference.from_joint_trajectory(js), cfg, q0=js.q[0])
+        out[name] = simulate(robot, ctrl, js, config=plant, targets=targets, progress=progress)
+    return plan, js, out

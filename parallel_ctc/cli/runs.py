@@ -129,16 +129,32 @@ def add_plant_args(p):
                    help="damping c (N s/m) of the elastic closures")
 
 
+class _Unset(float):
+    """A default the user did not give: ``demo`` replaces it by the robot's reference value (the
+    five-bar's is this value itself, so its runs and tables are unchanged)."""
+
+
 def _setup_demo(p):
-    p.add_argument("robot", choices=["fivebar"], help="the reference instance (fivebar)")
+    from ..experiments import reference_robots
+
+    p.add_argument("robot", choices=reference_robots(),
+                   help="a robot with a reference crossing: fivebar (the paper's DexTAR experiment), gough_stewart "
+                        "(6-UPS), delta (robots/<name>/reference.yaml)")
     p.add_argument("--json", action="store_true", help="print JSON (key 'runs', one entry per controller)")
     p.add_argument("--out", default=None, help="folder for the PNG plots, logs and the HTML page")
-    p.add_argument("--duration", type=DURATION, default=0.8, help="trajectory duration (s), default the paper's 0.8")
+    p.add_argument("--duration", type=DURATION, default=_Unset(0.8),
+                   help="trajectory duration (s), default the paper's 0.8 for the five-bar, the reference file's for "
+                        "the others (their times scaled)")
     add_plant_args(p)
+    # passive-joint friction: default none on the five-bar, the reference file's plant on the others
+    p.set_defaults(plant_friction=_Unset(0.0), pin_radius=_Unset(0.005))
 
 
-@command("demo", "the paper's DexTAR experiment: four controllers crossing the Type-2 singularity and back")(_setup_demo)
+@command("demo", "a reference crossing (the paper's DexTAR experiment, the 6-UPS, the Delta): four controllers "
+                 "through the Type-2 singularity")(_setup_demo)
 def _demo(args) -> int:
+    if args.robot != "fivebar":
+        return _demo_reference(args)
     from .. import load_robot
     from ..experiments import paper_experiment
 
@@ -185,6 +201,110 @@ def _demo(args) -> int:
     print(f"peak platform acceleration {plan.info['peak_acceleration']:.1f} m/s^2")
     print(_table(runs, list(DEMO_COLUMNS)))
     print(DEMO_LEGEND.format(planned=runs[0]["desired_assembly_modes"] if runs else "[]"))
+    for f in files:
+        print(f"wrote {f}")
+    return 0
+
+
+#: columns of the demo table of a robot with a reference file (the error in deg or mm by actuator type)
+REFERENCE_COLUMNS = ("controller", "followed_plan", "crossed", "returned", "assembly_modes", "mode_mismatch_steps",
+                     "max_error_table", "max_torque", "max_commanded_torque", "saturated_steps", "saturated_time_s",
+                     "peak_internal_force")
+
+
+#: the legend of that table
+REFERENCE_LEGEND = (
+    "followed_plan: the plant went through the planned assembly-mode sequence {planned} and the run did not stop;\n"
+    "crossed: followed_plan and the controller's estimated assembly mode agreed with the plant's outside the\n"
+    "  singular band (mode_mismatch: control periods where they disagreed there); returned: crossed and every\n"
+    "  rest waypoint reached within 2 mm (norm over m and rad);\n"
+    "saturated_time: time at the {limit} actuator limits; peak_internal_force: largest overconstraint force\n"
+    "  in the closures while |delta| < eps.")
+
+
+def reference_headers(effort_unit: str, error_unit: str) -> dict:
+    """Headers of :data:`REFERENCE_COLUMNS` with the units of the robot's actuators."""
+    shown = {"rad": "deg", "m": "mm"}.get(error_unit, error_unit)
+    return HEADERS | {"max_error_table": f"max_error[{shown}]", "max_torque": f"max_torque[{effort_unit}]",
+                      "max_commanded_torque": f"max_commanded[{effort_unit}]", "mode_mismatch_steps": "mode_mismatch"}
+
+
+def _demo_reference(args) -> int:
+    """``demo ROBOT`` for a robot with a reference file (experiments.load_reference)."""
+    from dataclasses import replace
+
+    from .. import load_robot
+    from ..experiments import load_reference, reference_experiment
+
+    out = check_output_dir(args.out) if args.out else None  # before any simulation
+    ref = load_reference(args.robot)
+    robot = load_robot(args.robot)
+    duration = ref.duration if isinstance(args.duration, _Unset) else float(args.duration)
+    mu = ref.plant.passive_friction if isinstance(args.plant_friction, _Unset) else float(args.plant_friction)
+    r_pin = ref.plant.pin_radius if isinstance(args.pin_radius, _Unset) else float(args.pin_radius)
+    plant = select_plant(args, replace(ref.plant, passive_friction=mu, pin_radius=r_pin,
+                                       closure_stiffness=args.closure_stiffness, closure_damping=args.closure_damping))
+    unit = "N" if all(robot.actuated_is_prismatic) else ("N m" if not any(robot.actuated_is_prismatic) else "N m|N")
+    if not args.json:
+        engine = ("MuJoCo (soft closures, solref " + " ".join(f"{v:g}" for v in plant.solref) + f", {plant.integrator})"
+                  if args.plant == "mujoco" else "Pinocchio (rigid closures)")
+        lim = sorted(set(ref.torque_limit))
+        print(f"{ref.title}; {duration:g} s (reference file {args.robot}/{ref.path.name}, trajectory "
+              f"{ref.trajectory_path.name}); plant: {engine}, inertia x{plant.inertia_scale:g}, friction x"
+              f"{plant.friction_scale:g}, saturation +-{'/'.join(f'{v:g}' for v in lim)} {unit}, "
+              f"{plant.dt * 1e3:g} ms step, {plant.control_period * 1e3:g} ms control"
+              + (f", passive-joint friction mu={mu:g} r={r_pin:g} m" if mu else "")
+              + (f", elastic closures k={args.closure_stiffness:g} N/m c={args.closure_damping:g} N s/m"
+                 if args.closure_stiffness else "")
+              + f"; eta = {list(ref.eta)} {unit}, omega = {ref.omega:g} rad/s", flush=True)
+    plan = None
+    if not args.json:
+        print("planning the crossing ...", flush=True)
+    from ..experiments import reference_plan
+
+    plan = reference_plan(robot, ref, duration)
+    progress = _note_long_run(float(plan.trajectory.times[-1]), 4, "demo", plant.control_period)
+    plan, js, results = reference_experiment(robot, ref, plant=plant, plan=plan, progress=progress)
+    if progress is not None:
+        progress.close()
+    runs = []
+    for name, res in results.items():
+        s = res.summary(res.meta["targets"])
+        runs.append({k: s[k] for k in RUN_KEYS + DEMO_EXTRA_KEYS} | {
+            "reached_targets": s["reached_targets"], "final_error": s["final_error_m"],
+            "mode_mismatch_steps": s["estimator_mode_mismatch_steps"], "failure": s["failure"]})
+    files = _write_outputs(robot, results, plan, out) if out is not None else []
+    info = plan.info
+    if args.json:
+        _print_json({"robot": robot.name, "duration": float(plan.trajectory.times[-1]),
+                     "crossings": crossing_info(robot, plan), "peak_speed": info.get("peak_speed"),
+                     "peak_acceleration": info.get("peak_acceleration"),
+                     "criterion_at_crossings": info.get("criterion_at_crossings"),
+                     "locus_crossings": info.get("locus_crossings"), "runs": runs, "files": [str(f) for f in files]})
+        return 0
+    from .. import analyze, inverse_geometry
+
+    data = robot.create_data()
+    print(robot.summary())
+    for x in info["crossing_points"]:
+        rep = analyze(robot, data, inverse_geometry(robot, data, x))
+        print(f"Type-2 point on the path: {_coords(x)}, singularity {rep.singularity}, "
+              f"t_s = {np.round(rep.t_s, 6).tolist()}, rank loss {rep.rank_loss}")
+    for line in crossing_lines(robot, plan):
+        print(line)
+    print(f"planned: {info.get('locus_crossings')} locus crossing(s), peak speed {info['peak_speed']:.3g}, peak "
+          f"acceleration {info['peak_acceleration']:.3g} (norms over the coordinates, m and rad)"
+          + "".join(f"; waived {v['limit']}: {v['value']:.4g} {v['unit']} at '{v['joint']}' against {v['bound']:.4g}"
+                    for v in info.get("waived_limits", {}).values() if v["excess"] > 0))
+    err_unit = runs[0]["max_error_unit"] if runs else "rad"
+    rows = []
+    for r in runs:
+        e = r["max_error"]
+        rows.append(r | {"max_error_table": None if e is None else (float(np.degrees(e)) if err_unit == "rad" else 1e3 * e)})
+    print(_table(rows, list(REFERENCE_COLUMNS), fmt={"max_torque": "{:.4g}"},
+                 headers=reference_headers(runs[0]["effort_unit"] if runs else unit, err_unit)))
+    lim = "/".join(f"{v:g}" for v in sorted(set(ref.torque_limit)))
+    print(REFERENCE_LEGEND.format(planned=runs[0]["desired_assembly_modes"] if runs else "[]", limit=f"+-{lim} {unit}"))
     for f in files:
         print(f"wrote {f}")
     return 0

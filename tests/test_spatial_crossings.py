@@ -1,0 +1,142 @@
+"""The spatial reference crossings (robots/gough_stewart/reference.yaml, robots/delta/reference.yaml):
+the planned crossings are the planned ones, the criterion (9) vanishes there, the plan stays in its
+corridor, and the overconstraint-free law (27) crosses once and returns in closed loop.
+
+The plan is checked independently of the planner's own report where it can be: the sign changes of
+delta on the sampled plan (1 ms), t_s^T w_p at each crossing recomputed from the sampled states, and
+the corridor from the sampled platform coordinates against the polyline of the waypoints.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+from parallel_ctc import load_robot
+from parallel_ctc.experiments import load_reference, reference_experiment, reference_plan, reference_robots
+
+ROBOTS = ("gough_stewart", "delta")
+
+
+@functools.lru_cache(maxsize=None)
+def _case(name):
+    """(robot, reference, plan, plan sampled at the control period) of a robot's reference crossing."""
+    robot = load_robot(name)
+    ref = load_reference(name)
+    plan = reference_plan(robot, ref)
+    js = plan.sample(np.arange(0.0, plan.trajectory.times[-1] + 1e-9, ref.control_period))
+    return robot, ref, plan, js
+
+
+@functools.lru_cache(maxsize=None)
+def _closed_loop(name):
+    """The overconstraint-free law (27) on the reference crossing, the reference file's plant."""
+    robot, ref, plan, js = _case(name)
+    _, _, res = reference_experiment(robot, ref, controllers=["overconstraint_free"], plan=plan, reference=js)
+    r = res["overconstraint_free"]
+    return r, r.summary(r.meta["targets"])
+
+
+@pytest.fixture(params=ROBOTS)
+def case(request):
+    return _case(request.param)
+
+
+def test_the_spatial_robots_ship_a_reference_crossing():
+    assert set(ROBOTS) <= set(reference_robots())
+    for name in ROBOTS:
+        ref = load_reference(name)
+        robot = load_robot(name)
+        assert ref.robot == name and len(ref.eta) == robot.n and len(ref.torque_limit) == robot.n
+        # the plant saturates at the robot's own actuator limits
+        assert np.allclose(ref.plant.torque_limit, robot.actuator_limits)
+        assert [w[2] for w in ref.waypoints][0] == "rest" and [w[2] for w in ref.waypoints][-1] == "rest"
+
+
+def test_plan_crosses_the_locus_exactly_at_its_cross_waypoints(case):
+    robot, ref, plan, js = case
+    n_cross = sum(kind == "cross" for _, _, kind in ref.waypoints)
+    assert n_cross >= 1
+    # delta's sign along the 1 ms samples: one change per 'cross' waypoint, each next to it
+    s = np.sign(js.delta)
+    flips = np.flatnonzero(s[1:] * s[:-1] < 0)
+    assert len(flips) == n_cross, (len(flips), n_cross)
+    t_flip = js.time[flips]
+    assert np.allclose(t_flip, plan.crossing_times, atol=2 * ref.control_period), (t_flip, plan.crossing_times)
+    assert plan.info["locus_crossings"] == n_cross
+    # the rest waypoints are held off the locus
+    for t, x, kind in ref.waypoints:
+        if kind == "rest":
+            k = int(np.argmin(np.abs(js.time - t)))
+            assert abs(js.delta[k]) >= robot.eps and np.allclose(js.x[k], plan.trajectory.evaluate(t, 0)[0])
+
+
+def test_criterion_vanishes_at_the_crossings(case):
+    robot, ref, plan, js = case
+    crit = np.asarray(plan.info["criterion_at_crossings"])
+    tol = np.asarray(plan.info["criterion_tolerance"])
+    assert crit.shape == tol.shape == (len(plan.crossing_times), 3)
+    assert np.all(np.abs(crit) <= tol), (crit, tol)
+    # independently: t_s^T w_p on the sampled plan is ~0 at the crossing sample while the wrench itself is not
+    for t in plan.crossing_times:
+        k = int(np.argmin(np.abs(js.time - t)))
+        scale = float(np.max(np.abs(js.criterion))) + 1e-300
+        if scale > 1e-6:  # the criterion is not identically zero along the path
+            assert abs(js.criterion[k]) <= 1e-3 * scale, (t, js.criterion[k], scale)
+        # and bounded around it: the crossing is not a pole of the general model
+        win = np.abs(js.time - t) <= 0.02
+        assert np.all(np.isfinite(js.criterion[win]))
+
+
+def test_plan_stays_in_its_corridor(case):
+    robot, ref, plan, js = case
+    L = float(robot.characteristic_length)
+    scale = np.where(np.asarray(robot.platform_is_rotation, dtype=bool), L, 1.0)
+    wps = plan.waypoints
+    width = float(plan.info["corridor"])
+    for k in range(len(wps) - 1):
+        a, b = scale * np.asarray(wps[k].x), scale * np.asarray(wps[k + 1].x)
+        seg = b - a
+        length = float(np.linalg.norm(seg))
+        inside = (js.time >= wps[k].t) & (js.time <= wps[k + 1].t)
+        P = scale * js.x[inside] - a
+        if length == 0.0:  # a hold between two rest waypoints at one point: the platform stays there
+            assert np.abs(P).max() <= 1e-9, (k, np.abs(P).max())
+            continue
+        along = P @ seg / length
+        across = np.linalg.norm(P - np.outer(along / length, seg), axis=1)
+        tol = 1e-6 * length + 1e-9
+        assert along.min() >= -tol and along.max() <= length + tol, (k, along.min(), along.max(), length)
+        assert across.max() <= width * length + tol, (k, across.max(), width * length)
+    assert plan.info["corridor_deviation"]["excess"] <= plan.info["corridor_deviation"]["tolerance"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ROBOTS)
+def test_overconstraint_free_control_crosses_once_as_planned(name):
+    robot, ref, plan, js = _case(name)
+    r, s = _closed_loop(name)
+    n_cross = len(plan.crossing_times)
+    assert s["failure"] is None
+    assert len(s["desired_assembly_modes"]) == n_cross + 1
+    # the plant goes through the planned assembly modes: its delta changes sign once per planned crossing
+    assert s["followed_plan"] and s["plant_crossed"] and s["assembly_modes"] == s["desired_assembly_modes"], s
+    d = np.sign(r.delta[r.delta != 0])
+    assert int(np.sum(d[1:] != d[:-1])) == n_cross
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [
+    "delta",
+    pytest.param("gough_stewart", marks=pytest.mark.xfail(strict=True, reason=(
+        "docs/experiments.md, the 6-UPS: the plan passes within 2e-4 of the locus before the crossing where the "
+        "criterion is -58 N (an exact torque of 2e5 N), and the simplified model (21) drops the platform's "
+        "weight in the band; (27) saturates, misses the mode for 1376 periods and settles 53 mm off"))),
+])
+def test_overconstraint_free_control_crosses_and_returns(name):
+    r, s = _closed_loop(name)
+    assert s["crossed"] and s["returned"], s
+    assert s["estimator_mode_mismatch_steps"] == 0 and s["saturated_steps"] == 0
+    assert all(s["reached_targets"]) and s["final_error_m"] <= 2e-3
