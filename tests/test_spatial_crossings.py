@@ -140,3 +140,50 @@ def test_overconstraint_free_control_crosses_and_returns(name):
     assert s["crossed"] and s["returned"], s
     assert s["estimator_mode_mismatch_steps"] == 0 and s["saturated_steps"] == 0
     assert all(s["reached_targets"]) and s["final_error_m"] <= 2e-3
+
+
+@pytest.mark.slow
+def test_demo_delta_cli_json_and_units(tmp_path, capsys):
+    import json
+
+    from parallel_ctc.cli import main
+
+    assert main(["demo", "delta", "--json", "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["robot"] == "delta" and out["duration"] == pytest.approx(load_reference("delta").duration)
+    assert [r["controller"] for r in out["runs"]] == ["ctc", "multi_model", "overconstraint_free", "overconstraint_eta"]
+    assert out["locus_crossings"] == len(out["crossings"]) == 2
+    for r in out["runs"]:
+        assert r["max_error_unit"] == "rad" and r["effort_unit"] == "N m"  # revolute arms
+        assert r["desired_assembly_modes"] == [1, -1, 1] and r["mode_mismatch_steps"] >= 0
+    files = {f.split("/")[-1] for f in out["files"]}
+    assert {"crossing.html", "workspace.png", "overconstraint_free.png", "ctc.npz"} <= files
+
+
+def test_reference_file_errors_name_the_file_and_the_key(tmp_path, monkeypatch):
+    import shutil
+
+    import parallel_ctc.description as description
+    from parallel_ctc.errors import DescriptionError, InvalidInputError
+
+    with pytest.raises(InvalidInputError, match="robot '3rrr' has no reference crossing; robots with one: delta"):
+        load_reference("3rrr")
+    with pytest.raises(InvalidInputError, match="paper_experiment"):
+        load_reference("fivebar")
+    root = tmp_path / "robots"
+    shutil.copytree(description.robots_dir() / "delta", root / "delta")
+    monkeypatch.setattr(description, "robots_dir", lambda: root)
+    ref = root / "delta" / "reference.yaml"
+    text = ref.read_text()
+    ref.write_text(text.replace("  omega: 40", "  omgea: 40"))
+    with pytest.raises(DescriptionError, match=r"reference file 'delta/reference.yaml': control: unknown key 'omgea'"):
+        load_reference("delta")
+    ref.write_text(text.replace("torque_limit: [10, 10, 10]", "torque_limit: [10, 10]"))
+    with pytest.raises(DescriptionError, match="control.eta"):
+        load_reference("delta")
+    ref.write_text(text.replace("waive_limits: [position]", "waive_limits: [effort]"))
+    with pytest.raises(DescriptionError, match="waive_limits must be a list of position"):
+        load_reference("delta")
+    ref.write_text(text.replace("trajectory: crossing.yaml", "trajectory: ../x.yaml"))
+    with pytest.raises(DescriptionError, match="trajectory must name a .yaml trajectory file beside it"):
+        load_reference("delta")
