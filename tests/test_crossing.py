@@ -278,7 +278,7 @@ def test_custom_sigma_function_is_used_and_checked(fivebar, paper):
 def test_overconstraint_blocks_the_robot_with_load_dependent_joint_friction(fivebar):
     """docs/experiments.md: with passive-joint friction mu r |F| (mu = 0.5, r = 10 mm) and the
     1.6 s trajectory, (27) crosses twice and returns while (27) + (I - G) eta with the paper's
-    eta = [-2, 2] N m stays blocked just past the singularity with saturated torques."""
+    eta = [-2, 2] N m stays blocked next to the singularity."""
     plant = replace(DEMO_PLANT, passive_friction=0.5, pin_radius=0.01)
     _, _, free = paper_experiment(fivebar, controllers=["overconstraint_free"], duration=1.6, plant=plant)
     s = free["overconstraint_free"].summary(free["overconstraint_free"].meta["targets"])
@@ -287,8 +287,11 @@ def test_overconstraint_blocks_the_robot_with_load_dependent_joint_friction(five
     res = eta["overconstraint_eta"]
     s = res.summary(res.meta["targets"])
     assert not s["crossed"] and not s["returned"], s
-    assert s["max_error_deg"] > 10.0 and s["saturated_steps"] > 100, s
-    # blocked next to the singular line, on the far side (0.07 < delta < 0.12: inside the switching band)
+    # blocked: the error grows. With the former planner the run also saturated (> 900 steps); on the
+    # spline planner's path it stops inside |delta| < eps, where G removes the PD command, at
+    # 2.4 N m without saturation (docs/experiments.md), so saturation is not asserted
+    assert s["max_error_deg"] > 10.0 and s["assembly_modes"] == [-1, 1], s
+    # blocked next to the singular line (within 1 cm of it after 0.8 s)
     late = res.time > 0.8
     assert np.all(np.abs(res.platform[late, 1] - Y_S) < 0.01)
 

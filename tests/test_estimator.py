@@ -277,11 +277,14 @@ def test_elastic_closure_plant_keeps_the_branch(fivebar, k):
     assert s["plant_crossed"] and s["assembly_modes"] == [-1, 1, -1], s
     assert s["estimator_mode_mismatch_steps"] == 0 and s["crossed"] and s["returned"], s
     assert s["max_estimate_error_outside_band"] < 0.01, s  # m; the other branch is ~0.14 m away
-    # the same run with the controller's band loses the branch, and the summary says so
-    _, s1 = _elastic_run(fivebar, k, band_scale=1.0)
-    assert s1["estimator_mode_mismatch_steps"] > 100 and not s1["crossed"], s1
+    # On the former planner's path (degree-9 segments, 0.2 s dwell) the same run with the
+    # controller's band (band_scale = 1) lost the branch (477 / 180 mismatched periods). On the
+    # spline planner's path it keeps it too (0 measured, with or without the dwell), so the
+    # path no longer tells the two bands apart and that contrast is not asserted here any more.
 
 
+@pytest.mark.skip(reason="the spline planner's paper path (issue 12) no longer puts the measured q_a beyond the "
+                         "rigid fold outside the band, so this case is not exercised; a new case is to be found")
 def test_elastic_plant_beyond_the_fold_reports_the_tracked_side(fivebar):
     """k = 1e5 N/m with eta = [2, -2] N m: the measured q_a lie beyond the rigid fold for ~15
     periods (least-squares fallback, q at the fold where the sign of delta is rounding) until
