@@ -9,6 +9,17 @@ measured actuated positions (rad or m) and velocities, returning the motor torqu
 - :class:`OverconstraintFree` (27): ``tau_f = (1 - sigma) (M u + c) + sigma G (M_q u + c_q)``;
 - :class:`OverconstraintEta` (27) + ``(I - G) eta``: the paper's overconstrained experiment (12).
 
+Platform wrench (``ControllerConfig.platform_wrench``). The paper's simplified models (21)
+``tau' = w_b`` and (25) ``tau* = G w_b`` delete the term ``J_inv^-T w_p`` of (6), assuming the
+planner made w_p = 0 near the crossing (section 3.1.2). With gravity on the platform the
+criterion (9) only makes ``t_s^T w_p = 0`` and w_p is the platform's weight (the 6-UPS: about
+200 N at its crossing). ``"drop"`` (default): the paper's models. ``"keep"``: the exact
+minimum-norm solution (13) with the attenuated pseudo-inverse of section 3.3,
+(24) ``tau' = w_b + J^{T+}_g w_p`` and (27) ``tau* = G w_b + J^{T+}_g w_p`` (+ ``(I - G) eta``),
+``J^{T+}_g = S_a U diag(g_i / s_i^2) U^T J_h S_x^-1`` from the same SVD and weights g_i as G
+(bounded through the singularity, J_inv^-T far from it), w_p (n,) in N or N m evaluated like
+w_b with the planned platform acceleration and the control signal u. CTC ignores it.
+
 PD law and sign convention. The paper writes (19) as
 ``u = qdd_d + K_v (qd - qd_d) + K_p (q - q_d)`` with ``e = q - q_d`` and claims
 ``e'' + K_v e' + K_p e = 0``; substituting ``qdd = u`` actually gives
@@ -59,8 +70,12 @@ from .errors import ClosureError, InvalidInputError, SingularityError
 from .hotpath import codes as _codes
 from .kinematics import _COORD_HINT, report_from_workspace
 
-__all__ = ["ControllerConfig", "PlatformEstimator", "Controller", "CTC", "MultiModel",
+__all__ = ["ControllerConfig", "PLATFORM_WRENCH", "PlatformEstimator", "Controller", "CTC", "MultiModel",
            "OverconstraintFree", "OverconstraintEta", "make_controller", "CONTROLLERS", "Reference"]
+
+
+#: values of ControllerConfig.platform_wrench: the paper's deletion of w_p, or eq. (13)'s term kept
+PLATFORM_WRENCH = ("drop", "keep")
 
 
 @dataclass(frozen=True)
@@ -75,6 +90,11 @@ class ControllerConfig:
     (default :func:`parallel_ctc.dynamics.sigma_function`, 1 for |delta| < eps, 0 for
     |delta| >= alpha eps, C-infinity and monotonic between). A custom one must return 1
     wherever the general model must not be evaluated; values are checked to lie in [0, 1].
+    platform_wrench: ``"drop"`` (default, the paper's (21)/(25): the simplified torque is
+    ``w_b = M_q u + c_q``, resp. ``G w_b``) or ``"keep"`` (eq. 13 with section 3.3's attenuated
+    pseudo-inverse: (24) ``tau' = w_b + J^{T+}_g w_p``, (27) ``tau* = G w_b + J^{T+}_g w_p``,
+    w_p (n,) the platform wrench, N or N m, at the planned platform acceleration and u); see the
+    module docstring. Ignored by :class:`CTC`.
     """
 
     kp: tuple
@@ -84,6 +104,7 @@ class ControllerConfig:
     eta: tuple | None = None
     torque_limit: tuple | None = None
     sigma: Callable[[float, float, float], float] | None = None
+    platform_wrench: str = "drop"
 
     def __post_init__(self):
         # every field checked where it enters (InvalidInputError naming it); stored as tuples of floats
@@ -114,6 +135,12 @@ class ControllerConfig:
         if self.sigma is not None and not callable(self.sigma):
             raise InvalidInputError(f"sigma must be a function sigma(delta, eps, alpha) -> [0, 1], got a "
                                     f"{type(self.sigma).__name__}")
+        if not (isinstance(self.platform_wrench, str) and self.platform_wrench in PLATFORM_WRENCH):
+            from .validation import bounded_repr
+
+            raise InvalidInputError(f"platform_wrench = {bounded_repr(self.platform_wrench)}: expected one of "
+                                    f"{', '.join(repr(v) for v in PLATFORM_WRENCH)} ('drop': the paper's simplified "
+                                    "models (21)/(25); 'keep': + J^{T+}_g w_p, eq. 13)")
 
     @staticmethod
     def critically_damped(n: int, omega: float = 40.0, **kw) -> "ControllerConfig":
@@ -338,6 +365,10 @@ class Controller:
         ref = tuple(np.asarray(a, dtype=float) for a in (reference.time, reference.q_a, reference.qd_a, reference.qdd_a,
                                                          reference.xd, reference.xdd))
         est = dict(accept_residual=1e-3, tol=1e-9, bias_time=5e-3, band_scale=3.0)
+        keep = self.uses_simplified and self.config.platform_wrench == "keep"
+        if keep:
+            return kern.controller(_LAW[self.name], self.kp, self.kv, self.eps, self.alpha, self.eta, ref, est,
+                                   self.config.sigma, keep_platform=True)
         return kern.controller(_LAW[self.name], self.kp, self.kv, self.eps, self.alpha, self.eta, ref, est,
                                self.config.sigma)
 
@@ -473,14 +504,16 @@ class CTC(Controller):
 
 
 class MultiModel(Controller):
-    """Multi-model CTC (24): general model far, simplified model (21) near Type 2."""
+    """Multi-model CTC (24): general model far, simplified model (21) near Type 2 (with
+    ``platform_wrench="keep"``: ``w_b + J^{T+}_g w_p``, eq. 13)."""
 
     name = "multi_model"
     uses_simplified = True
 
 
 class OverconstraintFree(Controller):
-    """(27): the multi-model law with the simplified torque projected by G (zero overconstraint)."""
+    """(27): the multi-model law with the simplified torque projected by G (zero overconstraint;
+    with ``platform_wrench="keep"``: ``G w_b + J^{T+}_g w_p``, eq. 13)."""
 
     name = "overconstraint_free"
     uses_simplified = True

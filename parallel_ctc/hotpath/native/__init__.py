@@ -138,6 +138,7 @@ class NativeKernels:
         self.general_model = m.general_model
         self.simplified_model = m.simplified_model
         self.projector_G = m.projector_G
+        self.platform_pinv = m.platform_pinv
         self.eye_n = np.eye(spec.n)
         self._tree_terms, self._wrenches, self._inverse_dynamics = m.tree_terms, m.wrenches, m.inverse_dynamics
         self._fric_bytes = (np.asarray(spec.friction, dtype=float).tobytes(),
@@ -194,8 +195,9 @@ class NativeKernels:
                                             float(tol), float(bias_time), float(band_scale))
         return NativeEstimator(est, views, ws)
 
-    def controller(self, law, kp, kv, eps, alpha, eta, ref, estimator_params, sigma_fn=None):
-        """``ref`` = (time, q_a, qd_a, qdd_a, xd, xdd) arrays of the reference."""
+    def controller(self, law, kp, kv, eps, alpha, eta, ref, estimator_params, sigma_fn=None, keep_platform=False):
+        """``ref`` = (time, q_a, qd_a, qdd_a, xd, xdd) arrays of the reference; ``keep_platform``:
+        (24)/(27) + J^{T+}_g w_p (eq. 13), as the Python kernels."""
         if sigma_fn is not None:
             raise NotImplementedError("a custom sigma function is evaluated in Python (python kernels)")
         law = int(law)
@@ -207,7 +209,8 @@ class NativeKernels:
             return np.ascontiguousarray(np.asarray(a, dtype=float).reshape(-1, n))
 
         ctl, views = self._m.make_controller(est._e, law, _vec(kp), _vec(kv), float(eps), float(alpha), _vec(eta),
-                                             _vec(time), mat(q_a), mat(qd_a), mat(qdd_a), mat(xd), mat(xdd))
+                                             _vec(time), mat(q_a), mat(qd_a), mat(qdd_a), mat(xd), mat(xdd),
+                                             bool(keep_platform))
         return NativeController(ctl, views, est)
 
     def run_periods(self, ctl, pl, dtc, k0, k1, torque_limit=None, last_is_final=True):
@@ -328,6 +331,7 @@ class NativeController:
 
     tau, u, e, q_d, qd_d = _copy_of("tau"), _copy_of("u"), _copy_of("e"), _copy_of("q_d"), _copy_of("qd_d")
     sigma, delta, law = _forward("sigma"), _forward("delta"), _forward("law")
+    keep_platform = _forward("keep_platform")
 
 
 class NativePlant:

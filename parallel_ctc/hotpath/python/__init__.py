@@ -68,6 +68,9 @@ class Workspace:
         self.Mq = np.zeros((n, n))
         self.cq = np.zeros(n)
         self.G = np.zeros((n, n))
+        self.svd_G = None  # (J_h, s, U, g) of the last projector_G (models.ModelKernels._svd_h)
+        self.Mp = np.zeros((n, n))  # w_p(u) = Mp u + cp at the accelerations of (21)
+        self.cp = np.zeros(n)
         self.f = np.zeros(nv)
         self.lam = np.zeros(nc)
         self.w_b = np.zeros(n)
@@ -130,9 +133,11 @@ class PythonKernels(ClosureKernels, AnalysisKernels, ModelKernels):
     def estimator(self, eps, alpha, attenuate, accept_residual, tol, bias_time, band_scale) -> Estimator:
         return Estimator(self, eps, alpha, attenuate, accept_residual, tol, bias_time, band_scale)
 
-    def controller(self, law, kp, kv, eps, alpha, eta, ref, estimator_params, sigma_fn=None) -> ControllerKernel:
-        """``ref`` = (time, q_a, qd_a, qdd_a, xd, xdd) arrays of the reference."""
-        return ControllerKernel(self, law, kp, kv, eps, alpha, eta, ref, estimator_params, sigma_fn)
+    def controller(self, law, kp, kv, eps, alpha, eta, ref, estimator_params, sigma_fn=None,
+                   keep_platform=False) -> ControllerKernel:
+        """``ref`` = (time, q_a, qd_a, qdd_a, xd, xdd) arrays of the reference; ``keep_platform``:
+        the simplified models (24)/(27) keep the platform wrench, ``+ J^{T+}_g w_p`` (eq. 13)."""
+        return ControllerKernel(self, law, kp, kv, eps, alpha, eta, ref, estimator_params, sigma_fn, keep_platform)
 
     def plant(self, model, cms, cds, **settings) -> PlantKernel:
         return PlantKernel(self, model, cms, cds, **settings)

@@ -1,4 +1,4 @@
-"""Platform estimator and the controller step (eqs. 19, 20, 24, 27, 12) on the workspace.
+"""Platform estimator and the controller step (eqs. 19, 20, 24, 27, 12, 13) on the workspace.
 
 The algorithms of :mod:`parallel_ctc.control` (its module notes: the FGM estimate warm-started
 from the tracked pose, the attenuated pseudo-inverse of section 3.3 for the platform velocity,
@@ -172,15 +172,19 @@ class ControllerKernel:
     """One controller law with its estimator (control.Controller.step); see codes for the statuses.
 
     Buffers after a step: ``tau`` (n,), ``u``, ``e``, ``q_d``, ``qd_d`` (n,), ``sigma``, ``delta``;
-    ``estimator`` holds q, v and the analyze at q.
+    ``estimator`` holds q, v and the analyze at q. ``keep_platform`` (laws 1-3; ignored by CTC):
+    the simplified torque gets ``+ J^{T+}_g w_p(u)``, (24) ``tau' = w_b + J^{T+}_g w_p`` and (27)
+    ``tau* = G w_b + J^{T+}_g w_p`` (eq. 13 with the attenuated pseudo-inverse of section 3.3).
     """
 
-    def __init__(self, kern, law, kp, kv, eps, alpha, eta, ref, estimator_params, sigma_fn=None):
+    def __init__(self, kern, law, kp, kv, eps, alpha, eta, ref, estimator_params, sigma_fn=None,
+                 keep_platform=False):
         self.kern = kern
         self.law_code = int(law)
         self.uses_simplified = self.law_code >= 1
         self.uses_G = self.law_code >= 2
         self.uses_eta = self.law_code == 3
+        self.keep_platform = bool(keep_platform) and self.uses_simplified
         self.kp = np.asarray(kp, dtype=float)
         self.kv = np.asarray(kv, dtype=float)
         self.eps, self.alpha = float(eps), float(alpha)
@@ -282,12 +286,18 @@ class ControllerKernel:
                 return codes.MODEL_SINGULAR
             tau += (1.0 - sig) * (ws.M @ u + ws.c)
         if sig > 0.0:
-            kern.simplified_model(ws, xdd_d)
+            keep = self.keep_platform
+            if keep:
+                kern.simplified_model(ws, xdd_d, True)
+            else:
+                kern.simplified_model(ws, xdd_d)
             tau_s = ws.Mq @ u + ws.cq
             if self.uses_G:
                 kern.projector_G(ws, delta, self.eps, self.alpha)
                 G_done = True
                 tau_s = ws.G @ tau_s
+            if keep:  # (24)/(27) + J^{T+}_g w_p (eq. 13)
+                tau_s = tau_s + kern.platform_pinv(ws, ws.Mp @ u + ws.cp, delta, self.eps, self.alpha, G_done)
             tau += sig * tau_s
         if self.uses_eta:
             if not G_done:

@@ -3,7 +3,10 @@
 Formulas of :mod:`parallel_ctc.dynamics` (its module notes): ``f = rnea(q, v, a) + friction(v)``,
 ``w_b = f_a - K_a^T lambda_d``, ``w_p = f_x - K_x^T lambda_d`` with ``lambda_d = K_d^{T+} f_d``
 (eqs. 4, 5), ``tau = w_b - B^T A^-T w_p`` (6); (17) ``tau = M qdd_a + c`` with
-``M = W^T M_t W``, ``c = W^T (M_t a_0 + h)``; (21) ``tau' = M_q u + c_q``; G of section 3.3.
+``M = W^T M_t W``, ``c = W^T (M_t a_0 + h)``; (21) ``tau' = M_q u + c_q``; G of section 3.3;
+the platform wrench at the accelerations of (21), ``w_p(u) = M_p u + c_p``, and the attenuated
+pseudo-inverse ``J^{T+}_g`` of J_inv^T (section 3.3) of the ``platform_wrench="keep"`` laws
+(24)/(27) ``+ J^{T+}_g w_p`` (eq. 13).
 Each kernel reads the K blocks, N, A, B, J_inv of the last ``analyze`` on the workspace and the
 tree terms of the last ``tree_terms``; results go to the workspace's buffers.
 """
@@ -130,8 +133,12 @@ class ModelKernels:
         return 0
 
     # ------------------------------------------------------------------ (21)
-    def simplified_model(self, ws, xdd):
-        """(21) at the state of the last analyze / tree_terms with planned xdd (n,): ws.Mq, ws.cq."""
+    def simplified_model(self, ws, xdd, platform=False):
+        """(21) at the state of the last analyze / tree_terms with planned xdd (n,): ws.Mq, ws.cq.
+
+        With ``platform``: also ws.Mp (n, n), ws.cp (n,), the platform wrench (5) at the same
+        accelerations, ``w_p(u) = M_p u + c_p = f_x + P_x f_d`` with ``P_x = -K_x^T K_d^{+T}``
+        (N or N m per platform coordinate; ``wrenches``' ``w_p = f_x - K_x^T lambda_d``)."""
         idx_a, idx_d = self.idx_a, self.idx_d
         Mt = ws.Mt
         a_c = ws.a_c
@@ -147,30 +154,69 @@ class ModelKernels:
             f_c = Mt @ a_c + ws.h
             np.add(MtE[idx_a], P_d @ MtE[idx_d], out=ws.Mq)
             np.add(f_c[idx_a], P_d @ f_c[idx_d], out=ws.cq)
+            if platform:
+                P_x = -ws.Kx.T @ Kd_pinv.T  # (n, m): w_p = f_x + P_x f_d
+                idx_x = self.idx_x
+                np.add(MtE[idx_x], P_x @ MtE[idx_d], out=ws.Mp)
+                np.add(f_c[idx_x], P_x @ f_c[idx_d], out=ws.cp)
         else:
             MtE = Mt @ ws.E
             f_c = Mt @ a_c + ws.h
             np.add(MtE[idx_a], np.zeros((self.n, 0)) @ MtE[idx_d], out=ws.Mq)
             np.add(f_c[idx_a], np.zeros((self.n, 0)) @ f_c[idx_d], out=ws.cq)
+            if platform:
+                ws.Mp[:] = MtE[self.idx_x]
+                ws.cp[:] = f_c[self.idx_x]
 
     # ------------------------------------------------------------------ G
-    def projector_G(self, ws, delta, eps, alpha):
-        """G of section 3.3 into ws.G from ws.J_inv; returns True when G = I (every g_i = 1)."""
-        G = ws.G
-        if abs(delta) >= alpha * eps and eps > 0 and alpha > 1:
-            np.copyto(G, self.eye_n)
-            return True
+    def _svd_h(self, eps, alpha, J_inv):
+        """(J_h, s, U, g) of section 3.3: ``J_h = S_a J_inv S_x^-1`` (homogenised), s (n,) and U (n, n)
+        the singular values and right singular vectors of J_h^T (left of J_h), g_i the attenuations
+        transition(s_i / s_max, eps, alpha)."""
         s_a = self.s_a
-        J_h = (s_a[:, None] * ws.J_inv) * self.s_x_inv[None, :]
+        J_h = (s_a[:, None] * J_inv) * self.s_x_inv[None, :]
         s, U = svd_small(J_h.T)
         smax = s[0]
         g = np.array([transition(si / smax if smax > 0 else 0.0, eps, alpha) for si in s])
+        return J_h, s, U, g
+
+    def projector_G(self, ws, delta, eps, alpha):
+        """G of section 3.3 into ws.G from ws.J_inv; returns True when G = I (every g_i = 1).
+
+        The SVD it computes stays in ``ws.svd_G`` (None on the fast path far from singularity) for
+        :meth:`platform_pinv` with ``reuse``."""
+        G = ws.G
+        if abs(delta) >= alpha * eps and eps > 0 and alpha > 1:
+            ws.svd_G = None
+            np.copyto(G, self.eye_n)
+            return True
+        svd = ws.svd_G = self._svd_h(eps, alpha, ws.J_inv)
+        _, s, U, g = svd
+        s_a = self.s_a
         if np.all(g == 1.0):
             np.copyto(G, self.eye_n)
             return True
         G_h = (U * g[None, :]) @ U.T
         G[:] = (G_h / s_a[None, :]) * s_a[:, None] if not self.s_a_uniform else G_h
         return False
+
+    def platform_pinv(self, ws, y, delta, eps, alpha, reuse=False):
+        """``J^{T+}_g y`` (n,): the attenuated pseudo-inverse of J_inv^T (section 3.3) applied to a
+        platform wrench y (n,), N or N m -> actuator torques (n,), N m or N.
+
+        ``J^{T+}_g = S_a U diag(g_i / s_i^2) U^T J_h S_x^-1`` with the SVD and the weights g_i of G
+        (:meth:`_svd_h`): bounded through a Type-2 singularity (g_i = 0 where s_i / s_max < eps),
+        ``J_inv^T J^{T+}_g = S_x^-1 V diag(g) V^T S_x`` and, far from singularity (every g_i = 1),
+        exactly J_inv^-T (solved directly where |delta| >= alpha eps, as G = I there). ``reuse``:
+        the SVD of the last :meth:`projector_G` on ``ws`` (same delta, eps, alpha, same J_inv)."""
+        if abs(delta) >= alpha * eps and eps > 0 and alpha > 1:
+            return solve(ws.J_inv.T, y)
+        svd = ws.svd_G if reuse and ws.svd_G is not None else None
+        if svd is None:
+            svd = ws.svd_G = self._svd_h(eps, alpha, ws.J_inv)
+        J_h, s, U, g = svd
+        coef = np.where(s > 0, g / np.where(s > 0, s * s, 1.0), 0.0)
+        return self.s_a * (U @ (coef * (U.T @ (J_h @ (self.s_x_inv * y)))))
 
     # ------------------------------------------------------------------ (4)-(6)
     def wrenches(self, ws, q, v, a):

@@ -74,6 +74,13 @@ struct Workspace {
   std::shared_ptr<PinData> pd;
   Vec q, phi, dv, t_s, sv, t_1, gamma, h, v, a0, c, cq, f, lam, w_b, w_p, tau, a_c;
   Mat K, Kp, Ka, Kd, Kx, N, A, B, J_inv, Mt, W, M, Mq, G, E;
+  // w_p(u) = Mp u + cp at the accelerations of (21) (simplified_model with platform)
+  Mat Mp;
+  Vec cp;
+  // the SVD of the homogenised J_inv^T of the last projector_G / platform_pinv (s_G, U_G, g_G)
+  bool svd_G = false;
+  Vec s_G, g_G;
+  Mat U_G;
   explicit Workspace(std::shared_ptr<const Robot> r);
 };
 
@@ -103,8 +110,10 @@ double transition(double abs_delta, double eps, double alpha);
 void closure_drift(Workspace& ws, const CVec& q, const CVec& v);
 void tree_terms(Workspace& ws, const CVec& q, const CVec& v);
 int general_model(Workspace& ws);
-void simplified_model(Workspace& ws, const CVec& xdd);
+void simplified_model(Workspace& ws, const CVec& xdd, bool platform = false);
 bool projector_G(Workspace& ws, double delta, double eps, double alpha);
+// J^{T+}_g y (n,): the attenuated pseudo-inverse of J_inv^T of section 3.3 (eq. 13's term)
+void platform_pinv(Workspace& ws, const CVec& y, double delta, double eps, double alpha, bool reuse, Vec& out);
 void wrenches(Workspace& ws, const CVec& q, const CVec& v, const CVec& a);
 int inverse_dynamics(Workspace& ws, const CVec& q, const CVec& v, const CVec& a);
 void friction_into(const Robot& r, const CVec& v, Vec& out);
@@ -138,6 +147,7 @@ struct Controller {
   std::shared_ptr<Workspace> ws;
   int law;
   bool uses_simplified, uses_G, uses_eta;
+  bool keep_platform = false;  // (24)/(27) + J^{T+}_g w_p (eq. 13); set after construction, laws 1-3
   Vec kp, kv, eta;
   double eps, alpha;
   Vec T;

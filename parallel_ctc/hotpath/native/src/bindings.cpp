@@ -64,6 +64,7 @@ nb::dict workspace_views(const std::shared_ptr<Workspace>& ws) {
   V(q); V(phi); V(dv); V(t_s); V(sv); V(t_1); V(gamma); V(h); V(v); V(a0); V(c); V(cq); V(f); V(lam);
   V(w_b); V(w_p); V(tau); V(a_c);
   V(K); V(Kp); V(Ka); V(Kd); V(Kx); V(N); V(A); V(B); V(J_inv); V(Mt); V(W); V(M); V(Mq); V(G); V(E);
+  V(Mp); V(cp);
 #undef V
   return d;
 }
@@ -141,7 +142,13 @@ NB_MODULE(_pctc_native, m) {
   m.def("closure_drift", [](Workspace& ws, const CVec& q, const CVec& v) { closure_drift(ws, q, v); });
   m.def("tree_terms", [](Workspace& ws, const CVec& q, const CVec& v) { tree_terms(ws, q, v); });
   m.def("general_model", [](Workspace& ws, nb::handle /*v*/) { return general_model(ws); });
-  m.def("simplified_model", [](Workspace& ws, const CVec& xdd) { simplified_model(ws, xdd); });
+  m.def("simplified_model", [](Workspace& ws, const CVec& xdd, bool platform) { simplified_model(ws, xdd, platform); },
+        nb::arg("ws"), nb::arg("xdd"), nb::arg("platform") = false);
+  m.def("platform_pinv", [](Workspace& ws, const CVec& y, double delta, double eps, double alpha, bool reuse) {
+    Vec out;
+    platform_pinv(ws, y, delta, eps, alpha, reuse, out);
+    return out;
+  }, nb::arg("ws"), nb::arg("y"), nb::arg("delta"), nb::arg("eps"), nb::arg("alpha"), nb::arg("reuse") = false);
   m.def("projector_G", [](Workspace& ws, double delta, double eps, double alpha) {
     return projector_G(ws, delta, eps, alpha);
   });
@@ -224,12 +231,14 @@ NB_MODULE(_pctc_native, m) {
       .def_ro("delta", &Controller::delta)
       .def_ro("uses_simplified", &Controller::uses_simplified)
       .def_ro("uses_G", &Controller::uses_G)
-      .def_ro("uses_eta", &Controller::uses_eta);
+      .def_ro("uses_eta", &Controller::uses_eta)
+      .def_ro("keep_platform", &Controller::keep_platform);
   m.def("make_controller", [](std::shared_ptr<Estimator> est, int law, const CVec& kp, const CVec& kv, double eps,
                               double alpha, const CVec& eta, const CVec& time, const CMat& q_a, const CMat& qd_a,
-                              const CMat& qdd_a, const CMat& xd, const CMat& xdd) {
+                              const CMat& qdd_a, const CMat& xd, const CMat& xdd, bool keep_platform) {
     auto c = std::make_shared<Controller>(std::move(est), law, kp, kv, eps, alpha, eta, time, q_a, qd_a, qdd_a, xd,
                                           xdd);
+    c->keep_platform = keep_platform && c->uses_simplified;
     nb::object own = owner_of(c);
     nb::dict d;
     d["tau"] = view(c->tau, own);
@@ -238,7 +247,9 @@ NB_MODULE(_pctc_native, m) {
     d["q_d"] = view(c->q_d, own);
     d["qd_d"] = view(c->qd_d, own);
     return std::make_pair(c, d);
-  });
+  }, nb::arg("est"), nb::arg("law"), nb::arg("kp"), nb::arg("kv"), nb::arg("eps"), nb::arg("alpha"), nb::arg("eta"),
+     nb::arg("time"), nb::arg("q_a"), nb::arg("qd_a"), nb::arg("qdd_a"), nb::arg("xd"), nb::arg("xdd"),
+     nb::arg("keep_platform") = false);
 
   // ------------------------------------------------------------------ plant
   nb::class_<ConstraintIn>(m, "ConstraintIn")

@@ -1,7 +1,8 @@
 // Platform estimator and the controller step (eqs. 19, 20, 24, 27, 12; hotpath/python/control.py,
 // control.py's notes): FGM from the tracked pose, the attenuated pseudo-inverse of section 3.3 for
 // the platform velocity, dead reckoning along t_s; the PD law in the stable convention and the
-// four laws tau_f = (1 - sigma) (M u + c) + sigma [G] (M_q u + c_q) [+ (I - G) eta].
+// four laws tau_f = (1 - sigma) (M u + c) + sigma ([G] (M_q u + c_q) [+ J^{T+}_g w_p]) [+ (I - G) eta]
+// (the bracketed platform term with keep_platform: eq. 13, ControllerConfig.platform_wrench).
 #include "robot.hpp"
 
 #include <algorithm>
@@ -305,12 +306,17 @@ int Controller::step(double t, const CVec& q_a, const CVec& qd_a) {
     tt += (1.0 - sig) * (W.M * u + W.c);
   }
   if (sig > 0.0) {
-    simplified_model(W, xdd_d);
+    simplified_model(W, xdd_d, keep_platform);
     Vec tau_s = W.Mq * u + W.cq;
     if (uses_G) {
       projector_G(W, delta, eps, alpha);
       G_done = true;
       tau_s = W.G * tau_s;
+    }
+    if (keep_platform) {  // (24)/(27) + J^{T+}_g w_p (eq. 13)
+      const Vec wp = W.Mp * u + W.cp;
+      platform_pinv(W, wp, delta, eps, alpha, G_done, tmp_);
+      tau_s += tmp_;
     }
     tt += sig * tau_s;
   }

@@ -124,6 +124,11 @@ Workspace::Workspace(std::shared_ptr<const Robot> r) : robot(std::move(r)) {
   G = Mat::Zero(n, n);
   E = Mat::Zero(nv, n);
   for (int k = 0; k < n; ++k) E(R.spec.idx_a[k], k) = 1.0;
+  Mp = Mat::Zero(n, n);
+  cp = Vec::Zero(n);
+  s_G = Vec::Zero(n);
+  g_G = Vec::Zero(n);
+  U_G = Mat::Zero(n, n);
   (void)nq;
 }
 

@@ -1,6 +1,8 @@
 // Dynamic models (hotpath/python/models.py; dynamics.py's notes): tree terms, the general model
 // (17) tau = M qdd_a + c with M = W^T M_t W, c = W^T (M_t a_0 + h); the simplified model (21)
-// tau' = M_q u + c_q; G of section 3.3; w_b, w_p (eqs. 4, 5) and tau (6) = w_b - B^T A^-T w_p.
+// tau' = M_q u + c_q; G of section 3.3; w_b, w_p (eqs. 4, 5) and tau (6) = w_b - B^T A^-T w_p;
+// the platform wrench w_p(u) = M_p u + c_p at the accelerations of (21) and the attenuated
+// pseudo-inverse J^{T+}_g of J_inv^T (eq. 13's term of the platform_wrench="keep" laws).
 #include "robot.hpp"
 
 namespace pctc {
@@ -115,13 +117,13 @@ int general_model(Workspace& ws) {
   return OK;
 }
 
-void simplified_model(Workspace& ws, const CVec& xdd) {
+void simplified_model(Workspace& ws, const CVec& xdd, bool platform) {
   const Robot& R = *ws.robot;
   const int n = R.n, m = R.m;
   const auto& ia = R.spec.idx_a;
   const auto& id = R.spec.idx_d;
   for (int i = 0; i < n; ++i) ws.a_c[R.spec.idx_x[i]] = xdd[i];
-  Mat P_d(n, m);
+  Mat P_d(n, m), P_x(n, m);
   if (m) {
     const MatC KtK = ws.Kd.transpose() * ws.Kd;
     const MatC Kt = ws.Kd.transpose();
@@ -133,6 +135,7 @@ void simplified_model(Workspace& ws, const CVec& xdd) {
     const Vec ad = -(Kd_pinv * rhs);
     for (int i = 0; i < m; ++i) ws.a_c[id[i]] = ad[i];
     P_d = -(ws.Ka.transpose() * Kd_pinv.transpose());  // w_b = f_a + P_d f_d
+    if (platform) P_x = -(ws.Kx.transpose() * Kd_pinv.transpose());  // w_p = f_x + P_x f_d
   }
   const MatC MtE = ws.Mt * ws.E;
   const Vec f_c = ws.Mt * ws.a_c + ws.h;
@@ -153,15 +156,30 @@ void simplified_model(Workspace& ws, const CVec& xdd) {
     ws.Mq = MtE_a;
     ws.cq = fa;
   }
+  if (platform) {
+    MatC MtE_x(n, n);
+    Vec fx(n);
+    for (int i = 0; i < n; ++i) {
+      MtE_x.row(i) = MtE.row(R.spec.idx_x[i]);
+      fx[i] = f_c[R.spec.idx_x[i]];
+    }
+    if (m) {
+      ws.Mp = MtE_x + P_x * MtE_d;
+      ws.cp = fx + P_x * fd;
+    } else {
+      ws.Mp = MtE_x;
+      ws.cp = fx;
+    }
+  }
 }
 
-bool projector_G(Workspace& ws, double delta, double eps, double alpha) {
+namespace {
+
+// the SVD of section 3.3 into ws.s_G, ws.U_G, ws.g_G: s, U the singular values and right singular
+// vectors of J_h^T (J_h = S_a J_inv S_x^-1), g_i = transition(s_i / s_max, eps, alpha)
+void homogenised_svd(Workspace& ws, double eps, double alpha) {
   const Robot& R = *ws.robot;
   const int n = R.n;
-  if (std::abs(delta) >= alpha * eps && eps > 0 && alpha > 1) {
-    ws.G.setIdentity();
-    return true;
-  }
   const MatC J_h = R.spec.s_a.asDiagonal() * ws.J_inv * R.spec.s_x_inv.asDiagonal();
   const MatC JT = J_h.transpose();
   Vec s(n);
@@ -192,16 +210,32 @@ bool projector_G(Workspace& ws, double delta, double eps, double alpha) {
     U = svd.matrixV();
   }
   const double smax = s[0];
-  Vec g(n);
-  bool all_one = true;
-  for (int i = 0; i < n; ++i) {
-    g[i] = transition(smax > 0 ? s[i] / smax : 0.0, eps, alpha);
-    if (g[i] != 1.0) all_one = false;
+  for (int i = 0; i < n; ++i) ws.g_G[i] = transition(smax > 0 ? s[i] / smax : 0.0, eps, alpha);
+  ws.s_G = s;
+  ws.U_G = U;
+  ws.svd_G = true;
+}
+
+}  // namespace
+
+bool projector_G(Workspace& ws, double delta, double eps, double alpha) {
+  const Robot& R = *ws.robot;
+  const int n = R.n;
+  if (std::abs(delta) >= alpha * eps && eps > 0 && alpha > 1) {
+    ws.svd_G = false;
+    ws.G.setIdentity();
+    return true;
   }
+  homogenised_svd(ws, eps, alpha);
+  const Vec& g = ws.g_G;
+  bool all_one = true;
+  for (int i = 0; i < n; ++i)
+    if (g[i] != 1.0) all_one = false;
   if (all_one) {
     ws.G.setIdentity();
     return true;
   }
+  const MatC U = ws.U_G;
   const MatC G_h = U * g.asDiagonal() * U.transpose();
   if (R.s_a_uniform) {
     ws.G = G_h;
@@ -210,6 +244,26 @@ bool projector_G(Workspace& ws, double delta, double eps, double alpha) {
       for (int j = 0; j < n; ++j) ws.G(i, j) = G_h(i, j) / R.spec.s_a[j] * R.spec.s_a[i];
   }
   return false;
+}
+
+// J^{T+}_g y = S_a U diag(g_i / s_i^2) U^T J_h S_x^-1 y (hotpath/python/models.py platform_pinv);
+// J_inv^-T y where |delta| >= alpha eps (every g_i = 1, G = I)
+void platform_pinv(Workspace& ws, const CVec& y, double delta, double eps, double alpha, bool reuse, Vec& out) {
+  const Robot& R = *ws.robot;
+  const int n = R.n;
+  if (std::abs(delta) >= alpha * eps && eps > 0 && alpha > 1) {
+    const MatC JT = ws.J_inv.transpose();
+    lu_solve(JT, y, out);
+    return;
+  }
+  if (!(reuse && ws.svd_G)) homogenised_svd(ws, eps, alpha);
+  const MatC J_h = R.spec.s_a.asDiagonal() * ws.J_inv * R.spec.s_x_inv.asDiagonal();
+  Vec coef(n);
+  for (int i = 0; i < n; ++i) coef[i] = ws.s_G[i] > 0 ? ws.g_G[i] / (ws.s_G[i] * ws.s_G[i]) : 0.0;
+  const MatC U = ws.U_G;
+  const Vec t = J_h * R.spec.s_x_inv.cwiseProduct(y);
+  const Vec r = U * coef.cwiseProduct(U.transpose() * t);
+  out = R.spec.s_a.cwiseProduct(r);
 }
 
 void wrenches(Workspace& ws, const CVec& q, const CVec& v, const CVec& a) {
