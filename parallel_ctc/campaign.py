@@ -159,14 +159,27 @@ class SampledPlan:
     """A plan sampled on the control grid, what a worker needs (picklable, no Pinocchio objects).
 
     ``trajectory``: :class:`~parallel_ctc.planning.JointTrajectory`; ``targets``: [(t s, x)] rest
-    points the platform must reach; ``duration`` s; ``crossing_points`` (m), ``crossing_speed`` m/s.
+    points the platform must reach; ``duration`` s; ``crossing_points`` (m and rad); per crossing,
+    ``crossing_speed_m_s`` the translational speed (m/s) and ``crossing_angular_rate_rad_s`` the
+    angular rate (rad/s) of the planned crossing velocity (:func:`~parallel_ctc.kinematics.platform_speed`;
+    None where the platform has no such coordinate).
     """
 
     duration: float
     trajectory: object
     targets: list
     crossing_points: list = field(default_factory=list)
-    crossing_speed: list = field(default_factory=list)
+    crossing_speed_m_s: list = field(default_factory=list)
+    crossing_angular_rate_rad_s: list = field(default_factory=list)
+
+    def describe(self, robot) -> dict:
+        """The plan's entry of ``CampaignResult.plans``: ``duration`` (s), ``crossing_points``,
+        ``coordinate_units`` ("m" or "rad" per platform coordinate), ``crossing_speed_m_s`` (m/s)
+        and ``crossing_angular_rate_rad_s`` (rad/s), one value per crossing."""
+        return {"duration": self.duration, "crossing_points": self.crossing_points,
+                "coordinate_units": ["rad" if r else "m" for r in robot.platform_is_rotation],
+                "crossing_speed_m_s": self.crossing_speed_m_s,
+                "crossing_angular_rate_rad_s": self.crossing_angular_rate_rad_s}
 
 
 def _scaled_plan(robot, plan, duration):
@@ -199,13 +212,17 @@ def sample_plans(robot, *, durations=None, trajectory=None, control_period=1e-3)
         for T in (durations or (float(base.trajectory.times[-1]),)):
             plan = _scaled_plan(robot, base, T)
             out.append((plan, [(float(w.t), np.asarray(w.x).tolist()) for w in plan.waypoints if w.kind == "rest"]))
+    from .kinematics import platform_speed
+
     plans = []
     for plan, targets in out:
         T = float(plan.trajectory.times[-1])
         js = plan.sample(np.arange(0.0, T + 1e-9, control_period))
+        speeds = [platform_speed(robot, v) for v in plan.info.get("crossing_velocity", [])]
         plans.append(SampledPlan(duration=T, trajectory=js, targets=targets,
                                  crossing_points=[np.asarray(p).tolist() for p in plan.info.get("crossing_points", [])],
-                                 crossing_speed=[float(np.linalg.norm(v)) for v in plan.info.get("crossing_velocity", [])]))
+                                 crossing_speed_m_s=[lin for lin, _ in speeds],
+                                 crossing_angular_rate_rad_s=[ang for _, ang in speeds]))
     return plans
 
 
@@ -484,7 +501,8 @@ class CampaignResult:
     """A campaign's table and its summaries. ``runs``: records (:data:`RUN_KEYS`) sorted by
     (index, controller order); ``error_unit``: unit of ``max_error`` (rad or m); ``retried``:
     tasks the engine had to run twice; ``wall_time`` s (from the engine's start to the last record, plans
-    excluded); ``start_time`` s: its part spent starting the engine; ``plans``: the sampled plans' info."""
+    excluded); ``start_time`` s: its part spent starting the engine; ``plans``: the sampled plans' info,
+    one :meth:`SampledPlan.describe` dict per plan."""
 
     robot: str
     controllers: list
@@ -694,5 +712,4 @@ def run_campaign(description="fivebar", *, controllers=None, runs: int = 20, see
     wall = time.perf_counter() - t0
     return CampaignResult(robot=robot.name, controllers=controllers, seed=int(seed), engine=info, runs=records,
                           error_unit=unit, retried=retried, wall_time=wall, start_time=started - t0,
-                          plans=[{"duration": p.duration, "crossing_points": p.crossing_points,
-                                  "crossing_speed": p.crossing_speed} for p in plans])
+                          plans=[p.describe(robot) for p in plans])

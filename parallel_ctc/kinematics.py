@@ -74,7 +74,7 @@ from .hotpath.python import analysis as _an
 from .validation import check_configuration
 
 __all__ = ["KinematicsReport", "analyze", "forward_geometry", "assembly_mode", "split_jacobian", "left_null_space", "type1_proximity",
-           "locked_motions", "coordinate_weakness", "has_angle_chain", "RANK_TOL", "TYPE1_TOL",
+           "locked_motions", "coordinate_weakness", "has_angle_chain", "platform_speed", "RANK_TOL", "TYPE1_TOL",
            "COORDINATE_WEAKNESS_TOL", "CLOSURE_TOL", "STATUSES"]
 
 #: every value of ``KinematicsReport.singularity``
@@ -370,6 +370,27 @@ def analyze(robot, data, q, *, K=None, N=None, closure_tol=CLOSURE_TOL) -> Kinem
     if out[0] & _codes.OPEN:
         _closed_or_raise(robot, out[7], closure_tol, "configuration q")
     return report_from_workspace(robot, ws, q, out)
+
+
+# ------------------------------------------------------------------------ platform speed
+def platform_speed(robot, xd) -> tuple[float | None, float | None]:
+    """Speed of the platform velocity coordinates ``xd`` (n,), split by unit: ``(linear, angular)``.
+
+    ``linear`` (m/s) is the norm of the translational components, ``angular`` (rad/s) the norm of
+    the rotational ones (``robot.platform_is_rotation``); either is None when the platform has no
+    such coordinate (the five-bar: no angular rate; a spherical platform: no linear speed). A
+    crossing velocity (the planned xd at a Type-2 point, eq. 9) is reported this way, never as one
+    norm over metres and radians together. The angular rate is the norm of the angle rates, the
+    platform's angular speed for one rotation axis (the 6-UPS yaw crossing) or a free-flyer's
+    angular velocity; for a chain of several Euler angles it is not |omega| in general.
+    """
+    from .validation import check_vector
+
+    rot = np.asarray(robot.platform_is_rotation, dtype=bool)
+    v = check_vector("xd", xd, rot.size, fix=f"the platform velocity coordinates, {rot.size} values in m/s and rad/s")
+    linear = float(np.linalg.norm(v[~rot])) if np.any(~rot) else None
+    angular = float(np.linalg.norm(v[rot])) if np.any(rot) else None
+    return linear, angular
 
 
 # ------------------------------------------------------------------------ FGM with the aspect

@@ -281,7 +281,7 @@ def test_trajectory_file_scaled_to_each_duration(tmp_path):
                        perturbation=Perturbation(durations=(0.35, 0.7)), engine=InlineEngine(), progress=False)
     assert [p["duration"] for p in res.plans] == pytest.approx([0.35, 0.7])
     # half the duration: the same path twice as fast through the same (snapped) Type-2 point
-    assert res.plans[0]["crossing_speed"][0] == pytest.approx(2 * res.plans[1]["crossing_speed"][0], rel=1e-6)
+    assert res.plans[0]["crossing_speed_m_s"][0] == pytest.approx(2 * res.plans[1]["crossing_speed_m_s"][0], rel=1e-6)
     assert res.plans[0]["crossing_points"][0] == pytest.approx(res.plans[1]["crossing_points"][0], abs=1e-9)
     assert math.hypot(*res.plans[0]["crossing_points"][0]) == pytest.approx(math.sqrt(0.09**2 - 0.031**2), abs=1e-9)
     durations = [r["perturbation"]["duration"] for r in res.runs]

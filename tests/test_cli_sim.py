@@ -101,7 +101,7 @@ def test_crossing_info_matches_the_plan():
     assert [c["t"] for c in info] == [0.3, 0.5]
     for c in info:  # the speed is the norm of the planned crossing velocity, evaluated independently here
         v = plan.trajectory.evaluate(c["t"], 1)[1]
-        assert abs(c["speed"] - float((v @ v) ** 0.5)) < 1e-12 and c["speed_unit"] == "m/s"
+        assert abs(c["speed_m_s"] - float((v @ v) ** 0.5)) < 1e-12 and c["angular_rate_rad_s"] is None
 
 
 def test_demo_table_has_units_and_a_legend():

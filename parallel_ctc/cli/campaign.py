@@ -69,6 +69,22 @@ def _table(rows) -> str:
     return "\n".join("  ".join(c[i].ljust(w[i]) for i in range(len(keys))).rstrip() for c in cells)
 
 
+def plan_line(p) -> str:
+    """The printed line of one sampled plan (``CampaignResult.plans``): its Type-2 points with their
+    units, the translational crossing speed in m/s and, for a platform with angles, the angular rate
+    in rad/s (:func:`~parallel_ctc.kinematics.platform_speed`)."""
+    units = ", ".join(p["coordinate_units"])
+    pts = ", ".join(str([round(v, 10) for v in x]) for x in p["crossing_points"])
+
+    def vals(key, unit):
+        v = p[key]
+        return None if not v or v[0] is None else f"{', '.join(f'{x:.3f}' for x in v)} {unit}"
+
+    lin, ang = vals("crossing_speed_m_s", "m/s"), vals("crossing_angular_rate_rad_s", "rad/s")
+    speeds = ", ".join(s for s in (lin and f"speed {lin}", ang and f"angular rate {ang}") if s) or "speed -"
+    return f"  plan {p['duration']:g} s: crossings at {pts or 'none'} ({units}), {speeds}"
+
+
 @command("campaign", "Monte Carlo campaign: controllers on the same perturbation draws, on a Dask cluster")(_setup_campaign)
 def _campaign(args) -> int:
     from ..campaign import DaskEngine, Perturbation, run_campaign
@@ -104,9 +120,7 @@ def _campaign(args) -> int:
           f"on dask ({eng['workers']} worker{'' if eng['workers'] == 1 else 's'}, scheduler {eng['scheduler']}) in {res.wall_time:.1f} s"
           + (f"; {res.retried} task(s) retried after an engine failure" if res.retried else ""))
     for p in res.plans:
-        pts = ", ".join(str([round(v, 10) for v in x]) for x in p["crossing_points"])
-        print(f"  plan {p['duration']:g} s: crossings at {pts or 'none'} m, "
-              f"speed {', '.join(f'{v:.3f}' for v in p['crossing_speed']) or '-'} m/s")
+        print(plan_line(p))
     print(f"success = crossed the singularity and returned (reached every rest point, estimator agreeing); "
           f"errors in {res.error_unit}")
     print(_table(res.table_rows()))

@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import InvalidInputError
 from ..planning import MAX_DURATION
 from ..trajectory_file import load_trajectory_file
-from .common import (EXIT_OK, EXIT_RUN_FAILED, _print_json, add_plant_choice, arg_number, check_output_dir, command,
+from .common import (EXIT_OK, EXIT_RUN_FAILED, _print_json, add_plant_choice, add_platform_wrench_arg, arg_number, check_output_dir, command,
                      publish, select_plant, staging)
 
 RUN_KEYS = ("controller", "crossed", "returned", "assembly_modes", "max_error_deg", "max_torque",
@@ -145,6 +145,7 @@ def _setup_demo(p):
     p.add_argument("--duration", type=DURATION, default=_Unset(0.8),
                    help="trajectory duration (s), default the paper's 0.8 for the five-bar, the reference file's for "
                         "the others (their times scaled)")
+    add_platform_wrench_arg(p, default=None, default_text="drop (the reference file's control.platform_wrench)")
     add_plant_args(p)
     # passive-joint friction: default none on the five-bar, the reference file's plant on the others
     p.set_defaults(plant_friction=_Unset(0.0), pin_radius=_Unset(0.005))
@@ -156,7 +157,7 @@ def _demo(args) -> int:
     if args.robot != "fivebar":
         return _demo_reference(args)
     from .. import load_robot
-    from ..experiments import paper_experiment
+    from ..experiments import demo_config, paper_experiment
 
     from dataclasses import replace
 
@@ -175,7 +176,8 @@ def _demo(args) -> int:
               f"saturation +-8 N m, {plant.dt * 1e3:g} ms step, 1 ms control"
               + (f", passive-joint friction mu={args.plant_friction} r={args.pin_radius} m" if args.plant_friction else "")
               + (f", elastic closures k={args.closure_stiffness:g} N/m c={args.closure_damping:g} N s/m" if args.closure_stiffness else ""))
-    plan, js, results = paper_experiment(robot, duration=args.duration, plant=plant, progress=progress)
+    config = None if args.platform_wrench is None else replace(demo_config(robot), platform_wrench=args.platform_wrench)
+    plan, js, results = paper_experiment(robot, duration=args.duration, plant=plant, config=config, progress=progress)
     if progress is not None:
         progress.close()
     runs = []
@@ -185,8 +187,10 @@ def _demo(args) -> int:
                     "reached_Pf_and_P0": s["reached_targets"], "failure": s["failure"]})
     files = _write_outputs(robot, results, plan, out) if out is not None else []
     if args.json:
+        c0 = crossing_info(robot, plan)[0]
         _print_json({"robot": robot.name, "crossing_point": plan.info["crossing_points"][0],
-                     "crossing_speed": plan.info["crossing_velocity"][0], "peak_acceleration": plan.info["peak_acceleration"],
+                     "crossing_velocity": c0["velocity"], "crossing_speed_m_s": c0["speed_m_s"],
+                     "peak_acceleration": plan.info["peak_acceleration"],
                      "runs": runs, "files": [str(f) for f in files]})
         return 0
     from .. import analyze, inverse_geometry
@@ -256,7 +260,8 @@ def _demo_reference(args) -> int:
               + (f", passive-joint friction mu={mu:g} r={r_pin:g} m" if mu else "")
               + (f", elastic closures k={args.closure_stiffness:g} N/m c={args.closure_damping:g} N s/m"
                  if args.closure_stiffness else "")
-              + f"; eta = {list(ref.eta)} {unit}, omega = {ref.omega:g} rad/s", flush=True)
+              + f"; eta = {list(ref.eta)} {unit}, omega = {ref.omega:g} rad/s"
+              + f", platform wrench {args.platform_wrench or ref.platform_wrench}", flush=True)
     plan = None
     if not args.json:
         print("planning the crossing ...", flush=True)
@@ -264,7 +269,10 @@ def _demo_reference(args) -> int:
 
     plan = reference_plan(robot, ref, duration)
     progress = _note_long_run(float(plan.trajectory.times[-1]), 4, "demo", plant.control_period)
-    plan, js, results = reference_experiment(robot, ref, plant=plant, plan=plan, progress=progress)
+    from ..experiments import reference_config
+
+    config = reference_config(robot, ref, args.platform_wrench)
+    plan, js, results = reference_experiment(robot, ref, plant=plant, plan=plan, config=config, progress=progress)
     if progress is not None:
         progress.close()
     runs = []
@@ -316,29 +324,31 @@ def _coords(x, digits=10) -> str:
 
 
 def crossing_info(robot, plan) -> list[dict]:
-    """The planned crossings: time (s), snapped point x (n,), crossing velocity xd (n,) and
-    speed ||xd|| over the translational coordinates (m/s; angular rate in rad/s when all are angles)."""
-    rot = np.asarray(robot.platform_is_rotation, dtype=bool)
+    """The planned crossings: time ``t`` (s), snapped point ``x`` (n,), crossing velocity
+    ``velocity`` xd (n,), and its speed split by unit (:func:`~parallel_ctc.kinematics.platform_speed`):
+    ``speed_m_s`` over the translational coordinates (m/s) and ``angular_rate_rad_s`` over the
+    angles (rad/s); either is None when the platform has no such coordinate."""
+    from ..kinematics import platform_speed
+
     out = []
     for t, x, v in zip(plan.crossing_times, plan.info["crossing_points"], plan.info["crossing_velocity"]):
-        v = np.asarray(v, dtype=float)
-        lin = ~rot if np.any(~rot) else rot
-        out.append({"t": float(t), "x": list(map(float, x)), "velocity": v.tolist(),
-                    "speed": float(np.linalg.norm(v[lin])), "speed_unit": "m/s" if np.any(~rot) else "rad/s"})
+        lin, ang = platform_speed(robot, v)
+        out.append({"t": float(t), "x": list(map(float, x)), "velocity": np.asarray(v, dtype=float).tolist(),
+                    "speed_m_s": lin, "angular_rate_rad_s": ang})
     return out
 
 
 def crossing_lines(robot, plan) -> list[str]:
-    """One printed line per planned crossing (snapped point and crossing speed)."""
+    """One printed line per planned crossing (snapped point, translational speed in m/s and, for a
+    platform with angles, angular rate in rad/s)."""
     units = ", ".join("rad" if r else "m" for r in robot.platform_is_rotation)
     lines = []
     for k, c in enumerate(crossing_info(robot, plan), 1):
-        ang = ""
-        rot = np.asarray(robot.platform_is_rotation, dtype=bool)
-        if np.any(rot) and np.any(~rot):
-            ang = f", angular rate {float(np.linalg.norm(np.asarray(c['velocity'])[rot])):.4g} rad/s"
+        speeds = [f"crossing speed {c['speed_m_s']:.4g} m/s"] if c["speed_m_s"] is not None else []
+        if c["angular_rate_rad_s"] is not None:
+            speeds.append(f"angular rate {c['angular_rate_rad_s']:.4g} rad/s")
         lines.append(f"crossing {k} at t = {c['t']:.4g} s: Type-2 point x = {_coords(c['x'])} ({units}), "
-                     f"crossing speed {c['speed']:.4g} {c['speed_unit']}{ang}")
+                     + ", ".join(speeds))
     if not lines:
         lines.append("no planned Type-2 crossing (no 'cross' waypoint)")
     return lines
@@ -360,6 +370,7 @@ def _setup_sim(p):
                         "two-actuator robot, zeros otherwise)")
     p.add_argument("--omega", type=arg_number("--omega", 0.0, 1e4, lo_open=True), default=40.0,
                    help="PD bandwidth: kp = omega^2, kv = 2 omega (rad/s)")
+    add_platform_wrench_arg(p)
     add_plant_args(p)
     p.add_argument("--inertia-scale", type=arg_number("--inertia-scale", 0.0, 100.0, lo_open=True), default=1.05,
                    help="true / model inertia ratio")
@@ -407,7 +418,7 @@ def _simulate(args) -> int:
     if args.eta is not None and len(args.eta) != robot.n:
         raise InvalidInputError(f"--eta needs {robot.n} values (one per actuator of '{robot.name}'), got {len(args.eta)}")
     eta = tuple(args.eta) if args.eta is not None else ((-2.0, 2.0) if robot.n == 2 else (0.0,) * robot.n)
-    cfg = ControllerConfig.critically_damped(robot.n, args.omega, eta=eta)
+    cfg = ControllerConfig.critically_damped(robot.n, args.omega, eta=eta, platform_wrench=args.platform_wrench)
     ctrl = make_controller(args.controller, robot, Reference.from_joint_trajectory(js), cfg, q0=js.q[0])
     targets = [(w.t, w.x.tolist()) for w in plan.waypoints if w.kind == "rest"]
     res = simulate(robot, ctrl, js, config=plant, targets=targets, progress=progress)
