@@ -283,18 +283,95 @@ def test_elastic_closure_plant_keeps_the_branch(fivebar, k):
     # path no longer tells the two bands apart and that contrast is not asserted here any more.
 
 
-@pytest.mark.skip(reason="the spline planner's paper path (issue 12) no longer puts the measured q_a beyond the "
-                         "rigid fold outside the band, so this case is not exercised; a new case is to be found")
-def test_elastic_plant_beyond_the_fold_reports_the_tracked_side(fivebar):
-    """k = 1e5 N/m with eta = [2, -2] N m: the measured q_a lie beyond the rigid fold for ~15
-    periods (least-squares fallback, q at the fold where the sign of delta is rounding) until
-    the plant is already outside the band; the estimated mode is then the tracked pose's side."""
-    res, s = _elastic_run(fivebar, 1e5, "overconstraint_eta", (2.0, -2.0))
-    band = s["estimator_band"]
-    fallback_outside = (res.estimate_residual > 0) & (np.abs(res.delta) >= band)
-    assert np.any(fallback_outside), "the case no longer exercises the fallback outside the band"
-    assert np.all(np.abs(res.delta_estimated[fallback_outside]) < 0.02)  # q is at the fold there
-    assert s["estimator_mode_mismatch_steps"] == 0 and s["crossed"] and s["returned"], s
+def _beyond_the_fold(robot, h):
+    """(q_s, t_s, q_a): the five-bar's exact Type-2 configuration q_s at (0, y_s) m, its t_s (2,),
+    and the actuated positions q_a(q_s) + h w (rad), w the unit normal of the FGM's image at the
+    fold (w = B^T u, u^T A = 0, eq. 3: every qd_a = J_inv xd is orthogonal to it), on the side the
+    reachable set does not cover (checked by the callers)."""
+    from parallel_ctc.geometry import inverse_geometry
+
+    d = robot.create_data()
+    y_s = np.sqrt(0.09**2 - 0.031**2)  # distal links aligned (docs/experiments.md)
+    q_s = inverse_geometry(robot, d, [0.0, y_s], guess=robot.q_ref)
+    rep = analyze(robot, d, q_s)
+    assert rep.singularity == "type2" and abs(rep.delta) < 1e-9, rep.singularity
+    u = np.linalg.svd(rep.A)[0][:, -1]
+    w = rep.B.T @ u
+    w /= np.linalg.norm(w)
+    if w[0] < 0:  # the side beyond the fold for this robot (the other closes, see the test)
+        w = -w
+    return q_s, rep.t_s, q_s[robot.idx_qa] + h * w
+
+
+@pytest.mark.parametrize("backend", ["python", "native"])
+def test_measured_q_a_beyond_the_fold_least_squares_and_the_tracked_side(backend):
+    """One 16-bit encoder count (2 pi / 2^16 rad) beyond the fold at the five-bar's Type-2 point:
+    no closed configuration exists for the measured q_a, the estimator falls back to the
+    least-squares closure (residual > 0, below accept_residual), its estimate reaches the same
+    optimum as scipy's least_squares on Phi over the passive and platform coordinates, and the
+    assembly mode it reports is the tracked pose's side, not the rounding sign of delta at the fold
+    (the same q_a from either side gives either mode). Past accept_residual: a ClosureError."""
+    from scipy.optimize import least_squares
+
+    from parallel_ctc.errors import ClosureError
+    from parallel_ctc.geometry import closure_residual, inverse_geometry, least_squares_closure
+
+    try:
+        robot = pc.load_robot("fivebar", backend=backend)
+        robot.kernels  # noqa: B018 - the native backend may not be built (conftest says why)
+    except InvalidInputError as exc:
+        pytest.skip(str(exc))
+    d = robot.create_data()
+    count = 2 * np.pi / 2**16
+    q_s, t_s, q_a = _beyond_the_fold(robot, count)
+    free = np.setdiff1d(np.arange(robot.model.nq), robot.idx_qa)
+
+    def phi(z, qa):
+        q = q_s.copy()
+        q[robot.idx_qa], q[free] = qa, z
+        return closure_residual(robot, d, q)
+
+    opt = least_squares(phi, q_s[free], args=(q_a,), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    best = float(opt.fun @ opt.fun)
+    assert best > 1e-14, "q_a closes: not beyond the fold"
+    # the mirror point inside the reachable set closes exactly (the fold is between them)
+    inside = least_squares(phi, q_s[free], args=(2 * q_s[robot.idx_qa] - q_a,), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    assert float(inside.fun @ inside.fun) < 1e-24
+    # no closed configuration from any start on either side of the fold either
+    for off in (-5e-3, 0.0, 5e-3):
+        g = q_s.copy()
+        g[robot.idx_qa] = q_a
+        g[robot.idx_qx] += off * t_s
+        _, r = least_squares_closure(robot, d, g)
+        assert r > 0.5 * np.max(np.abs(opt.fun)), off
+
+    modes = {}
+    for side in (1, -1):  # the tracked pose: a closed configuration 2 mm along +-t_s from the fold
+        q0 = inverse_geometry(robot, d, robot.platform_coordinates(q_s) + side * 2e-3 * t_s, guess=q_s)
+        mode0 = analyze(robot, d, q0).assembly_mode
+        est = PlatformEstimator(robot, q0)
+        q, _, kin = est.estimate(q_a, np.zeros(robot.n), np.zeros(robot.n))
+        assert 0.0 < est.residual < est.accept_residual
+        np.testing.assert_array_equal(q[robot.idx_qa], q_a)  # the measurement is kept, the rest is fitted
+        ph = closure_residual(robot, d, q)
+        assert float(ph @ ph) == pytest.approx(best, rel=1e-6)  # the least-squares optimum, ...
+        assert est.residual == pytest.approx(float(np.max(np.abs(ph))), rel=1e-12)  # ... reported in max-norm
+        assert abs(kin.delta) < 1e-6  # the closest configuration is at the fold
+        track = analyze(robot, d, est.q_track, closure_tol=None).assembly_mode
+        assert est.assembly_mode == track == mode0 != 0
+        modes[side] = (est.assembly_mode, q)
+    assert modes[1][0] == -modes[-1][0]  # same q_a, same fold point: the mode is the tracked side's
+    np.testing.assert_allclose(robot.platform_coordinates(modes[1][1]), robot.platform_coordinates(modes[-1][1]),
+                               atol=1e-6)
+
+    # further beyond the fold the residual grows (linearly, ~6e-2 m per rad); past accept_residual
+    # (1e-3 m) the measurement is refused with the reason and the accepted value
+    _, _, far = _beyond_the_fold(robot, 0.02)
+    est = PlatformEstimator(robot, q_s)
+    with pytest.raises(ClosureError, match=r"m from any closed configuration .*accepted: 1\.0e-03 m.*"
+                                           r"inconsistent with the rigid closure model"):
+        est.estimate(far, np.zeros(robot.n), np.zeros(robot.n))
+    assert est.residual > est.accept_residual
 
 
 def test_band_scale_is_checked(fivebar):
