@@ -31,7 +31,8 @@ from .planning import paper_trajectory
 from .simulation import PlantConfig, simulate
 
 __all__ = ["DEMO_PLANT", "demo_config", "paper_experiment", "overconstraint_study", "PAPER_TARGETS", "STUDY_KEYS",
-           "ReferenceCrossing", "reference_robots", "load_reference", "reference_plan", "reference_experiment"]
+           "ReferenceCrossing", "reference_robots", "load_reference", "reference_plan", "reference_config",
+           "reference_experiment"]
 
 from .paper import PAPER_ETA, PAPER_TARGETS, REFERENCE as _REF
 #: the documented demo plant (see the module docstring)
@@ -167,7 +168,8 @@ def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1),
 REFERENCE_FILE = "reference.yaml"
 _REFERENCE_KEYS = {"robot": True, "title": True, "trajectory": True, "control": True, "plant": False,
                    "planner": False, "study": False}
-_CONTROL_KEYS = ("period", "torque_limit", "eta", "omega")
+_CONTROL_KEYS = ("period", "torque_limit", "eta", "omega", "platform_wrench")
+_CONTROL_REQUIRED = ("period", "torque_limit", "eta", "omega")
 _PLANT_KEYS = ("inertia_scale", "friction_scale", "dt", "passive_friction", "pin_radius")
 #: planner limit checks a reference file may waive (``planner: {waive_limits: [...]}``)
 WAIVABLE_LIMITS = ("position",)
@@ -190,7 +192,9 @@ class ReferenceCrossing:
     (docs/trajectory-format.md), planned with ``criterion``; ``plant``: the simulated true robot
     (model errors, friction, saturation at ``torque_limit``, N or N m by actuator type, with
     ``control_period`` s); ``eta`` (n,) the overconstraint of (27) + (I - G) eta (N or N m);
-    ``omega`` rad/s the PD bandwidth (kp = omega^2, kv = 2 omega, eq. 19); ``waive_limits``:
+    ``omega`` rad/s the PD bandwidth (kp = omega^2, kv = 2 omega, eq. 19); ``platform_wrench``
+    the simplified models' platform term (``"drop"``: the paper's (21)/(25); ``"keep"``: + J^{T+}_g
+    w_p, eq. 13; :class:`~parallel_ctc.control.ControllerConfig`); ``waive_limits``:
     planner limit checks not applied (``"position"``: the URDF joint position limits, which the
     crossing exceeds; velocities and efforts are still checked); ``durations`` (s): the
     crossing-time study of docs/experiments.md.
@@ -209,6 +213,7 @@ class ReferenceCrossing:
     plant: PlantConfig
     waive_limits: tuple = ()
     durations: tuple = ()
+    platform_wrench: str = "drop"
 
     @property
     def duration(self) -> float:
@@ -246,7 +251,8 @@ def load_reference(name) -> ReferenceCrossing:
 
     The file names its robot, a title, a trajectory file beside it (``trajectory``,
     docs/trajectory-format.md), ``control`` (``period`` s, ``torque_limit`` N or N m per actuator,
-    ``eta`` per actuator, ``omega`` rad/s), optionally ``plant`` (``inertia_scale``,
+    ``eta`` per actuator, ``omega`` rad/s, optionally ``platform_wrench``: ``drop`` (default) or
+    ``keep``), optionally ``plant`` (``inertia_scale``,
     ``friction_scale``, ``dt`` s, ``passive_friction`` mu and ``pin_radius`` m: the simulated true
     robot, as :class:`~parallel_ctc.simulation.PlantConfig`), ``planner`` (``waive_limits``, a
     subset of :data:`WAIVABLE_LIMITS`) and ``study`` (``durations`` s). Read with the package's strict
@@ -302,13 +308,20 @@ def load_reference(name) -> ReferenceCrossing:
                     w.get("kind", "rest")))  # plan_crossing checks the order, the kinds and the lengths
     criterion = traj.get("criterion", "auto")
 
-    ctl = _mapping(f"{where}: control", spec["control"], _CONTROL_KEYS, _CONTROL_KEYS)
+    ctl = _mapping(f"{where}: control", spec["control"], _CONTROL_KEYS, _CONTROL_REQUIRED)
     period = num("control.period", ctl["period"], 1e-5, 0.1, lo_open=True)
     limit = vec("control.torque_limit", ctl["torque_limit"])
     if not np.all(limit > 0):
         raise DescriptionError(f"{where}: control.torque_limit must be > 0 for every actuator, got {limit.tolist()}")
     eta = vec("control.eta", ctl["eta"], len(limit))
     omega = num("control.omega", ctl["omega"], 0.0, 1e4, lo_open=True)
+    from .control import PLATFORM_WRENCH
+
+    platform_wrench = ctl.get("platform_wrench", "drop")
+    if not (isinstance(platform_wrench, str) and platform_wrench in PLATFORM_WRENCH):
+        raise DescriptionError(f"{where}: control.platform_wrench is {bounded_repr(platform_wrench)}; expected one of "
+                               f"{', '.join(repr(v) for v in PLATFORM_WRENCH)} (the simplified models (21)/(25) "
+                               "as the paper, or + J^{T+}_g w_p, eq. 13)")
     pl = _mapping(f"{where}: plant", spec.get("plant") or {}, _PLANT_KEYS)
     try:
         plant = PlantConfig(control_period=period, torque_limit=tuple(limit.tolist()),
@@ -326,7 +339,7 @@ def load_reference(name) -> ReferenceCrossing:
     return ReferenceCrossing(robot=name, title=str(spec["title"]), path=path, trajectory_path=traj_path,
                              waypoints=tuple(wps), criterion=criterion, control_period=period,
                              torque_limit=tuple(limit.tolist()), eta=tuple(eta.tolist()), omega=omega, plant=plant,
-                             waive_limits=tuple(waived), durations=durations)
+                             waive_limits=tuple(waived), durations=durations, platform_wrench=platform_wrench)
 
 
 def reference_plan(robot, ref: ReferenceCrossing, duration=None, data=None):
@@ -361,20 +374,30 @@ def reference_plan(robot, ref: ReferenceCrossing, duration=None, data=None):
     return plan
 
 
+def reference_config(robot, ref: ReferenceCrossing, platform_wrench=None) -> ControllerConfig:
+    """The controllers' config of ``ref``: kp = omega^2, kv = 2 omega (eq. 19) at ``ref.omega``,
+    ``ref.eta`` (N or N m), the saturation flagged at ``ref.torque_limit`` and the platform term
+    ``platform_wrench`` (default ``ref.platform_wrench``: the file's ``control.platform_wrench``)."""
+    return ControllerConfig.critically_damped(robot.n, ref.omega, eta=tuple(ref.eta),
+                                              torque_limit=tuple(ref.torque_limit),
+                                              platform_wrench=ref.platform_wrench if platform_wrench is None
+                                              else platform_wrench)
+
+
 def reference_experiment(robot, ref: ReferenceCrossing, *, controllers=None, duration=None, plant=None, config=None,
                          plan=None, reference=None, progress=None):
     """Run the controllers on ``ref``'s crossing, as :func:`paper_experiment` does for the five-bar:
     returns (plan, sampled plan, {name: SimulationResult}).
 
     ``plant`` defaults to ``ref.plant`` (model errors, friction, saturation at the actuator
-    limits); ``config`` to gains critically damped at ``ref.omega`` with ``ref.eta`` and the
-    saturation ``ref.torque_limit``; the targets of ``returned`` are the rest waypoints."""
+    limits); ``config`` to :func:`reference_config` (gains critically damped at ``ref.omega``,
+    ``ref.eta``, the saturation ``ref.torque_limit``, ``ref.platform_wrench``); the targets of
+    ``returned`` are the rest waypoints."""
     plant = plant or ref.plant
     plan = plan or reference_plan(robot, ref, duration)
     T = float(plan.trajectory.times[-1])
     js = reference or plan.sample(np.arange(0.0, T + 1e-9, plant.control_period))
-    cfg = config or ControllerConfig.critically_damped(robot.n, ref.omega, eta=tuple(ref.eta),
-                                                       torque_limit=tuple(ref.torque_limit))
+    cfg = config or reference_config(robot, ref)
     targets = [(float(w.t), np.asarray(w.x).tolist()) for w in plan.waypoints if w.kind == "rest"]
     out = {}
     for name in controllers or list(CONTROLLERS):

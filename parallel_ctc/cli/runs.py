@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import InvalidInputError
 from ..planning import MAX_DURATION
 from ..trajectory_file import load_trajectory_file
-from .common import (EXIT_OK, EXIT_RUN_FAILED, _print_json, add_plant_choice, arg_number, check_output_dir, command,
+from .common import (EXIT_OK, EXIT_RUN_FAILED, _print_json, add_plant_choice, add_platform_wrench_arg, arg_number, check_output_dir, command,
                      publish, select_plant, staging)
 
 RUN_KEYS = ("controller", "crossed", "returned", "assembly_modes", "max_error_deg", "max_torque",
@@ -145,6 +145,7 @@ def _setup_demo(p):
     p.add_argument("--duration", type=DURATION, default=_Unset(0.8),
                    help="trajectory duration (s), default the paper's 0.8 for the five-bar, the reference file's for "
                         "the others (their times scaled)")
+    add_platform_wrench_arg(p, default=None, default_text="drop (the reference file's control.platform_wrench)")
     add_plant_args(p)
     # passive-joint friction: default none on the five-bar, the reference file's plant on the others
     p.set_defaults(plant_friction=_Unset(0.0), pin_radius=_Unset(0.005))
@@ -156,7 +157,7 @@ def _demo(args) -> int:
     if args.robot != "fivebar":
         return _demo_reference(args)
     from .. import load_robot
-    from ..experiments import paper_experiment
+    from ..experiments import demo_config, paper_experiment
 
     from dataclasses import replace
 
@@ -175,7 +176,8 @@ def _demo(args) -> int:
               f"saturation +-8 N m, {plant.dt * 1e3:g} ms step, 1 ms control"
               + (f", passive-joint friction mu={args.plant_friction} r={args.pin_radius} m" if args.plant_friction else "")
               + (f", elastic closures k={args.closure_stiffness:g} N/m c={args.closure_damping:g} N s/m" if args.closure_stiffness else ""))
-    plan, js, results = paper_experiment(robot, duration=args.duration, plant=plant, progress=progress)
+    config = None if args.platform_wrench is None else replace(demo_config(robot), platform_wrench=args.platform_wrench)
+    plan, js, results = paper_experiment(robot, duration=args.duration, plant=plant, config=config, progress=progress)
     if progress is not None:
         progress.close()
     runs = []
@@ -258,7 +260,8 @@ def _demo_reference(args) -> int:
               + (f", passive-joint friction mu={mu:g} r={r_pin:g} m" if mu else "")
               + (f", elastic closures k={args.closure_stiffness:g} N/m c={args.closure_damping:g} N s/m"
                  if args.closure_stiffness else "")
-              + f"; eta = {list(ref.eta)} {unit}, omega = {ref.omega:g} rad/s", flush=True)
+              + f"; eta = {list(ref.eta)} {unit}, omega = {ref.omega:g} rad/s"
+              + f", platform wrench {args.platform_wrench or ref.platform_wrench}", flush=True)
     plan = None
     if not args.json:
         print("planning the crossing ...", flush=True)
@@ -266,7 +269,10 @@ def _demo_reference(args) -> int:
 
     plan = reference_plan(robot, ref, duration)
     progress = _note_long_run(float(plan.trajectory.times[-1]), 4, "demo", plant.control_period)
-    plan, js, results = reference_experiment(robot, ref, plant=plant, plan=plan, progress=progress)
+    from ..experiments import reference_config
+
+    config = reference_config(robot, ref, args.platform_wrench)
+    plan, js, results = reference_experiment(robot, ref, plant=plant, plan=plan, config=config, progress=progress)
     if progress is not None:
         progress.close()
     runs = []
@@ -364,6 +370,7 @@ def _setup_sim(p):
                         "two-actuator robot, zeros otherwise)")
     p.add_argument("--omega", type=arg_number("--omega", 0.0, 1e4, lo_open=True), default=40.0,
                    help="PD bandwidth: kp = omega^2, kv = 2 omega (rad/s)")
+    add_platform_wrench_arg(p)
     add_plant_args(p)
     p.add_argument("--inertia-scale", type=arg_number("--inertia-scale", 0.0, 100.0, lo_open=True), default=1.05,
                    help="true / model inertia ratio")
@@ -411,7 +418,7 @@ def _simulate(args) -> int:
     if args.eta is not None and len(args.eta) != robot.n:
         raise InvalidInputError(f"--eta needs {robot.n} values (one per actuator of '{robot.name}'), got {len(args.eta)}")
     eta = tuple(args.eta) if args.eta is not None else ((-2.0, 2.0) if robot.n == 2 else (0.0,) * robot.n)
-    cfg = ControllerConfig.critically_damped(robot.n, args.omega, eta=eta)
+    cfg = ControllerConfig.critically_damped(robot.n, args.omega, eta=eta, platform_wrench=args.platform_wrench)
     ctrl = make_controller(args.controller, robot, Reference.from_joint_trajectory(js), cfg, q0=js.q[0])
     targets = [(w.t, w.x.tolist()) for w in plan.waypoints if w.kind == "rest"]
     res = simulate(robot, ctrl, js, config=plant, targets=targets, progress=progress)
