@@ -333,6 +333,32 @@ def test_models_tau_and_G(pair):
             close(wn.G, wp.G, RTOL, "G")
 
 
+def test_models_platform_wrench(pair):
+    """The platform rows of the simplified model (w_p(u) = M_p u + c_p) and the attenuated
+    pseudo-inverse J^{T+}_g of platform_wrench="keep" (eq. 13, section 3.3): far (J_inv^-T), in the
+    band and at the singular end of it, with G's SVD reused and recomputed."""
+    robot, P, Nk = pair
+    wp, wn = P.workspace(), Nk.workspace()
+    rng = np.random.default_rng(12)
+    for q in _states(robot, k=2):
+        v = _closed_velocity(robot, P, wp, q, rng)
+        xdd = rng.standard_normal(robot.n)
+        op, on = P.analyze(wp, q, 0.0, False), Nk.analyze(wn, q, 0.0, False)
+        P.tree_terms(wp, q, v)
+        Nk.tree_terms(wn, q, v)
+        P.simplified_model(wp, xdd, True)
+        Nk.simplified_model(wn, xdd, True)
+        for name in ("Mq", "cq", "Mp", "cp"):
+            close(getattr(wn, name), getattr(wp, name), RTOL, name)
+        y = wp.Mp @ rng.standard_normal(robot.n) + wp.cp
+        for d in (op[1], 0.5 * robot.eps, 2.0 * robot.eps, 1e-9):
+            for reuse in (False, True):
+                assert P.projector_G(wp, d, robot.eps, robot.alpha) == Nk.projector_G(wn, d, robot.eps, robot.alpha)
+                jp = P.platform_pinv(wp, y, d, robot.eps, robot.alpha, reuse)
+                jn = Nk.platform_pinv(wn, y, d, robot.eps, robot.alpha, reuse)
+                close(jn, jp, RTOL, f"J^T+_g w_p at delta={d:g} (reuse {reuse})")
+
+
 def test_models_near_type2_fivebar():
     """The simplified model and G through the Type-2 band of the five-bar (finite there)."""
     factory = _native_factory()
@@ -369,23 +395,27 @@ def _paper(robot_name="fivebar", duration=0.8):
     return robot, js, demo_config(robot), DEMO_PLANT, Reference.from_joint_trajectory(js)
 
 
-def _controller(kern, law, js, cfg, robot):
+def _controller(kern, law, js, cfg, robot, keep=False):
     ref = (js.time, js.q_a, js.qd_a, js.qdd_a, js.xd, js.xdd)
     params = dict(accept_residual=1e-3, tol=1e-9, bias_time=5e-3, band_scale=3.0)
     ctl = kern.controller(law, np.array(cfg.kp), np.array(cfg.kv), robot.eps, robot.alpha,
-                          np.array(cfg.eta or (0.0,) * robot.n), ref, params)
+                          np.array(cfg.eta or (0.0,) * robot.n), ref, params, keep_platform=keep)
     ctl.reset(js.q[0])
     return ctl
 
 
+@pytest.mark.parametrize("keep", [False, True], ids=["drop", "keep"])
 @pytest.mark.parametrize("law", [1, 2, 3])
-def test_controller_step_open_loop_through_crossing(law):
+def test_controller_step_open_loop_through_crossing(law, keep):
     """The controller step with its estimator fed the planned measurements along the crossing
-    (the estimator's dead reckoning, the band, both models and G): torques and estimates agree."""
+    (the estimator's dead reckoning, the band, both models and G; platform_wrench drop and keep):
+    torques and estimates agree."""
     factory = _native_factory()
     robot, js, cfg, _, _ = _paper()
     spec = build_spec(robot)
-    cp, cn = _controller(PythonKernels(spec), law, js, cfg, robot), _controller(factory(spec), law, js, cfg, robot)
+    cp, cn = (_controller(PythonKernels(spec), law, js, cfg, robot, keep),
+              _controller(factory(spec), law, js, cfg, robot, keep))
+    assert cp.keep_platform == cn.keep_platform == keep
     worst = 0.0
     for k in range(0, len(js.time), 3):
         t = float(js.time[k])
@@ -399,6 +429,43 @@ def test_controller_step_open_loop_through_crossing(law):
         close(cn.estimator.q_track, cp.estimator.q_track, 1e-10, "tracked q")
         assert cn.estimator.assembly_mode == cp.estimator.assembly_mode
         worst = max(worst, float(np.max(np.abs(cn.tau - cp.tau))))
+
+
+@pytest.mark.parametrize("name", pc.builtin_robots())
+def test_controller_keep_parity_builtin(name):
+    """platform_wrench="keep" on every built-in robot: the controller step (estimate + law) at closed
+    configurations near the reference, with a wide switching band (eps = 0.45, alpha = 2: sigma > 0
+    and some g_i < 1 there) so that (24)/(27) + J^{T+}_g w_p and G are exercised away from the
+    robots' own crossings; a constant reference with a nonzero planned platform acceleration."""
+    factory = _native_factory()
+    robot = get_robot(name)
+    spec = build_spec(robot)
+    n = robot.n
+    rng = np.random.default_rng(4)
+    q0 = robot.q_ref
+    T = np.array([0.0, 1.0])
+    rep = lambda x: np.tile(np.asarray(x, dtype=float), (2, 1))  # noqa: E731
+    ref = (T, rep(q0[robot.idx_qa]), rep(np.zeros(n)), rep(0.3 * rng.standard_normal(n)), rep(np.zeros(n)),
+           rep(rng.standard_normal(n)))
+    params = dict(accept_residual=1e-3, tol=1e-9, bias_time=5e-3, band_scale=3.0)
+    seen = set()
+    for law in (1, 2, 3):
+        for q in _states(robot, k=2):
+            ctls = [k.controller(law, np.full(n, 1600.0), np.full(n, 80.0), 0.45, 2.0, np.linspace(-1, 1, n), ref,
+                                 params, keep_platform=True) for k in (PythonKernels(spec), factory(spec))]
+            for c in ctls:
+                c.reset(q)
+            qd_a = 0.01 * rng.standard_normal(n)
+            q_a = q[robot.idx_qa]
+            sp, sn = (c.step(0.0, q_a, qd_a) for c in ctls)
+            assert sn == sp, f"status native {sn} python {sp}"
+            if sp:
+                continue
+            cp, cn = ctls
+            close(cn.sigma, cp.sigma, 1e-10, "sigma")
+            close(cn.tau, cp.tau, 1e-10, f"tau ({name}, law {law})")
+            seen.add(cp.sigma > 0)
+    assert True in seen  # the simplified model (and its platform term) was used
 
 
 def test_estimator_parity_gough_stewart():
@@ -467,7 +534,7 @@ def test_plant_periods(name, variant):
 
 
 # ------------------------------------------------------------------ whole closed loop
-def _closed_loop(kern, robot, js, cfg, plant_cfg, law):
+def _closed_loop(kern, robot, js, cfg, plant_cfg, law, keep=False):
     """The simulate loop on kernels: measure, controller step, saturation, plant period."""
     from parallel_ctc.simulation import Plant
 
@@ -478,7 +545,7 @@ def _closed_loop(kern, robot, js, cfg, plant_cfg, law):
               lam_rows=pub._lam_rows, leg_passive=pub._leg_passive)
     pl = kern.plant(pin.Model(pub.model), pub.cms, pub.cds, **kw)
     pl.reset(js.q[0])
-    ctl = _controller(kern, law, js, cfg, robot)
+    ctl = _controller(kern, law, js, cfg, robot, keep)
     lim = np.asarray(plant_cfg.torque_limit)
     Q, TAU, SIG = [], [], []
     status = 0
@@ -522,8 +589,8 @@ def test_closed_loop_paper_experiment(law):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("law", [0, 2])
-def test_run_periods_is_the_loop_in_cpp(law):
+@pytest.mark.parametrize("law, keep", [(0, False), (2, False), (2, True)])
+def test_run_periods_is_the_loop_in_cpp(law, keep):
     """kern.run_periods (the whole loop in C++) gives exactly the native step-by-step loop (same
     operations: bit for bit) and the Python loop within the closed-loop tolerances above."""
     from parallel_ctc.simulation import Plant
@@ -532,8 +599,8 @@ def test_run_periods_is_the_loop_in_cpp(law):
     robot, js, cfg, plant_cfg, _ = _paper()
     spec = build_spec(robot)
     Nk = factory(spec)
-    Qs, Ts, Ss, ss = _closed_loop(Nk, robot, js, cfg, plant_cfg, law)
-    Qp, Tp, _, sp = _closed_loop(PythonKernels(spec), robot, js, cfg, plant_cfg, law)
+    Qs, Ts, Ss, ss = _closed_loop(Nk, robot, js, cfg, plant_cfg, law, keep)
+    Qp, Tp, _, sp = _closed_loop(PythonKernels(spec), robot, js, cfg, plant_cfg, law, keep)
     pub = Plant(robot, plant_cfg, q0=js.q[0])
     kw = dict(dt=plant_cfg.dt, nsub=pub.nsub, coulomb_velocity=plant_cfg.coulomb_velocity,
               passive_friction=plant_cfg.passive_friction, pin_radius=plant_cfg.pin_radius,
@@ -541,7 +608,7 @@ def test_run_periods_is_the_loop_in_cpp(law):
               lam_rows=pub._lam_rows, leg_passive=pub._leg_passive)
     pl = Nk.plant(pin.Model(pub.model), pub.cms, pub.cds, **kw)
     pl.reset(js.q[0])
-    ctl = _controller(Nk, law, js, cfg, robot)
+    ctl = _controller(Nk, law, js, cfg, robot, keep)
     N = len(js.time)
     logs, k, status = [], 0, (0, 0)
     while k < N:  # in chunks, as a caller reporting progress would
