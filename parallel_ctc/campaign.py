@@ -303,13 +303,14 @@ def _bounded(text, limit=300):
 
 
 def run_one(description, plans, controller: str, perturbation: Perturbation, seed: int, *,
-            base_plant=None, index: int = 0) -> dict:
+            base_plant=None, index: int = 0, platform_wrench: str = "drop") -> dict:
     """One run: draw the perturbation of ``seed``, simulate ``controller`` on the drawn plan, and
     return the flat record (keys :data:`RUN_KEYS`; ``max_error`` rad or m by actuator type; plus
     ``elapsed_s``, the run's time on its worker, which only the benchmark and the CSV use).
 
     Pure: the record depends on the arguments only. An exception inside the simulation is
-    recorded in ``failure`` (``crossed``/``returned`` False), never raised.
+    recorded in ``failure`` (``crossed``/``returned`` False), never raised. ``platform_wrench``:
+    :class:`~parallel_ctc.control.ControllerConfig`'s (``"drop"``, the paper, or ``"keep"``, eq. 13).
     """
     from .control import ControllerConfig, Reference, make_controller
     from .paper import PAPER_ETA
@@ -329,7 +330,8 @@ def run_one(description, plans, controller: str, perturbation: Perturbation, see
         eta = PAPER_ETA if robot.n == 2 else (0.0,) * robot.n
         cfg = ControllerConfig.critically_damped(
             robot.n, d["omega"], eta=tuple(eta),
-            torque_limit=None if robot.actuator_limits is None else tuple(robot.actuator_limits))
+            torque_limit=None if robot.actuator_limits is None else tuple(robot.actuator_limits),
+            platform_wrench=platform_wrench)
         ctrl = make_controller(controller, robot, Reference.from_joint_trajectory(js), cfg, q0=js.q[0])
         res = simulate(robot, ctrl, js, config=plant, targets=plan.targets)
         s = res.summary(plan.targets)
@@ -638,7 +640,7 @@ def _plot_campaign(res: CampaignResult, folder: Path) -> list:
 
 def run_campaign(description="fivebar", *, controllers=None, runs: int = 20, seed: int = 0,
                  perturbation: Perturbation = Perturbation(), trajectory=None, workers=None, scheduler=None,
-                 engine=None, base_plant=None, progress=True) -> CampaignResult:
+                 engine=None, base_plant=None, progress=True, platform_wrench="drop") -> CampaignResult:
     """Run a campaign: ``runs`` draws x every controller (default: all four), on ``engine`` (default
     a :class:`DaskEngine` of ``workers`` processes, or the cluster at ``scheduler``).
 
@@ -646,7 +648,9 @@ def run_campaign(description="fivebar", *, controllers=None, runs: int = 20, see
     once); ``trajectory``: a trajectory file (default: the paper's, five-bar only); ``seed``: the
     campaign seed (:func:`run_seeds`); ``base_plant``: the :class:`PlantConfig` the draws modify
     (default: the identified model's inertias and friction, 0.1 ms step, 1 ms control, the
-    robot's motor limits); ``progress``: True (stderr), False, or a :class:`Progress`.
+    robot's motor limits); ``progress``: True (stderr), False, or a :class:`Progress`;
+    ``platform_wrench``: the controllers' simplified-model platform term, ``"drop"`` (the paper's
+    (21)/(25)) or ``"keep"`` ((24)/(27) + J^{T+}_g w_p, eq. 13; ControllerConfig).
     """
     from .control import CONTROLLERS
     from .description import load_robot
@@ -657,6 +661,11 @@ def run_campaign(description="fivebar", *, controllers=None, runs: int = 20, see
         raise InvalidInputError(f"perturbation must be a Perturbation, got {type(perturbation).__name__}")
     if base_plant is not None and not isinstance(base_plant, PlantConfig):
         raise InvalidInputError(f"base_plant must be a PlantConfig, got {type(base_plant).__name__}")
+    from .control import PLATFORM_WRENCH
+
+    if not (isinstance(platform_wrench, str) and platform_wrench in PLATFORM_WRENCH):
+        raise InvalidInputError(f"platform_wrench = {bounded_repr(platform_wrench)}: expected one of "
+                                f"{', '.join(repr(v) for v in PLATFORM_WRENCH)}")
     if controllers is None:
         controllers = list(CONTROLLERS)
     if isinstance(controllers, str) or not isinstance(controllers, (list, tuple)) or not controllers:
@@ -682,7 +691,8 @@ def run_campaign(description="fivebar", *, controllers=None, runs: int = 20, see
     pri = np.asarray(getattr(robot, "actuated_is_prismatic", np.zeros(robot.n, bool)), dtype=bool)
     unit = "m" if pri.all() else ("rad" if not pri.any() else "rad|m")
     eng = engine if engine is not None else DaskEngine(workers=workers, scheduler=scheduler)
-    tasks = [((c, perturbation, s), {"base_plant": base, "index": i}) for i, s in enumerate(seeds) for c in controllers]
+    tasks = [((c, perturbation, s), {"base_plant": base, "index": i, "platform_wrench": platform_wrench})
+             for i, s in enumerate(seeds) for c in controllers]
     prog = progress if isinstance(progress, Progress) else Progress(len(tasks), "campaign", enabled=bool(progress))
     records, retried = [None] * len(tasks), 0
     t0 = time.perf_counter()

@@ -279,3 +279,30 @@ def test_cli_simulate_platform_wrench_reaches_the_controller(tmp_path, capsys):
     assert meta["controller_config"]["platform_wrench"] == "keep"
     assert main(["simulate", "fivebar", "--controller", "multi_model", "--paper", "--platform-wrench", "exact"]) == 2
     assert "--platform-wrench: invalid choice: 'exact'" in capsys.readouterr().err
+
+
+def test_campaign_passes_platform_wrench_to_every_run(monkeypatch):
+    """run_campaign(platform_wrench=...) reaches the controllers of its runs (InlineEngine); a bad
+    value is refused before anything runs; the CLI's --platform-wrench is the same argument."""
+    from parallel_ctc import campaign, control
+    from parallel_ctc.cli import main
+
+    seen = []
+    real = control.make_controller
+
+    def spy(name, robot, reference, config, q0=None):
+        seen.append((name, config.platform_wrench))
+        return real(name, robot, reference, config, q0)
+
+    monkeypatch.setattr(control, "make_controller", spy)
+    res = campaign.run_campaign("fivebar", controllers=["multi_model", "overconstraint_free"], runs=1, seed=0,
+                                engine=campaign.InlineEngine(), progress=False, platform_wrench="keep")
+    assert sorted(seen) == [("multi_model", "keep"), ("overconstraint_free", "keep")]
+    assert all(r["failure"] is None for r in res.runs)
+    with pytest.raises(InvalidInputError, match=r"platform_wrench.*'drop', 'keep'"):
+        campaign.run_campaign("fivebar", runs=1, engine=campaign.InlineEngine(), progress=False, platform_wrench="Keep")
+    seen.clear()
+    monkeypatch.setattr(campaign, "DaskEngine", lambda **kw: campaign.InlineEngine())
+    assert main(["campaign", "fivebar", "--controllers", "multi_model", "--runs", "1", "--platform-wrench", "keep",
+                 "--json", "--quiet"]) == 0
+    assert seen == [("multi_model", "keep")]

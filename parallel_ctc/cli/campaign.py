@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .common import EXIT_OK, _print_json, add_plant_choice, arg_number, command, jsonable, select_plant
+from .common import EXIT_OK, _print_json, add_plant_choice, add_platform_wrench_arg, arg_number, command, jsonable, select_plant
 
 
 def add_engine_args(p):
@@ -51,6 +51,7 @@ def _setup_campaign(p):
                    help="damping c (N s/m) of the elastic closures")
     p.add_argument("--omega", nargs=2, type=arg_number("--omega", 0.0, 1e4, lo_open=True), default=[40.0, 40.0],
                    metavar=("LO", "HI"), help="PD bandwidth omega (rad/s) ~ U(LO, HI): kp = omega^2, kv = 2 omega")
+    add_platform_wrench_arg(p)
     add_plant_choice(p)
     add_engine_args(p)
     p.add_argument("--connect-timeout", type=arg_number("--connect-timeout", 0.0, 3600.0, lo_open=True), default=30.0,
@@ -103,7 +104,8 @@ def _campaign(args) -> int:
     base = select_plant(args, PlantConfig(inertia_scale=1.0, friction_scale=1.0))  # run_campaign's own default
     engine = DaskEngine(workers=args.workers, scheduler=args.scheduler, timeout=args.connect_timeout)
     res = run_campaign(args.robot, controllers=args.controllers, runs=args.runs, seed=args.seed, perturbation=pert,
-                       trajectory=args.trajectory, engine=engine, progress=not args.quiet, base_plant=base)
+                       trajectory=args.trajectory, engine=engine, progress=not args.quiet, base_plant=base,
+                       platform_wrench=args.platform_wrench)
     doc = res.to_json()
     files = []
     if out is not None:

@@ -138,7 +138,7 @@ def add_pose_args(p, working_mode=True):
 
 
 def add_platform_wrench_arg(p, default="drop", default_text="drop"):
-    """--platform-wrench drop|keep: ControllerConfig.platform_wrench (simulate, demo)."""
+    """--platform-wrench drop|keep: ControllerConfig.platform_wrench (simulate, demo, campaign)."""
     p.add_argument("--platform-wrench", choices=["drop", "keep"], default=default,
                    help="the simplified models' platform wrench: drop (the paper's (21)/(25), tau' = w_b) or keep "
                         f"((24)/(27) + J^{{T+}}_g w_p, eq. 13; docs/control.md); default {default_text}")
