@@ -4,12 +4,14 @@ Prints the Markdown tables of the section "Cross-check on MuJoCo" of docs/experi
 
 1. the demo (0.8 s, four controllers) on the Pinocchio plant and on MuJoCo;
 2. the blocked demo (1.6 s, passive friction mu = 0.5, r = 10 mm);
-3. the overconstraint study, (27) and (27) + eta with both signs, durations 0.8 / 1.6 / 2.4 s,
+3. the 3-RRR crossing of tests/test_crossing.py::test_3rrr_crossing_with_overconstraint_free_control
+   ((27), criterion "wrench"), PlantConfig() against MujocoConfig();
+4. the overconstraint study, (27) and (27) + eta with both signs, durations 0.8 / 1.6 / 2.4 s,
    mu = 0 and 0.2 at r = 5 mm, mu = 0.3 and 0.5 at r = 10 mm (the elastic rows have no MuJoCo
    counterpart: MuJoCo's closures are soft by its own solver).
 
 Usage: python scripts/mujoco_crosscheck.py [--workers K] [--quick]
-(--quick: the demo tables only, about 20 s; all of it about 5 minutes on 2 workers)
+(--quick: tables 1-3, about 30 s; all of it about 2.5 minutes on 2 workers with the native backend)
 """
 
 from __future__ import annotations
@@ -56,6 +58,33 @@ def demo_rows(robot, duration=0.8, **plant):
 
 DEMO_HEAD = ["controller", "Pinocchio plant", "MuJoCo plant", "max error (deg)", "max torque (N m)",
              "max commanded torque (N m)", "saturated steps", "peak internal force (N)", "closure gap (m)"]
+
+
+def rrr_rows():
+    """The 3-RRR crossing (the run of tests/test_crossing.py) on both plants, one row per plant."""
+    import numpy as np
+
+    from parallel_ctc.control import ControllerConfig, Reference, make_controller
+    from parallel_ctc.mujoco_plant import MujocoConfig
+    from parallel_ctc.planning import plan_crossing
+    from parallel_ctc.simulation import PlantConfig, simulate
+
+    robot = pc.load_robot("3rrr")
+    plan = plan_crossing(robot, [(0.0, [0, 0, 0.3], "rest"), (0.6, [0, 0, 0.64], "cross"), (1.2, [0, 0, 0.95], "rest")])
+    js = plan.sample(np.arange(0, 1.2 + 1e-9, 1e-3))
+    rows = []
+    for name, cfg in (("Pinocchio", PlantConfig()), ("MuJoCo", MujocoConfig())):
+        ctrl = make_controller("overconstraint_free", robot, Reference.from_joint_trajectory(js),
+                               ControllerConfig.critically_damped(3, 40.0))
+        res = simulate(robot, ctrl, js, config=cfg, targets=[(1.2, [0, 0, 0.95])])
+        s = res.summary(res.meta["targets"])
+        rows.append([name, s["crossed"], s["returned"], s["assembly_modes"], f"{s['final_error_m']:.3g}",
+                     f"{s['max_torque']:.3g}", f"{s['peak_internal_force']:.3g}", f"{s['max_closure_residual']:.1e}"])
+    return rows
+
+
+RRR_HEAD = ["plant", "crossed", "returned", "assembly modes", "final error (m)", "max torque (N m)",
+            "peak internal force (N)", "closure gap (m)"]
 
 
 def study_rows(robot, engine_factory):
@@ -105,6 +134,8 @@ def main():
     print(markdown(DEMO_HEAD, demo_rows(robot)))
     print("\nBlocked demo, 1.6 s, mu = 0.5, r = 10 mm:\n")
     print(markdown(DEMO_HEAD, demo_rows(robot, 1.6, passive_friction=0.5, pin_radius=0.01)))
+    print("\n3-RRR crossing, (27):\n")
+    print(markdown(RRR_HEAD, rrr_rows()))
     if not args.quick:
         from parallel_ctc.campaign import DaskEngine, InlineEngine
 
