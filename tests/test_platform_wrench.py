@@ -190,6 +190,8 @@ def test_pinv_is_bounded_through_the_singularity(gs):
         s = np.asarray(ws.sv)
         assert np.linalg.norm(P, 2) <= (1.0 + 1e-9) / (gs.eps * s[0])
         assert np.all(np.isfinite(P))
+        if abs(yaw - math.pi / 2) <= 1e-3:  # there the unattenuated J_inv^-T exceeds that bound tenfold
+            assert 1.0 / s[-1] > 10.0 / (gs.eps * s[0])
 
 
 # ------------------------------------------------------------------------------ configuration
