@@ -347,31 +347,18 @@ def reference_plan(robot, ref: ReferenceCrossing, duration=None, data=None):
     times scaled to ``duration`` s (default the file's own).
 
     The planner verifies its own output (crossings, criterion (9) at the crossings, corridor,
-    limits). A limit the file waives (``planner.waive_limits``: the joint position limits) is
-    reported in ``plan.info["limits"]`` and ``plan.info["waived_limits"]`` but does not refuse the
-    plan; the others (joint velocities, actuator efforts along the plan) are checked here with
-    the planner's own figures and refused with the planner's
-    :class:`~parallel_ctc.errors.PlanningError`.
+    limits) and refuses it with a :class:`~parallel_ctc.errors.PlanningError`. A limit the file
+    waives (``planner.waive_limits``, e.g. the joint position limits) is reported in
+    ``plan.info["limits"]`` and ``plan.info["waived_limits"]`` but does not refuse the plan.
     """
-    from .errors import PlanningError
-    from .planning import MAX_DURATION, plan_crossing
+    from .planning import LIMITS, MAX_DURATION, plan_crossing
     from .validation import check_in_range
 
     if duration is not None:
         duration = check_in_range("duration", duration, 0.1, MAX_DURATION, fix=f"the reference lasts {ref.duration:g} s")
     wps = ref.waypoints_at(duration)
-    if not ref.waive_limits:
-        return plan_crossing(robot, wps, criterion=ref.criterion, data=data)
-    plan = plan_crossing(robot, wps, criterion=ref.criterion, data=data, check_limits=False)
-    limits = plan.info.get("limits", {})
-    for key, v in limits.items():
-        if key in ref.waive_limits or v["excess"] <= 0:
-            continue
-        raise PlanningError(f"the planned motion exceeds the {v['limit']} of '{v['joint']}': {v['value']:.4g} {v['unit']} "
-                            f"at t = {v['time']:.4g} s against {v['bound']:.4g} {v['unit']}; give the motion more time",
-                            limit=v["limit"], value=v["value"], bound=v["bound"], time=v["time"])
-    plan.info["waived_limits"] = {k: limits[k] for k in ref.waive_limits if k in limits}
-    return plan
+    checked = [k for k in LIMITS if k not in ref.waive_limits]
+    return plan_crossing(robot, wps, criterion=ref.criterion, data=data, check_limits=checked or False)
 
 
 def reference_config(robot, ref: ReferenceCrossing, platform_wrench=None) -> ControllerConfig:

@@ -34,11 +34,18 @@ The planner then verifies its own output and raises
 condition and by how much: the number of Type-2 crossings of the planned path (sign of
 delta, sampled) equals the number of ``cross`` waypoints, each at its waypoint; the
 criterion and its two derivatives at each crossing are below :data:`CRITERION_TOL` times
-their scale; the motion is inside its corridor; and (``check_limits=True``) the actuated
-joint positions and velocities stay within the URDF limits and the planned actuator efforts
-(the overconstraint-free law (27) along the exactly tracked plan: the general model (6)
-away from the singularity, the simplified model (25) G w_b within it, blended by sigma)
-within the robot's actuator limits.
+their scale; the motion is inside its corridor; and (``check_limits``) the actuated joint
+positions and velocities stay within the URDF limits and the actuator efforts that realise
+the plan exactly (the dynamic model (6), and the minimum-norm exact solution (13) at the
+crossings) within the robot's actuator limits.
+
+Efforts near the locus. (6) grows as |t_s^T w_p| / |delta| near a Type-2 singularity, so
+meeting the criterion at the crossing instant is not enough: the platform must not linger
+next to the locus with the criterion unmet. Where gravity acts along t_s (the 6-UPS) the
+criterion fixes the platform's acceleration at the crossing whatever the duration, and the
+least-jerk plan slows down next to the locus before crossing; when efforts are checked the
+planner then raises the crossing velocities until the exact efforts fit
+(:func:`_crossing_speed_search`).
 """
 
 from __future__ import annotations
@@ -72,6 +79,11 @@ KNOTS_PER_INTERVAL = 16
 #: knot intervals per waypoint interval next to a crossing (the crossing conditions need a fast local change of
 #: the acceleration where c_x is not zero)
 KNOTS_NEAR_CROSSING = 32
+#: longest knot interval (s) within FINE_HALF_WIDTH (s) of a crossing: the acceleration a crossing needs where
+#: gravity acts along t_s (the 6-UPS: about 38 rad/s^2) must build up within the last tens of ms before the locus,
+#: whatever the duration, without the motion backing off (:meth:`_Programme.progress_rows`)
+KNOT_SPACING_NEAR_CROSSING = 0.02
+FINE_HALF_WIDTH = 0.2
 #: corridor samples per waypoint interval in the programme (the check uses 8 times as many)
 CORRIDOR_SAMPLES = 48
 #: tolerance of the corridor check, relative to the segment's length: the corridor rows are exact on the control
@@ -79,6 +91,8 @@ CORRIDOR_SAMPLES = 48
 CORRIDOR_TOL = 1e-4
 #: samples per waypoint interval of the limit check (actuated positions, velocities, efforts)
 LIMIT_SAMPLES = 80
+#: the same in the waypoint intervals next to a crossing
+LIMIT_SAMPLES_NEAR_CROSSING = 400
 #: samples per segment of the delta-sign check of :func:`check_path_crossings`
 PATH_SAMPLES = 60
 #: most unknowns (control points x coordinates) of the programme
@@ -325,9 +339,9 @@ def _criterion_samples(robot, data, jets, q_guess, t_ref, start=0):
 
 
 def _sample(plan, times, data=None, efforts=False):
-    """(JointTrajectory, planned efforts (N, n) or None): the plan at ``times``; with
-    ``efforts`` also the effort of (27) along the exactly tracked plan (see plan_crossing)."""
-    from .dynamics import projector_G, sigma_function, wrenches
+    """(JointTrajectory, efforts (N, n) or None): the plan at ``times``; with ``efforts`` also
+    the actuator efforts that realise the plan exactly (:func:`_exact_effort`)."""
+    from .dynamics import wrenches
 
     robot = plan.robot
     data = data or robot.create_data()
@@ -339,6 +353,7 @@ def _sample(plan, times, data=None, efforts=False):
     V, A = np.zeros((N, nv)), np.zeros((N, nv))
     dl, cr = np.zeros(N), np.zeros(N)
     tau = np.zeros((N, n)) if efforts else None
+    near = _near_crossing(plan, times) if efforts else None
     for k in range(N):
         V[k], A[k] = _state(robot, data, Q[k], *X[k])
         w = wrenches(robot, data, Q[k], V[k], A[k])
@@ -346,18 +361,47 @@ def _sample(plan, times, data=None, efforts=False):
         dl[k] = kin.delta
         cr[k] = float(kin.t_s @ w.w_p)
         if efforts:
-            s = sigma_function(kin.delta, robot.eps, robot.alpha)
-            t27 = s * (projector_G(robot, kin) @ w.w_b) if s > 0 else np.zeros(n)
-            if s < 1:
-                t6 = w.w_b - kin.B.T @ np.linalg.solve(kin.A.T, w.w_p)
-                t27 = t27 + (1.0 - s) * t6
-            tau[k] = t27
+            tau[k] = _exact_effort(w, near[k])
     js = JointTrajectory(
         time=times, x=X[:, 0].copy(), xd=V[:, robot.idx_x].copy(), xdd=A[:, robot.idx_x].copy(), q=Q, v=V, a=A,
         q_a=Q[:, robot.idx_qa].copy(), qd_a=V[:, robot.idx_a].copy(), qdd_a=A[:, robot.idx_a].copy(),
         delta=dl, criterion=cr,
     )
     return js, tau
+
+
+#: half-width of the window around a crossing, as a fraction of the shorter waypoint interval around it,
+#: where the planned efforts are the minimum-norm exact solution (13) instead of (6) (which is 0/0 there)
+CROSSING_WINDOW = 0.01
+
+
+def _near_crossing(plan, times):
+    """(N,) bool: the samples within CROSSING_WINDOW of a crossing time."""
+    near = np.zeros(len(times), dtype=bool)
+    for tc in plan.crossing_times:
+        near |= np.abs(times - tc) < CROSSING_WINDOW * _interval_around(plan.trajectory.times, tc)
+    return near
+
+
+def _exact_effort(w, at_crossing):
+    """The actuator efforts (n,) that produce the tree motion of the wrenches ``w`` exactly.
+
+    Away from a crossing, the dynamic model (6) tau = w_b + J_inv^-T w_p (as w_b - B^T A^-T w_p;
+    near the Type-2 locus it grows as |t_s^T w_p| / |delta|: a plan that comes close to the locus
+    with the criterion (9) unmet needs unbounded efforts). At a crossing (``at_crossing``), where (6)
+    is 0/0, the minimum-norm exact solution (13) tau* = G w_b + J_inv^{T+} w_p (the pseudo-inverse
+    without the smallest singular value, G its projector): the criterion holds there, so (13) is the
+    limit of (6) along the plan.
+    """
+    kin = w.kin
+    if not at_crossing:
+        mu = np.linalg.lstsq(kin.A.T, w.w_p, rcond=None)[0] if kin.type2 else np.linalg.solve(kin.A.T, w.w_p)
+        return w.w_b - kin.B.T @ mu
+    U, s, Vt = np.linalg.svd(kin.J_inv.T)
+    r = len(s) - 1
+    Jp = (Vt[:r].T / s[:r]) @ U[:, :r].T
+    G = Vt[:r].T @ Vt[:r]
+    return G @ w.w_b + Jp @ w.w_p
 
 
 # ------------------------------------------------------------------------------ the programme
@@ -381,7 +425,9 @@ class _Programme:
         per = [int(max(4, math.floor(w))) for w in want]
         self.per = per
         # a crossing in the middle of a knot interval: x is a polynomial around it, so phi is smooth there
-        self.knots = knot_vector(self.times, per, centred=[i for i, k in enumerate(self.kinds) if k == "cross"])
+        crossings = [i for i, k in enumerate(self.kinds) if k == "cross"]
+        self.knots = knot_vector(self.times, per, centred=crossings,
+                                 fine=[(i, FINE_HALF_WIDTH, KNOT_SPACING_NEAR_CROSSING) for i in crossings])
         self.nb = nb = len(self.knots) - DEGREE - 1
         Q = cost_matrix(self.knots, OBJECTIVES[objective])
         self.H = np.kron(np.diag(self.scale**2), Q)
@@ -507,6 +553,55 @@ class _Programme:
             return np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
         return np.vstack(C), np.concatenate(lo), np.concatenate(hi)
 
+    def progress_rows(self, samples=None):
+        """Monotonic progress on the segments next to a crossing: 0 <= u^T S xd(t) (u the segment's
+        direction in scaled coordinates S x) at ``samples`` (default 4 CORRIDOR_SAMPLES) times inside
+        each such segment, as rows (C, lo, hi) on z: the motion may slow down but never back off
+        from the locus and come at it again."""
+        samples = samples or 4 * CORRIDOR_SAMPLES
+        C, lo, hi = [], [], []
+        T = self.times
+        for k in range(len(T) - 1):
+            if k in self._dwells or not (self.kinds[k] == "cross" or self.kinds[k + 1] == "cross"):
+                continue
+            poly = self._polys[k]
+            if len(poly) != self.n:  # a segment of zero length
+                continue
+            ts = np.linspace(T[k], T[k + 1], samples + 1)[1:-1]
+            c, _, _ = self._rows_for(basis(self.knots, ts, 1), poly[:1])
+            C += c
+            lo.append(np.zeros(len(ts)))
+            # an upper bound that never binds (ProxQP and the LP take finite bounds): 100 times the mean speed
+            hi.append(np.full(len(ts), 100.0 * (poly[0][2] - poly[0][1]) / (T[k + 1] - T[k])))
+        if not C:
+            return np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
+        return np.vstack(C), np.concatenate(lo), np.concatenate(hi)
+
+    def band_rows(self, idx, velocities, bands, samples=40):
+        """Progress at least BAND_SPEED times the crossing speed while the motion is in the switching band
+        around each crossing waypoint of index in ``idx``: u^T S xd(t) >= BAND_SPEED u^T S v_c for t within
+        (band length) / (u^T S v_c) of the crossing on each side (``bands``: (before, after) lengths,
+        scaled units), u the direction of the segment; rows (C, lo, hi) on z."""
+        C, lo, hi = [], [], []
+        for i, v, (b_in, b_out) in zip(idx, velocities, bands):
+            tc = self.times[i]
+            for k, length, sign in ((i - 1, b_in, -1.0), (i, b_out, 1.0)):
+                poly = self._polys[k]
+                if len(poly) != self.n:
+                    continue
+                speed = float(poly[0][0] @ (self.scale * v))
+                if speed <= 0.0:
+                    continue
+                span = min(length / speed, self.times[k + 1] - self.times[k])
+                ts = tc + sign * np.linspace(0.0, span, samples + 1)[1:]
+                c, _, _ = self._rows_for(basis(self.knots, ts, 1), poly[:1])
+                C += c
+                lo.append(np.full(len(ts), BAND_SPEED * speed))
+                hi.append(np.full(len(ts), 100.0 * speed))
+        if not C:
+            return np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
+        return np.vstack(C), np.concatenate(lo), np.concatenate(hi)
+
     def _straight_through(self, inner):
         """Whether the path is straight (the two segments collinear, same direction) through every
         crossing waypoint of index in ``inner``."""
@@ -574,8 +669,16 @@ def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, sna
     ``objective``: ``"jerk"`` or ``"snap"``, the integral minimised. ``corridor`` (> 0,
     dimensionless): half-width across each segment as a fraction of its length (rotations
     counted as L metres per rad, L the robot's characteristic length). ``check_limits``:
-    refuse a plan that exceeds the actuated joint limits or the actuator limits (False:
-    plan anyway and report them in ``info["limits"]``).
+    refuse a plan that exceeds the actuated joint limits or the actuator limits: True (all),
+    False (none: plan anyway and report them in ``info["limits"]``) or the names of those
+    checked among ``"position"``, ``"velocity"``, ``"effort"`` (the others are reported and
+    listed in ``info["waived_limits"]``).
+
+    Efforts are those that realise the plan exactly (:func:`_exact_effort`: the dynamic model
+    (6), and (13) at the crossings), sampled LIMIT_SAMPLES_NEAR_CROSSING times in the intervals
+    next to a crossing. When efforts are checked and the least-cost plan exceeds the actuator
+    limits, the crossing velocities are raised until it does not
+    (:func:`_crossing_speed_search`, recorded in ``info["crossing_speed_search"]``).
 
     With ``snap_to_singularity`` each crossing point is moved along the line joining its
     neighbours onto the nearest exact Type-2 point (the paper's P_s = (0, 0.084) m becomes
@@ -610,6 +713,7 @@ def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, sna
         raise InvalidInputError(f"criterion must be 'auto', 'acceleration' or 'wrench', got {bounded_repr(criterion)}")
     corridor = check_in_range("corridor", corridor, 0.0, 10.0, lo_open=True,
                               fix="a half-width as a fraction of each segment's length, e.g. 0.1")
+    _checked(check_limits)
 
     data = data or robot.create_data()
     try:
@@ -658,7 +762,319 @@ def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, sna
             mode = "wrench"
             z = _solve_wrench(robot, data, prog, plan, z, C, lo, hi)
             plan = CrossingPlan(robot, prog.trajectory(z), wps, crossing_times, "wrench", q_start)
+    if "effort" in _checked(check_limits) and robot.actuator_limits is not None and n_cross:
+        plan, search = _crossing_speed_search(robot, data, prog, plan, z, C, lo, hi, mode)
+        plan.info = {"crossing_speed_search": search} if search else {}
     return _verify(plan, prog, data, allow_unplanned_crossings, check_limits, mode)
+
+
+def _checked(check_limits):
+    """The set of limit names ``check_limits`` (True, False or names of LIMITS) asks to check."""
+    if check_limits is True:
+        return set(LIMITS)
+    if check_limits is False or check_limits is None:
+        return set()
+    if isinstance(check_limits, str):
+        check_limits = [check_limits]
+    try:
+        names = set(check_limits)
+    except TypeError:
+        names = {None}
+    bad = [n for n in names if n not in LIMITS]
+    if bad:
+        raise InvalidInputError(f"check_limits must be True, False or a list of {', '.join(LIMITS)}; got "
+                                f"{check_limits!r}")
+    return names
+
+
+#: the factors on the crossing velocities tried by the crossing-speed search (see :func:`_crossing_speed_search`)
+SPEED_FACTORS = (1.25, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
+#: the crossing-speed search aims at exact efforts within this fraction of the actuator limits (the rest is
+#: the controller's headroom for its feedback and model errors); the limit check itself refuses beyond 1
+EFFORT_TARGET = 0.8
+
+
+def _effort_figures(plan, data):
+    """(largest |effort| / limit over the actuators, locus crossings, time of the largest) on the limit samples."""
+    js, tau = _sample(plan, _limit_times(plan), data, efforts=True)
+    r = np.max(np.abs(tau) / np.asarray(plan.robot.actuator_limits, dtype=float)[None, :], axis=1)
+    signs = np.sign(js.delta[js.delta != 0])
+    k = int(np.argmax(r))
+    return float(r[k]), int(np.sum(signs[1:] != signs[:-1])), float(js.time[k])
+
+
+def _crossing_speed_search(robot, data, prog, plan, z, C, lo, hi, mode):
+    """Faster crossings when the minimum-cost plan needs more effort than the actuators have.
+
+    Near a Type-2 singularity the effort (6) grows as |t_s^T w_p| / |delta|: the criterion (9) can
+    be met at the crossing instant only, while the platform lingers next to the locus with it unmet.
+    Where gravity acts along t_s (the 6-UPS), the acceleration at the crossing is fixed by the
+    criterion, not by the duration, and the least-jerk plan slows down next to the locus before
+    it (exact efforts of 1e5 N on 2000 N actuators). The remedy is to cross faster, spending less
+    time near the locus: the crossing velocities of the plan (free in the programme) are
+    multiplied by the factors SPEED_FACTORS in turn, the programme solved with them fixed, and the
+    smallest factor whose plan keeps the exact efforts (:func:`_exact_effort`) within
+    EFFORT_TARGET of the actuator limits with the planned number of crossings is refined by
+    bisection (3 steps); if none meets the target, the factor with the smallest efforts.
+    Returns (plan, record): the record (None when the first plan is within its limits) lists the
+    factors tried with their effort ratios; when no factor works the plan with the smallest
+    ratio is returned (the limit check then refuses it with the numbers). The scan stops when a faster
+    crossing needs more effort than the previous one (the efforts are then those of the motion as a whole,
+    not of the locus: the five-bar's paper path in 0.5 s).
+    """
+    n_cross = len(plan.crossing_times)
+    r0, c0, _ = _effort_figures(plan, data)
+    if r0 <= EFFORT_TARGET and c0 == n_cross:
+        return plan, None
+    cross = [w for w in prog.wps if w.kind == "cross"]
+    idx = [i for i, w in enumerate(prog.wps) if w.kind == "cross"]
+    Cp, lp, hp = prog.progress_rows()
+    C0, lo0, hi0 = np.vstack([C, Cp]), np.concatenate([lo, lp]), np.concatenate([hi, hp])
+    base = []
+    for c, t in enumerate(plan.crossing_times):
+        v = plan.trajectory.evaluate(t, 1)[1]
+        if float(np.linalg.norm(prog.scale * v)) < 1e-9:  # at rest on the locus: along the path, at its mean speed
+            i = idx[c]
+            d = prog.X[i + 1] - prog.X[i - 1]
+            v = d / (prog.times[i + 1] - prog.times[i - 1])
+        base.append(v)
+    tried = [{"factor": 1.0, "effort_ratio": r0, "locus_crossings": c0}]
+    bands = [_band_extent(robot, data, prog, plan, i, t) for i, t in zip(idx, plan.crossing_times)]
+
+    def attempt(f):
+        vel = [np.asarray(w.velocity, dtype=float) if w.velocity is not None else f * b for w, b in zip(cross, base)]
+        Cb, lb, hb = prog.band_rows(idx, vel, bands)
+        C, lo, hi = np.vstack([C0, Cb]), np.concatenate([lo0, lb]), np.concatenate([hi0, hb])
+        try:
+            if mode == "wrench":
+                zf = _solve_wrench(robot, data, prog, plan, z, C, lo, hi, velocities=vel)
+            else:
+                A, b = prog.equalities(crossing_rows=True)
+                rows, rhs = [A], [b]
+                for w, v in zip(cross, vel):
+                    if w.velocity is None:
+                        rows.append(prog.jet_rows(w.t, [1]))
+                        rhs.append(v)
+                zf = solve_qp(prog.H, None, np.vstack(rows), np.concatenate(rhs), C, lo, hi, blocks=prog.blocks,
+                              what="the plan with faster crossings")
+        except PlanningError:
+            tried.append({"factor": f, "effort_ratio": None, "locus_crossings": None})
+            return None, math.inf
+        p = CrossingPlan(robot, prog.trajectory(zf), plan.waypoints, plan.crossing_times, plan.criterion_mode, plan.q0)
+        ex, _, _, tol = _corridor_excess(prog, p)
+        if ex > tol:  # the corridor holds at samples only around a crossing: a faster one may pass between them
+            tried.append({"factor": f, "effort_ratio": None, "locus_crossings": None, "corridor_excess": ex})
+            return None, math.inf
+        try:
+            r, c, _ = _effort_figures(p, data)
+        except ParallelCtcError:  # the faster plan leaves the reachable workspace
+            tried.append({"factor": f, "effort_ratio": None, "locus_crossings": None})
+            return None, math.inf
+        tried.append({"factor": f, "effort_ratio": r, "locus_crossings": c})
+        return p, (r if c == n_cross else math.inf)
+
+    best, best_r, best_f = plan, (r0 if c0 == n_cross else math.inf), 1.0
+    lo_f, last_r = 1.0, best_r
+    for f in SPEED_FACTORS:
+        p, r = attempt(f)
+        if r < best_r:
+            best, best_r, best_f = p, r, f
+        if math.isfinite(last_r) and r > last_r:  # faster crossings need more effort: the limit is not the locus's
+            break
+        last_r = r
+        if r <= EFFORT_TARGET:
+            hi_f = f
+            for _ in range(3):  # the smallest factor in (lo_f, hi_f] that meets the target
+                mid = 0.5 * (lo_f + hi_f)
+                pm, rm = attempt(mid)
+                if rm <= EFFORT_TARGET:
+                    hi_f, best, best_r, best_f = mid, pm, rm, mid
+                else:
+                    lo_f = mid
+            break
+        lo_f = f
+    record = {"factor": best_f, "effort_ratio": best_r, "tried": tried}
+    if best_r < math.inf:
+        vel = [best.trajectory.evaluate(t, 1)[1] for t in best.crossing_times]
+        Cb, lb, hb = prog.band_rows(idx, vel, bands)
+        best, record["refined"], entry = _effort_refine(robot, data, prog, best, np.vstack([C0, Cb]),
+                                                        np.concatenate([lo0, lb]), np.concatenate([hi0, hb]), mode, vel)
+        record["effort_ratio"] = entry.get("effort_ratio", best_r)
+        record["band_ratio"] = entry.get("band_ratio")
+    return best, record
+
+
+#: inside the controller's switching band around a crossing (|delta| < alpha eps), the faster plans of the
+#: crossing-speed search progress at least this fraction of their crossing speed (:meth:`_Programme.band_rows`)
+BAND_SPEED = 0.5
+
+
+def _band_extent(robot, data, prog, plan, i, tc):
+    """(before, after): the lengths (scaled units) of the straight segments into and out of crossing waypoint
+    ``i`` (at time ``tc``) over which |delta| < alpha eps, the band where the controllers (24)/(27) switch
+    models (sampled on 41 points per side, IGM continuation from the crossing; a side that leaves the
+    reachable workspace ends where it does)."""
+    q_c = plan.configuration_at(tc, data)
+    x_c = prog.X[i]
+    band = robot.alpha * robot.eps
+    out = []
+    for j in (i - 1, i + 1):
+        L = float(np.linalg.norm(prog.scale * (prog.X[j] - x_c)))
+        fr = np.linspace(0.0, 1.0, 41)[1:]
+        ext, q = L, q_c
+        for f in fr:
+            try:
+                q = inverse_geometry(robot, data, x_c + f * (prog.X[j] - x_c), q)
+            except ParallelCtcError:
+                ext = f * L
+                break
+            if abs(analyze(robot, data, q).delta) >= band:
+                ext = f * L
+                break
+        out.append(ext)
+    return tuple(out)
+
+
+#: most linearisations of the effort refinement (:func:`_effort_refine`)
+EFFORT_ITERATIONS = 6
+
+
+def _effort_rows(plan, prog, data, times):
+    """Rows (C, lo, hi) bounding the exact efforts (:func:`_exact_effort`) at ``times`` by EFFORT_TARGET times
+    the actuator limits, linearised at the plan: the efforts are affine in the platform acceleration at fixed
+    position and velocity, with coefficients from n + 1 evaluations."""
+    from .dynamics import wrenches
+
+    robot = plan.robot
+    n = robot.n
+    lim = np.asarray(robot.actuator_limits, dtype=float)
+    X = plan.trajectory.evaluate(times, order=2)
+    Q = continuation(robot, X[:, 0, :], plan.q0, kind="igm", data=data)
+    near = _near_crossing(plan, times)
+
+    def effort(k, xdd):
+        v, a = _state(robot, data, Q[k], X[k, 0], X[k, 1], xdd)
+        return _exact_effort(wrenches(robot, data, Q[k], v, a), near[k])
+
+    C, lo, hi = [], [], []
+    for k in range(len(times)):
+        tau = effort(k, X[k, 2])
+        P = np.empty((n, n))
+        for j in range(n):
+            e = X[k, 2].copy()
+            e[j] += 1.0
+            P[:, j] = effort(k, e) - tau
+        off = tau - P @ X[k, 2]
+        C.append(P @ prog.jet_rows(float(times[k]), [2]))
+        lo.append(-EFFORT_TARGET * lim - off)
+        hi.append(EFFORT_TARGET * lim - off)
+    if not C:
+        return np.zeros((0, prog.nz)), np.zeros(0), np.zeros(0)
+    return np.vstack(C), np.concatenate(lo), np.concatenate(hi)
+
+
+#: in the switching band (|delta| < alpha eps) the part of the effort (6) that the simplified models leave out
+#: (its component on the smallest singular value of J_inv^T) is kept below this fraction of the actuator limits
+#: by the effort refinement (:func:`_band_rows`)
+BAND_EFFORT = 0.1
+
+
+def _band_rows(plan, prog, data, times, target=None):
+    """The omitted effort in the switching band, linearised: for each time, with J_inv^T = U S V^T at the plan,
+    d = u_n^T w_p (affine in the platform acceleration at fixed position and velocity) gives the part
+    v_n d / s_n of (6) that the simplified models (21)/(13) drop, sigma times (the controllers' switching);
+    rows (C, lo, hi) bounding sigma |v_n d / s_n| by ``target`` (default BAND_EFFORT) times the actuator
+    limits, and the current ratios (N,) of that omitted effort to the limits."""
+    from .dynamics import sigma_function, wrenches
+
+    robot = plan.robot
+    n = robot.n
+    lim = np.asarray(robot.actuator_limits, dtype=float)
+    X = plan.trajectory.evaluate(times, order=2)
+    Q = continuation(robot, X[:, 0, :], plan.q0, kind="igm", data=data)
+    C, lo, hi, ratio = [], [], [], np.zeros(len(times))
+    for k in range(len(times)):
+        def d_of(xdd):
+            v, a = _state(robot, data, Q[k], X[k, 0], X[k, 1], xdd)
+            w = wrenches(robot, data, Q[k], v, a)
+            return w
+        w = d_of(X[k, 2])
+        U, S, Vt = np.linalg.svd(w.kin.J_inv.T)
+        u_n, s_n, v_n = U[:, -1], S[-1], Vt[-1]
+        d0 = float(u_n @ w.w_p)
+        # the controllers leave out sigma times that part (sigma of (24)/(27): 1 inside eps, 0 from alpha eps)
+        sig = max(sigma_function(w.kin.delta, robot.eps, robot.alpha), 1e-3)
+        unit = s_n * float(np.min(lim / np.maximum(np.abs(v_n), 1e-300))) / sig  # |d| at the full limits
+        ratio[k] = abs(d0) / max(unit, 1e-300)
+        g = np.array([float(u_n @ d_of(X[k, 2] + e).w_p) - d0 for e in np.eye(n)])
+        C.append(g @ prog.jet_rows(float(times[k]), [2]))
+        lo.append(d0 - g @ X[k, 2])  # the offset of the affine d
+        hi.append(unit)
+    if not C:
+        return (np.zeros((0, prog.nz)), np.zeros(0), np.zeros(0)), ratio
+    target = BAND_EFFORT if target is None else target
+    off, unit = np.array(lo), np.array(hi)
+    return (np.vstack(C), -target * unit - off, target * unit - off), ratio
+
+
+def _effort_refine(robot, data, prog, plan, C, lo, hi, mode, vel):
+    """Sequential linearisation of the exact efforts: the programme (crossing velocities ``vel`` fixed) with
+    rows bounding the efforts (:func:`_effort_rows`, linearised at the current plan) at the limit samples
+    where they have exceeded half the target so far, and rows bounding the effort the simplified models
+    leave out (:func:`_band_rows`) at the samples in the switching band so far (both outside the crossing
+    windows), solved again; at most EFFORT_ITERATIONS times, until the efforts are within EFFORT_TARGET and
+    the omitted ones within BAND_EFFORT of the limits. Returns (the plan with the smallest excess and the
+    planned crossings, per-iteration records)."""
+    times = _limit_times(plan)
+    lim = np.asarray(robot.actuator_limits, dtype=float)
+    flagged = np.zeros(len(times), dtype=bool)
+    in_band = np.zeros(len(times), dtype=bool)
+    n_cross = len(plan.crossing_times)
+    band = robot.alpha * robot.eps
+    best, best_x, log, best_entry = plan, math.inf, [], {}
+    for it in range(EFFORT_ITERATIONS + 1):
+        js, tau = _sample(plan, times, data, efforts=True)
+        ratio = np.max(np.abs(tau) / lim[None, :], axis=1)
+        signs = np.sign(js.delta[js.delta != 0])
+        crossings = int(np.sum(signs[1:] != signs[:-1]))
+        r = float(ratio.max())
+        far = ~_near_crossing(plan, times)
+        in_band |= (np.abs(js.delta) < band) & far
+        # the bound on the omitted effort tightened step by step (halved from its current value each time, down
+        # to BAND_EFFORT): one linearisation far from the current plan is often infeasible
+        (Cb, lb, hb), band_ratio = _band_rows(plan, prog, data, times[in_band], target=1.0)
+        rb = float(band_ratio.max()) if len(band_ratio) else 0.0
+        if len(Cb):  # rows at target 1 rescaled to the target of this step
+            mid, half = 0.5 * (lb + hb), 0.5 * (hb - lb)
+            step = max(BAND_EFFORT, 0.5 * rb)
+            lb, hb = mid - step * half, mid + step * half
+        log.append({"iteration": it, "effort_ratio": r, "band_ratio": rb, "locus_crossings": crossings,
+                    "rows": int(flagged.sum()), "band_rows": int(in_band.sum())})
+        excess = max(r / EFFORT_TARGET, rb / BAND_EFFORT)
+        if crossings == n_cross and excess < best_x:
+            best, best_x, best_entry = plan, excess, log[-1]
+        if (excess <= 1.0 and crossings == n_cross) or it == EFFORT_ITERATIONS:
+            break
+        flagged |= (ratio > 0.5 * EFFORT_TARGET) & far
+        Ce, le, he = _effort_rows(plan, prog, data, times[flagged])
+        Ca, la, ha = np.vstack([C, Ce, Cb]), np.concatenate([lo, le, lb]), np.concatenate([hi, he, hb])
+        try:
+            if mode == "wrench":
+                z = _solve_wrench(robot, data, prog, plan, None, Ca, la, ha, velocities=vel)
+            else:
+                A, b = prog.equalities(crossing_rows=True)
+                rows, rhs = [A], [b]
+                for t, v in zip(plan.crossing_times, vel):
+                    rows.append(prog.jet_rows(t, [1]))
+                    rhs.append(v)
+                z = solve_qp(prog.H, None, np.vstack(rows), np.concatenate(rhs), Ca, la, ha, blocks=prog.blocks,
+                             what="the plan with bounded efforts")
+        except PlanningError as exc:
+            log.append({"iteration": it + 1, "error": str(exc)[:200]})
+            break
+        plan = CrossingPlan(robot, prog.trajectory(z), plan.waypoints, plan.crossing_times, plan.criterion_mode,
+                            plan.q0)
+    return best, log, best_entry
 
 
 def _snap(robot, data, wps, q_start):
@@ -756,11 +1172,12 @@ def _crossing_jet(robot, data, x_c, v, q_c, t_ref, h, scale, u, corridor):
     return jet[1:]
 
 
-def _solve_wrench(robot, data, prog, plan, z, C, lo, hi, max_iter=8):
+def _solve_wrench(robot, data, prog, plan, z, C, lo, hi, max_iter=8, velocities=None):
     """The wrench form: at each crossing the jet that zeroes phi, phi', phi'' for the current crossing
     velocity (:func:`_crossing_jet`), the programme solved with that jet fixed and the velocity free,
     repeated until the crossing velocities settle; then once more with the velocities fixed at
-    their last value, so that the jet and the velocity at each crossing are consistent."""
+    their last value, so that the jet and the velocity at each crossing are consistent. With
+    ``velocities`` (one (n,) per crossing), the programme with those crossing velocities and their jets."""
     A0, b0 = prog.equalities(crossing_rows=False)
     cross = [w for w in prog.wps if w.kind == "cross"]
     E = [prog.jet_rows(w.t, [1]) for w in cross]
@@ -788,6 +1205,8 @@ def _solve_wrench(robot, data, prog, plan, z, C, lo, hi, max_iter=8):
         return solve_qp(prog.H, None, np.vstack(rows), np.concatenate(rhs), C, lo, hi, blocks=prog.blocks,
                         what="the wrench-form plan (criterion (9) and its derivatives at the crossings)")
 
+    if velocities is not None:
+        return solve([np.asarray(v, dtype=float) for v in velocities], True)
     vel = [E[c] @ z for c in range(len(cross))]
     for _ in range(max_iter):
         z = solve(vel, False)
@@ -804,7 +1223,8 @@ def _solve_wrench(robot, data, prog, plan, z, C, lo, hi, max_iter=8):
 def _verify(plan, prog, data, allow_unplanned, check_limits, mode):
     """The planner's checks of its own output (see plan_crossing); fills ``plan.info``."""
     robot = plan.robot
-    info = {"objective_order": None, "criterion_mode": mode}
+    info = dict(plan.info)  # the crossing-speed search's record, if any
+    info.update(objective_order=None, criterion_mode=mode)
     with warnings.catch_warnings():  # an unplanned crossing was already reported on the first plan
         warnings.simplefilter("ignore", UnplannedCrossingWarning)
         times, dl = check_path_crossings(plan, data, allow_unplanned=allow_unplanned)
@@ -816,9 +1236,7 @@ def _verify(plan, prog, data, allow_unplanned, check_limits, mode):
                             f"{n_cross} crossing(s) were asked for", limit="crossings",
                             value=info["locus_crossings"], bound=n_cross)
     # corridor
-    ex, t_ex, seg, width = prog.corridor_deviation(plan.trajectory)
-    seg_len = float(np.linalg.norm(prog.scale * (prog.X[seg + 1] - prog.X[seg])))
-    corr_tol = CORRIDOR_TOL * max(seg_len, prog._path_scale() * 1e-3) + 1e-12
+    ex, t_ex, seg, corr_tol = _corridor_excess(prog, plan)
     info["corridor"] = prog.corridor
     info["corridor_deviation"] = {"excess": ex, "time": t_ex, "segment": seg + 1, "tolerance": corr_tol}
     if ex > corr_tol:
@@ -845,23 +1263,60 @@ def _verify(plan, prog, data, allow_unplanned, check_limits, mode):
                                     value=float(phi[j]), bound=float(tol[j]), time=t)
     info["criterion_at_crossings"] = crit
     info["criterion_tolerance"] = tols
-    # limits along the plan
-    T = plan.trajectory.times
-    ts = np.unique(np.concatenate([np.linspace(T[k], T[k + 1], LIMIT_SAMPLES) for k in range(len(T) - 1)]))
-    js, tau = _sample(plan, ts, data, efforts=True)
+    # limits along the plan, and the locus crossings once more on these denser samples (a brief touch of the
+    # locus between two samples of the first check)
+    js, tau = _sample(plan, _limit_times(plan), data, efforts=True)
+    signs = np.sign(js.delta[js.delta != 0])
+    dense = int(np.sum(signs[1:] != signs[:-1]))
+    info["locus_crossings"] = max(info["locus_crossings"], dense)
+    if not allow_unplanned and dense != n_cross:
+        flips = np.flatnonzero(np.sign(js.delta[:-1]) * np.sign(js.delta[1:]) < 0)
+        raise PlanningError(f"the planned path crosses the Type-2 locus {dense} times (delta changes sign at t = "
+                            f"{', '.join(f'{js.time[i]:.4g}' for i in flips[:6])} s), {n_cross} crossing(s) were asked "
+                            "for; give the motion more time or move the waypoints", limit="crossings",
+                            value=dense, bound=n_cross)
     limits = _limit_report(robot, js, tau)
     info["limits"] = limits
-    violated = [v for v in limits.values() if v["excess"] > 0]
-    if violated and check_limits:
+    waived = set(LIMITS) if check_limits is False else (set() if check_limits is True else set(LIMITS) - set(check_limits))
+    info["waived_limits"] = {k: limits[k] for k in LIMITS if k in waived and k in limits}
+    violated = [v for key, v in limits.items() if v["excess"] > 0 and key not in waived]
+    if violated:
         v = max(violated, key=lambda v: v["excess"] / max(abs(v["bound"]), 1e-300))  # violated: bound is a number
+        search = info.get("crossing_speed_search")
+        tried = ("" if v["limit"] != "actuator limit" or not search else
+                 f" (crossing velocities up to x{max(e['factor'] for e in search['tried']):g} tried; the smallest "
+                 f"effort ratio was {search['effort_ratio']:.3g} at x{search['factor']:g})")
         raise PlanningError(f"the planned motion exceeds the {v['limit']} of '{v['joint']}': {v['value']:.4g} {v['unit']} "
                             f"at t = {v['time']:.4g} s against {v['bound']:.4g} {v['unit']} (over by {v['excess']:.3g} "
-                            f"{v['unit']}, {100 * v['excess'] / max(abs(v['bound']), 1e-300):.0f} %); give the motion more "
+                            f"{v['unit']}, {100 * v['excess'] / max(abs(v['bound']), 1e-300):.0f} %){tried}; give the motion more "
                             "time (speeds scale as 1/T, efforts about as 1/T^2) or move the waypoints "
                             "(check_limits=False to plan it anyway)", limit=v["limit"], value=v["value"],
                             bound=v["bound"], time=v["time"])
     plan.info = _figures(plan, info)
     return plan
+
+
+#: the limits the planner checks (``plan_crossing(check_limits=...)``)
+LIMITS = ("position", "velocity", "effort")
+
+
+def _limit_times(plan):
+    """Sample times of the limit check: LIMIT_SAMPLES per waypoint interval, LIMIT_SAMPLES_NEAR_CROSSING in
+    the intervals next to a crossing (the effort (6) varies as 1 / delta there)."""
+    T = plan.trajectory.times
+    tc = plan.crossing_times
+    parts = []
+    for k in range(len(T) - 1):
+        near = any(T[k] - 1e-12 <= t <= T[k + 1] + 1e-12 for t in tc)
+        parts.append(np.linspace(T[k], T[k + 1], LIMIT_SAMPLES_NEAR_CROSSING if near else LIMIT_SAMPLES))
+    return np.unique(np.concatenate(parts + [np.asarray(tc, dtype=float)]))
+
+
+def _corridor_excess(prog, plan):
+    """(excess, time, segment index, tolerance) of the plan's largest corridor violation (scaled units)."""
+    ex, t_ex, seg, _ = prog.corridor_deviation(plan.trajectory)
+    seg_len = float(np.linalg.norm(prog.scale * (prog.X[seg + 1] - prog.X[seg])))
+    return ex, t_ex, seg, CORRIDOR_TOL * max(seg_len, prog._path_scale() * 1e-3) + 1e-12
 
 
 def _limit_report(robot, js, tau):

@@ -36,11 +36,15 @@ __all__ = ["SplineTrajectory", "DEGREE", "knot_vector", "basis", "cost_matrix", 
 DEGREE = 7
 
 
-def knot_vector(times, per_interval, degree=DEGREE, centred=()) -> np.ndarray:
+def knot_vector(times, per_interval, degree=DEGREE, centred=(), fine=()) -> np.ndarray:
     """Clamped knot vector on [times[0], times[-1]] with ``per_interval[k]`` equal sub-intervals
     in each waypoint interval [times[k], times[k+1]], so every waypoint time is a knot, except
     the interior waypoints of index in ``centred``, which sit in the middle of a knot interval
     instead (knots at t -+ half the neighbouring spacings): there x is a polynomial, C-infinity.
+    ``fine``: (index of an interior waypoint, half-width s, spacing s) triples: in each of the
+    waypoint's two intervals whose own spacing exceeds it, the knots within that half-width of
+    the waypoint are made at most that far apart (knots added, none removed: graded refinement
+    where the motion must change fast).
     """
     times = np.asarray(times, dtype=float)
     inner = []
@@ -49,6 +53,19 @@ def knot_vector(times, per_interval, degree=DEGREE, centred=()) -> np.ndarray:
         if k + 1 < len(times) - 1 and (k + 1) not in centred:
             inner.append(times[k + 1])
     inner = np.sort(np.array(inner))
+    for k, hw, h in fine:
+        if not 0 < k < len(times) - 1:
+            continue
+        t = times[k]
+        for j in (k - 1, k):  # the two intervals around the waypoint, where their own spacing exceeds h
+            if (times[j + 1] - times[j]) / int(per_interval[j]) <= h:
+                continue
+            a, b = max(t - hw, times[j]), min(t + hw, times[j + 1])
+            pts = np.unique(np.concatenate([[a, b], inner[(inner > a) & (inner < b)]]))
+            extra = [np.linspace(p0, p1, int(math.ceil((p1 - p0) / h)) + 1)[1:-1]
+                     for p0, p1 in zip(pts[:-1], pts[1:]) if p1 - p0 > h]
+            if extra:  # only knots added: the gaps longer than h subdivided evenly
+                inner = np.sort(np.concatenate([inner] + extra))
     for k in centred:
         if not 0 < k < len(times) - 1:
             continue

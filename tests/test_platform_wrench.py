@@ -250,8 +250,9 @@ def test_reference_file_control_platform_wrench(tmp_path, monkeypatch):
     config; a bad value is a DescriptionError naming the key."""
     from parallel_ctc import description, experiments
 
+    robot = get_robot("gough_stewart")  # before robots_dir is redirected below (the copy holds no URDF)
     ref = experiments.load_reference("gough_stewart")
-    assert ref.platform_wrench == "drop"
+    assert ref.platform_wrench == "keep"  # robots/gough_stewart/reference.yaml: the platform's weight is kept
     src = description.robots_dir() / "gough_stewart"
     root = tmp_path / "robots"
     (root / "gough_stewart").mkdir(parents=True)
@@ -260,11 +261,12 @@ def test_reference_file_control_platform_wrench(tmp_path, monkeypatch):
     monkeypatch.setattr(description, "robots_dir", lambda: root)
     path = root / "gough_stewart" / "reference.yaml"
     text = path.read_text()
-    path.write_text(text.replace("  omega: 40", "  platform_wrench: keep\n  omega: 40"))
+    assert "  platform_wrench: keep" in text
+    path.write_text(text.replace("  platform_wrench: keep", "  platform_wrench: drop"))
     ref = experiments.load_reference("gough_stewart")
-    assert ref.platform_wrench == "keep"
-    assert experiments.reference_config(get_robot("gough_stewart"), ref).platform_wrench == "keep"
-    path.write_text(text.replace("  omega: 40", "  platform_wrench: exact\n  omega: 40"))
+    assert ref.platform_wrench == "drop"
+    assert experiments.reference_config(robot, ref).platform_wrench == "drop"
+    path.write_text(text.replace("  platform_wrench: keep", "  platform_wrench: exact"))
     with pytest.raises(DescriptionError, match=r"control.platform_wrench.*'drop', 'keep'"):
         experiments.load_reference("gough_stewart")
 

@@ -8,6 +8,9 @@ control:
   torque_limit: [2000, 2000, 2000, 2000, 2000, 2000]   # N, the legs' force limits (the robot's actuator_limits)
   eta: [500, -500, 500, -500, 500, -500]               # N, the overconstraint of (27) + (I - G) eta (1/4 of the limit, as the paper's 2 of 8 N m)
   omega: 40                    # rad/s, kp = omega^2, kv = 2 omega (eq. 19)
+  platform_wrench: keep        # (24)/(27) keep J_inv^{T+} w_p (eq. 13): the platform's weight (about 206 N) is
+                               # not zero at this crossing, only its component along t_s (docs/control.md);
+                               # `demo gough_stewart --platform-wrench drop` runs the paper's (21)/(25)
 plant:                         # the simulated true robot: the five-bar demo's plant (no passive-joint friction
                                # unless --plant-friction is given)
   inertia_scale: 1.05          # true inertias +5 %
