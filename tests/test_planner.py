@@ -102,3 +102,60 @@ def test_limits_are_checked_and_named():
         paper_trajectory(five, duration=0.5, check_limits=True)
     assert e.value.limit == "actuator limit" and e.value.bound in (8.0, -8.0)
     assert abs(e.value.value) > 8.0 and "over by" in str(e.value) and "'q" in str(e.value)
+
+
+def test_graded_knots_only_add_knots_near_a_crossing():
+    # a 1.5 s interval on each side of a crossing (spacing 1.5/32 = 47 ms > 20 ms): refined within 0.2 s
+    T, per = [0.0, 1.5, 3.0, 3.5], [32, 32, 16]
+    plain = np.unique(knot_vector(T, per, centred=[1]))
+    fine = np.unique(knot_vector(T, per, centred=[1], fine=[(1, 0.2, 0.02)]))
+    # knots added, none removed, except the two around the crossing, which the centring replaces (it sits in
+    # the middle of one knot interval) whatever the spacing
+    around = np.argsort(np.abs(plain - 1.5))[:2]
+    assert set(np.round(np.delete(plain, around), 12)) <= set(np.round(fine, 12))
+    inner = fine[(fine > 1.5 - 0.2 + 1e-9) & (fine < 1.5 + 0.2 - 1e-9)]
+    # at most 0.02 s apart, except the two halves either side of the crossing (it sits mid-interval: 1.5 x)
+    gaps = np.diff(inner)
+    assert gaps.max() <= 1.5 * 0.02 + 1e-12 and np.sum(gaps > 0.02 + 1e-12) <= 2
+    away = fine[(fine > 1.72) & (fine <= 3.0)]
+    assert np.allclose(np.diff(away), 1.5 / 32)  # unchanged away from it
+    # intervals already finer than the spacing (the five-bar's paper path) are left exactly as they were
+    T5, per5 = [0.0, 0.6, 0.8, 1.0, 1.6], [32, 32, 32, 32]
+    a = knot_vector(T5, per5, centred=[1, 3])
+    b = knot_vector(T5, per5, centred=[1, 3], fine=[(1, 0.2, 0.02), (3, 0.2, 0.02)])
+    assert np.array_equal(a, b)
+
+
+def test_check_limits_names_and_waivers():
+    from parallel_ctc.errors import InvalidInputError
+    from parallel_ctc.planning import paper_trajectory
+
+    five = pc.load_robot("fivebar")
+    with pytest.raises(InvalidInputError, match="check_limits"):
+        paper_trajectory(five, duration=0.5, check_limits=["torque"])
+    # the 0.5 s path exceeds only the actuator limit: waived, it plans and reports it
+    plan = paper_trajectory(five, duration=0.5, check_limits=["position", "velocity"])
+    assert set(plan.info["waived_limits"]) == {"effort"}
+    assert plan.info["waived_limits"]["effort"]["excess"] > 0
+    with pytest.raises(PlanningError) as e:
+        paper_trajectory(five, duration=0.5, check_limits=["effort"])
+    assert e.value.limit == "actuator limit"
+    # crossing faster makes it worse there (the efforts are the motion's, not the locus's): the search stops
+    assert "up to x1.25 tried" in str(e.value)
+
+
+def test_exact_effort_is_the_inverse_dynamics_of_the_plan(six_ups_plan):
+    """The planner's efforts are those of (6) away from the crossing (identity: J_inv^T tau = J_inv^T w_b +
+    w_p, eq. 11) and (13) at it: the minimum-norm exact solution, which meets (11) because the criterion holds."""
+    from parallel_ctc.dynamics import wrenches
+    from parallel_ctc.planning import _exact_effort
+
+    gs, plan = six_ups_plan
+    d = gs.create_data()
+    js = plan.sample([0.1, 0.25, 0.3], d)
+    for k, at in enumerate((False, False, True)):
+        w = wrenches(gs, d, js.q[k], js.v[k], js.a[k])
+        tau = _exact_effort(w, at)
+        J = w.kin.J_inv
+        res = J.T @ tau - (J.T @ w.w_b + w.w_p)
+        assert np.linalg.norm(res) <= 1e-6 * np.linalg.norm(w.w_p), (k, res)

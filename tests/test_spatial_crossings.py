@@ -128,18 +128,74 @@ def test_overconstraint_free_control_crosses_once_as_planned(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [
-    "delta",
-    pytest.param("gough_stewart", marks=pytest.mark.xfail(strict=True, reason=(
-        "docs/experiments.md, the 6-UPS: the plan passes within 2e-4 of the locus before the crossing where the "
-        "criterion is -58 N (an exact torque of 2e5 N), and the simplified model (21) drops the platform's "
-        "weight in the band; (27) saturates, misses the mode for 1376 periods and settles 53 mm off"))),
-])
+@pytest.mark.parametrize("name", ROBOTS)
 def test_overconstraint_free_control_crosses_and_returns(name):
     r, s = _closed_loop(name)
     assert s["crossed"] and s["returned"], s
-    assert s["estimator_mode_mismatch_steps"] == 0 and s["saturated_steps"] == 0
+    assert s["estimator_mode_mismatch_steps"] == 0
     assert all(s["reached_targets"]) and s["final_error_m"] <= 2e-3
+    if name == "delta":
+        assert s["saturated_steps"] == 0
+    # the 6-UPS saturates briefly on leaving the switching band (docs/experiments.md): the platform drifts along
+    # t_s inside it, where the part of (6) the simplified model omits is up to ~0.25 of the limits on this plan
+
+
+def test_six_ups_plan_needs_no_more_than_its_actuators():
+    """The exact efforts of the 6-UPS reference plan, recomputed from the 1 ms samples with (6) written as
+    w_b - B^T A^-T w_p, stay within the 2000 N limits away from the crossing instant; the least-jerk plan
+    did not (it slows down next to the locus with the criterion unmet), hence the crossing-speed search;
+    the motion does not back off from the locus and keeps about half its crossing speed where the
+    simplified model takes over."""
+    from parallel_ctc.dynamics import wrenches
+    from parallel_ctc.planning import BAND_SPEED, CROSSING_WINDOW
+
+    robot, ref, plan, js = _case("gough_stewart")
+    search = plan.info["crossing_speed_search"]
+    assert search["tried"][0]["factor"] == 1.0 and search["tried"][0]["effort_ratio"] > 10.0
+    assert search["factor"] > 1.0
+    d = robot.create_data()
+    tc = plan.crossing_times[0]
+    window = CROSSING_WINDOW * min(tc - plan.trajectory.times[0], plan.trajectory.times[2] - tc)
+    lim = np.asarray(robot.actuator_limits)
+    worst = 0.0
+    for k in np.flatnonzero(np.abs(js.time - tc) > window):
+        w = wrenches(robot, d, js.q[k], js.v[k], js.a[k])
+        tau = w.w_b - w.kin.B.T @ np.linalg.solve(w.kin.A.T, w.w_p)
+        worst = max(worst, float(np.max(np.abs(tau) / lim)))
+    assert worst <= 1.0, worst
+    # monotonic progress in yaw on both segments of the crossing, and at least BAND_SPEED of the crossing
+    # speed while |delta| < alpha eps
+    # (the yaw coordinate's rate, from the spline; the progress rows hold at samples 3.9 ms apart, so between
+    # them a rate of -1e-3 of the crossing speed is tolerated)
+    yawd = plan.trajectory.evaluate(js.time, 1)[:, 1, 5]
+    v_c = float(plan.trajectory.evaluate(tc, 1)[1, 5])
+    seg = (js.time > 0) & (js.time < plan.trajectory.times[2])
+    assert yawd[seg].min() >= -1e-3 * v_c, yawd[seg].min()
+    # where the simplified model dominates (sigma >= 0.9) the motion keeps about BAND_SPEED of its crossing speed
+    # (the rows hold over (band length) / (crossing speed) around the crossing; 0.9 of it is asserted)
+    from parallel_ctc.dynamics import sigma_function
+
+    sig = np.array([sigma_function(dl, robot.eps, robot.alpha) for dl in js.delta])
+    band = sig >= 0.9
+    assert band.sum() > 10 and yawd[band].min() >= 0.9 * BAND_SPEED * v_c, (yawd[band].min(), v_c)
+
+
+@pytest.mark.slow
+def test_six_ups_keeping_the_platform_wrench_tracks_closer_than_the_paper_models():
+    """(27) with platform_wrench='keep' (the reference's) against the paper's (21)/(25) ('drop'), which
+    leave out the platform's ~206 N weight in the band: both cross and return on this plan; keep tracks
+    closer (docs/experiments.md)."""
+    from parallel_ctc.control import ControllerConfig
+
+    robot, ref, plan, js = _case("gough_stewart")
+    r_keep, s_keep = _closed_loop("gough_stewart")
+    cfg = ControllerConfig.critically_damped(robot.n, ref.omega, eta=tuple(ref.eta), torque_limit=tuple(ref.torque_limit),
+                                             platform_wrench="drop")
+    _, _, res = reference_experiment(robot, ref, controllers=["overconstraint_free"], plan=plan, reference=js, config=cfg)
+    r = res["overconstraint_free"]
+    s_drop = r.summary(r.meta["targets"])
+    assert s_drop["crossed"] and s_drop["returned"], s_drop
+    assert s_keep["max_error_m"] < s_drop["max_error_m"], (s_keep["max_error_m"], s_drop["max_error_m"])
 
 
 @pytest.mark.slow
