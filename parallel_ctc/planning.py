@@ -763,7 +763,7 @@ def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, sna
             z = _solve_wrench(robot, data, prog, plan, z, C, lo, hi)
             plan = CrossingPlan(robot, prog.trajectory(z), wps, crossing_times, "wrench", q_start)
     if "effort" in _checked(check_limits) and robot.actuator_limits is not None and n_cross:
-        plan, search = _crossing_speed_search(robot, data, prog, plan, z, C, lo, hi, mode)
+        plan, search = _crossing_speed_search(robot, data, prog, plan, C, lo, hi, mode)
         plan.info = {"crossing_speed_search": search} if search else {}
     return _verify(plan, prog, data, allow_unplanned_crossings, check_limits, mode)
 
@@ -803,7 +803,7 @@ def _effort_figures(plan, data):
     return float(r[k]), int(np.sum(signs[1:] != signs[:-1])), float(js.time[k])
 
 
-def _crossing_speed_search(robot, data, prog, plan, z, C, lo, hi, mode):
+def _crossing_speed_search(robot, data, prog, plan, C, lo, hi, mode):
     """Faster crossings when the minimum-cost plan needs more effort than the actuators have.
 
     Near a Type-2 singularity the effort (6) grows as |t_s^T w_p| / |delta|: the criterion (9) can
@@ -846,17 +846,7 @@ def _crossing_speed_search(robot, data, prog, plan, z, C, lo, hi, mode):
         Cb, lb, hb = prog.band_rows(idx, vel, bands)
         C, lo, hi = np.vstack([C0, Cb]), np.concatenate([lo0, lb]), np.concatenate([hi0, hb])
         try:
-            if mode == "wrench":
-                zf = _solve_wrench(robot, data, prog, plan, z, C, lo, hi, velocities=vel)
-            else:
-                A, b = prog.equalities(crossing_rows=True)
-                rows, rhs = [A], [b]
-                for w, v in zip(cross, vel):
-                    if w.velocity is None:
-                        rows.append(prog.jet_rows(w.t, [1]))
-                        rhs.append(v)
-                zf = solve_qp(prog.H, None, np.vstack(rows), np.concatenate(rhs), C, lo, hi, blocks=prog.blocks,
-                              what="the plan with faster crossings")
+            zf = _solve_with_velocities(robot, data, prog, plan, C, lo, hi, mode, vel)
         except PlanningError:
             tried.append({"factor": f, "effort_ratio": None, "locus_crossings": None})
             return None, math.inf
@@ -902,6 +892,22 @@ def _crossing_speed_search(robot, data, prog, plan, z, C, lo, hi, mode):
         record["effort_ratio"] = entry.get("effort_ratio", best_r)
         record["band_ratio"] = entry.get("band_ratio")
     return best, record
+
+
+def _solve_with_velocities(robot, data, prog, plan, C, lo, hi, mode, vel):
+    """The programme with the crossing velocities fixed at ``vel`` (one (n,) per crossing; those given by
+    their waypoint are already among its equalities) and the inequality rows (C, lo, hi): the wrench form
+    with the jets of those velocities, or the acceleration form. Returns z."""
+    if mode == "wrench":
+        return _solve_wrench(robot, data, prog, plan, None, C, lo, hi, velocities=vel)
+    A, b = prog.equalities(crossing_rows=True)
+    rows, rhs = [A], [b]
+    for w, v in zip([w for w in prog.wps if w.kind == "cross"], vel):
+        if w.velocity is None:
+            rows.append(prog.jet_rows(w.t, [1]))
+            rhs.append(v)
+    return solve_qp(prog.H, None, np.vstack(rows), np.concatenate(rhs), C, lo, hi, blocks=prog.blocks,
+                    what="the plan with its crossing velocities fixed")
 
 
 #: inside the controller's switching band around a crossing (|delta| < alpha eps), the faster plans of the
@@ -1059,16 +1065,7 @@ def _effort_refine(robot, data, prog, plan, C, lo, hi, mode, vel):
         Ce, le, he = _effort_rows(plan, prog, data, times[flagged])
         Ca, la, ha = np.vstack([C, Ce, Cb]), np.concatenate([lo, le, lb]), np.concatenate([hi, he, hb])
         try:
-            if mode == "wrench":
-                z = _solve_wrench(robot, data, prog, plan, None, Ca, la, ha, velocities=vel)
-            else:
-                A, b = prog.equalities(crossing_rows=True)
-                rows, rhs = [A], [b]
-                for t, v in zip(plan.crossing_times, vel):
-                    rows.append(prog.jet_rows(t, [1]))
-                    rhs.append(v)
-                z = solve_qp(prog.H, None, np.vstack(rows), np.concatenate(rhs), Ca, la, ha, blocks=prog.blocks,
-                             what="the plan with bounded efforts")
+            z = _solve_with_velocities(robot, data, prog, plan, Ca, la, ha, mode, vel)
         except PlanningError as exc:
             log.append({"iteration": it + 1, "error": str(exc)[:200]})
             break
