@@ -15,6 +15,10 @@ control:
   torque_limit: [10, 10, 10]   # N m, the motors' limit (the robot's actuator_limits)
   eta: [2.5, -2.5, 2.5]        # N m, the overconstraint of (27) + (I - G) eta (1/4 of the limit, as the paper's 2 of 8 N m)
   omega: 40                    # rad/s, kp = omega^2, kv = 2 omega (eq. 19)
+  platform_wrench: keep        # (24)/(27) keep J_inv^{T+} w_p (eq. 13): the platform's weight (5.9 N) is not zero
+                               # in the band, only its component along t_s = (0, 1, 0); dropping it ((21)/(25))
+                               # left a 2.8 deg band error (0.30 deg kept; docs/experiments.md);
+                               # `demo delta --platform-wrench drop` runs the paper's (21)/(25)
 plant:                         # the simulated true robot: the five-bar demo's plant (no passive-joint friction
                                # unless --plant-friction is given)
   inertia_scale: 1.05          # true inertias +5 %
