@@ -92,3 +92,22 @@ def test_cli_check_names_the_native_backend_when_built():
     assert r.returncode == 0 and "hot-path backend: native" in r.stdout, r.stderr
     r = _run(["build-native"])  # already built for this key: returns its path at once
     assert r.returncode == 0 and r.stdout.strip() == str(nb.module_path())
+
+
+def test_a_build_folder_configured_elsewhere_is_started_afresh(tmp_path):
+    """The package installed in another place (another venv) since the last build: CMake refuses a build folder
+    whose cache names another source folder ("does not match the source"), so it is emptied first; one
+    configured for this source is kept (incremental rebuilds)."""
+    bdir = tmp_path / "build"
+    bdir.mkdir()
+    (bdir / "obj.o").write_text("x")
+    (bdir / "CMakeCache.txt").write_text(f"# cache\nCMAKE_HOME_DIRECTORY:INTERNAL={nb.SOURCE_DIR}\n")
+    assert nb._configured_source(bdir) == nb.SOURCE_DIR
+    assert not nb._reset_if_moved(bdir) and (bdir / "obj.o").exists()
+    (bdir / "CMakeCache.txt").write_text("CMAKE_HOME_DIRECTORY:INTERNAL=/elsewhere/site-packages/parallel_ctc/hotpath/native\n")
+    said = []
+    assert nb._reset_if_moved(bdir, said.append) and not bdir.exists()
+    assert "/elsewhere" in said[0]
+    empty = tmp_path / "none"
+    empty.mkdir()
+    assert nb._configured_source(empty) is None and not nb._reset_if_moved(empty)

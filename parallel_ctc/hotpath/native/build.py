@@ -139,6 +139,31 @@ class _Lock:
         self.fd.close()
 
 
+def _configured_source(bdir: Path) -> Path | None:
+    """The source folder a build folder was configured for (CMAKE_HOME_DIRECTORY of its CMakeCache.txt),
+    or None when it holds no CMake cache."""
+    cache = bdir / "CMakeCache.txt"
+    if not cache.is_file():
+        return None
+    for line in cache.read_text(errors="replace").splitlines():
+        if line.startswith("CMAKE_HOME_DIRECTORY:"):
+            return Path(line.split("=", 1)[1].strip())
+    return None
+
+
+def _reset_if_moved(bdir: Path, log=None) -> bool:
+    """Empty ``bdir`` when it was configured for another source folder (the package installed
+    elsewhere, e.g. in another virtual environment, since the last build: CMake refuses to reuse
+    it). Returns True when it did."""
+    src = _configured_source(bdir)
+    if src is None or src.resolve() == SOURCE_DIR.resolve():
+        return False
+    if log:
+        log(f"the build folder {bdir} was configured for {src}; starting it afresh")
+    shutil.rmtree(bdir, ignore_errors=True)
+    return True
+
+
 def build(*, jobs: int | None = None, force: bool = False, verbose: bool = False, log=print) -> Path:
     """Build the module for the current key if it is not built yet; returns its path.
 
@@ -161,6 +186,7 @@ def build(*, jobs: int | None = None, force: bool = False, verbose: bool = False
     with _Lock(cache_root() / ".build.lock"):
         if target.exists() and not force:  # built by another process meanwhile
             return target
+        _reset_if_moved(bdir, say)
         bdir.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
         cfg = [cmake, "-S", str(SOURCE_DIR), "-B", str(bdir), "-G", "Ninja", f"-DCMAKE_MAKE_PROGRAM={ninja}",
