@@ -770,21 +770,23 @@ def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, sna
 
 def _checked(check_limits):
     """The set of limit names ``check_limits`` (True, False or names of LIMITS) asks to check."""
+    from .validation import bounded_repr
+
     if check_limits is True:
         return set(LIMITS)
-    if check_limits is False or check_limits is None:
+    if check_limits is False:
         return set()
-    if isinstance(check_limits, str):
-        check_limits = [check_limits]
+    names = [check_limits] if isinstance(check_limits, str) else check_limits
     try:
-        names = set(check_limits)
+        names = list(names)
     except TypeError:
-        names = {None}
-    bad = [n for n in names if n not in LIMITS]
-    if bad:
-        raise InvalidInputError(f"check_limits must be True, False or a list of {', '.join(LIMITS)}; got "
-                                f"{check_limits!r}")
-    return names
+        names = None
+    bad = None if names is None else [n for n in names if not isinstance(n, str) or n not in LIMITS]
+    if names is None or bad:
+        what = f"unknown limit {bounded_repr(bad[0])} in {bounded_repr(check_limits)}" if bad else bounded_repr(check_limits)
+        raise InvalidInputError(f"check_limits: {what}; expected True, False or a list of the limits to check "
+                                f"among {', '.join(repr(k) for k in LIMITS)}")
+    return set(names)
 
 
 #: the factors on the crossing velocities tried by the crossing-speed search (see :func:`_crossing_speed_search`)
@@ -1274,7 +1276,7 @@ def _verify(plan, prog, data, allow_unplanned, check_limits, mode):
                             value=dense, bound=n_cross)
     limits = _limit_report(robot, js, tau)
     info["limits"] = limits
-    waived = set(LIMITS) if check_limits is False else (set() if check_limits is True else set(LIMITS) - set(check_limits))
+    waived = set(LIMITS) - _checked(check_limits)
     info["waived_limits"] = {k: limits[k] for k in LIMITS if k in waived and k in limits}
     violated = [v for key, v in limits.items() if v["excess"] > 0 and key not in waived]
     if violated:

@@ -131,8 +131,10 @@ def test_check_limits_names_and_waivers():
     from parallel_ctc.planning import paper_trajectory
 
     five = pc.load_robot("fivebar")
-    with pytest.raises(InvalidInputError, match="check_limits"):
-        paper_trajectory(five, duration=0.5, check_limits=["torque"])
+    for bad, shown in ((["torque"], "unknown limit 'torque'"), (["effort", 3], "unknown limit 3"),
+                       (math.nan, "check_limits: nan"), (None, "check_limits: None")):
+        with pytest.raises(InvalidInputError, match=shown):
+            paper_trajectory(five, duration=0.5, check_limits=bad)
     # the 0.5 s path exceeds only the actuator limit: waived, it plans and reports it
     plan = paper_trajectory(five, duration=0.5, check_limits=["position", "velocity"])
     assert set(plan.info["waived_limits"]) == {"effort"}
