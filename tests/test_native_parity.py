@@ -534,8 +534,8 @@ def test_plant_periods(name, variant):
 
 
 # ------------------------------------------------------------------ whole closed loop
-def _closed_loop(kern, robot, js, cfg, plant_cfg, law, keep=False):
-    """The simulate loop on kernels: measure, controller step, saturation, plant period."""
+def _kernel_plant(kern, robot, js, plant_cfg):
+    """The plant kernel of ``kern`` set up as simulation.Plant does, reset at the plan's start."""
     from parallel_ctc.simulation import Plant
 
     pub = Plant(robot, plant_cfg, q0=js.q[0])
@@ -545,6 +545,12 @@ def _closed_loop(kern, robot, js, cfg, plant_cfg, law, keep=False):
               lam_rows=pub._lam_rows, leg_passive=pub._leg_passive)
     pl = kern.plant(pin.Model(pub.model), pub.cms, pub.cds, **kw)
     pl.reset(js.q[0])
+    return pl
+
+
+def _closed_loop(kern, robot, js, cfg, plant_cfg, law, keep=False):
+    """The simulate loop on kernels: measure, controller step, saturation, plant period."""
+    pl = _kernel_plant(kern, robot, js, plant_cfg)
     ctl = _controller(kern, law, js, cfg, robot, keep)
     lim = np.asarray(plant_cfg.torque_limit)
     Q, TAU, SIG = [], [], []
@@ -593,21 +599,13 @@ def test_closed_loop_paper_experiment(law):
 def test_run_periods_is_the_loop_in_cpp(law, keep):
     """kern.run_periods (the whole loop in C++) gives exactly the native step-by-step loop (same
     operations: bit for bit) and the Python loop within the closed-loop tolerances above."""
-    from parallel_ctc.simulation import Plant
-
     factory = _native_factory()
     robot, js, cfg, plant_cfg, _ = _paper()
     spec = build_spec(robot)
     Nk = factory(spec)
     Qs, Ts, Ss, ss = _closed_loop(Nk, robot, js, cfg, plant_cfg, law, keep)
     Qp, Tp, _, sp = _closed_loop(PythonKernels(spec), robot, js, cfg, plant_cfg, law, keep)
-    pub = Plant(robot, plant_cfg, q0=js.q[0])
-    kw = dict(dt=plant_cfg.dt, nsub=pub.nsub, coulomb_velocity=plant_cfg.coulomb_velocity,
-              passive_friction=plant_cfg.passive_friction, pin_radius=plant_cfg.pin_radius,
-              closure_stiffness=plant_cfg.closure_stiffness, closure_damping=plant_cfg.closure_damping,
-              lam_rows=pub._lam_rows, leg_passive=pub._leg_passive)
-    pl = Nk.plant(pin.Model(pub.model), pub.cms, pub.cds, **kw)
-    pl.reset(js.q[0])
+    pl = _kernel_plant(Nk, robot, js, plant_cfg)
     ctl = _controller(Nk, law, js, cfg, robot, keep)
     N = len(js.time)
     logs, k, status = [], 0, (0, 0)
@@ -645,17 +643,10 @@ def test_no_memory_growth_over_many_periods():
     """The C++ controller step and plant period allocate nothing that outlives a call: the resident
     memory does not grow over 6000 periods after a warm-up (a leak of 400 bytes per period would
     show as 2.4 MB)."""
-    from parallel_ctc.simulation import Plant
-
     factory = _native_factory()
     robot, js, cfg, plant_cfg, _ = _paper()
     Nk = factory(build_spec(robot))
-    pub = Plant(robot, plant_cfg, q0=js.q[0])
-    kw = dict(dt=plant_cfg.dt, nsub=pub.nsub, coulomb_velocity=plant_cfg.coulomb_velocity,
-              passive_friction=plant_cfg.passive_friction, pin_radius=plant_cfg.pin_radius,
-              closure_stiffness=plant_cfg.closure_stiffness, closure_damping=plant_cfg.closure_damping,
-              lam_rows=pub._lam_rows, leg_passive=pub._leg_passive)
-    pl = Nk.plant(pin.Model(pub.model), pub.cms, pub.cds, **kw)
+    pl = _kernel_plant(Nk, robot, js, plant_cfg)
     ctl = _controller(Nk, 2, js, cfg, robot)
     N = len(js.time)
 
