@@ -180,11 +180,7 @@ def _demo(args) -> int:
     plan, js, results = paper_experiment(robot, duration=args.duration, plant=plant, config=config, progress=progress)
     if progress is not None:
         progress.close()
-    runs = []
-    for name, res in results.items():
-        s = res.summary(res.meta["targets"])
-        runs.append({k: s[k] for k in RUN_KEYS + DEMO_EXTRA_KEYS} | {
-                    "reached_Pf_and_P0": s["reached_targets"], "failure": s["failure"]})
+    runs = _demo_rows(results, lambda s: {"reached_Pf_and_P0": s["reached_targets"], "failure": s["failure"]})
     files = _write_outputs(robot, results, plan, out) if out is not None else []
     if args.json:
         c0 = crossing_info(robot, plan)[0]
@@ -275,12 +271,9 @@ def _demo_reference(args) -> int:
     plan, js, results = reference_experiment(robot, ref, plant=plant, plan=plan, config=config, progress=progress)
     if progress is not None:
         progress.close()
-    runs = []
-    for name, res in results.items():
-        s = res.summary(res.meta["targets"])
-        runs.append({k: s[k] for k in RUN_KEYS + DEMO_EXTRA_KEYS} | {
-            "reached_targets": s["reached_targets"], "final_error": s["final_error_m"],
-            "mode_mismatch_steps": s["estimator_mode_mismatch_steps"], "failure": s["failure"]})
+    runs = _demo_rows(results, lambda s: {
+        "reached_targets": s["reached_targets"], "final_error": s["final_error_m"],
+        "mode_mismatch_steps": s["estimator_mode_mismatch_steps"], "failure": s["failure"]})
     files = _write_outputs(robot, results, plan, out) if out is not None else []
     info = plan.info
     if args.json:
@@ -321,6 +314,15 @@ def _demo_reference(args) -> int:
 # ------------------------------------------------------------------------------ simulate
 def _coords(x, digits=10) -> str:
     return "[" + ", ".join(f"{float(v):.{digits}g}" for v in np.asarray(x).ravel()) + "]"
+
+
+def _demo_rows(results, extra):
+    """One row per controller of a demo: the summary's RUN_KEYS + DEMO_EXTRA_KEYS and ``extra(summary)``."""
+    rows = []
+    for res in results.values():
+        s = res.summary(res.meta["targets"])
+        rows.append({k: s[k] for k in RUN_KEYS + DEMO_EXTRA_KEYS} | extra(s))
+    return rows
 
 
 def crossing_info(robot, plan) -> list[dict]:
