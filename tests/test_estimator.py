@@ -378,3 +378,27 @@ def test_band_scale_is_checked(fivebar):
     for bad in (0.5, float("nan"), "wide", float("inf")):
         with pytest.raises(InvalidInputError, match=r"band_scale = .*factor >= 1"):
             PlatformEstimator(fivebar, fivebar.q_ref, band_scale=bad)
+
+
+def test_estimator_takes_the_closest_configuration_beyond_the_fold(fivebar):
+    """Measured q_a just outside the image of the FGM at the Type-2 point (the fold) have no
+    exact solution: the estimator returns the closest configuration, flags its residual, and
+    refuses grossly inconsistent encoders with a clear error."""
+    from parallel_ctc.control import PlatformEstimator
+    from parallel_ctc.errors import ClosureError
+
+    d = fivebar.create_data()
+    q_s = pc.inverse_geometry(fivebar, d, [0.0, Y_S])
+    n = np.array([1.0, -1.0]) / np.sqrt(2.0)  # null(J_inv^T): the direction the aligned links lock
+    residuals = []
+    for sign in (1.0, -1.0):
+        est = PlatformEstimator(fivebar, q_s)
+        q, v, kin = est.estimate(q_s[fivebar.idx_qa] + sign * 2e-4 * n, np.zeros(2), np.zeros(2))
+        assert np.all(np.isfinite(q)) and np.all(np.isfinite(v))
+        residuals.append(est.residual)
+    assert max(residuals) > 1e-7  # one side of the fold has no exact solution
+    assert min(residuals) == 0.0  # the other has (two close solutions)
+    est = PlatformEstimator(fivebar, q_s, accept_residual=1e-5)
+    with pytest.raises(ClosureError, match="inconsistent with the rigid closure model"):
+        sign = 1.0 if residuals[0] > 0 else -1.0
+        est.estimate(q_s[fivebar.idx_qa] + sign * 2e-3 * n, np.zeros(2), np.zeros(2))

@@ -1,0 +1,123 @@
+"""Plots of a run and of the workspace: labels, units by actuator type, clipped axes, the locus."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import parallel_ctc as pc
+from parallel_ctc.plots import _clip_locus, effort_axis_limit, plot_run, plot_workspace
+from parallel_ctc.simulation import SimulationResult
+
+
+@pytest.fixture(scope="module")
+def fivebar():
+    return pc.load_robot("fivebar")
+
+
+# ------------------------------------------------------------------ units
+def _result(n, prismatic, error, tau_c=None, limit=None):
+    N = len(error)
+    z = np.zeros((N, n))
+    tau = np.zeros((N, n)) if tau_c is None else np.asarray(tau_c, dtype=float)
+    lim = None if limit is None else np.asarray(limit, dtype=float)
+    applied = tau if lim is None else np.clip(tau, -lim, lim)
+    return SimulationResult(
+        robot_name="test", controller="ctc", time=np.arange(N) * 1e-3, q=np.zeros((N, n)), q_a=z, qd_a=z,
+        q_a_desired=z, qd_a_desired=z, error=np.asarray(error, dtype=float), platform=z, platform_desired=z,
+        tau_commanded=tau, tau_applied=applied, sigma=np.zeros(N), delta=-np.ones(N), delta_estimated=-np.ones(N),
+        assembly_mode=-np.ones(N, int), assembly_mode_estimated=-np.ones(N, int), closure_force=np.zeros(N),
+        internal_force=np.zeros(N), closure_residual=np.zeros(N), saturated=np.zeros(N, bool),
+        meta={"actuated_is_prismatic": list(prismatic), "torque_limit": None if lim is None else lim.tolist()})
+
+
+# ------------------------------------------------------------------ plots
+def test_run_plot_labels_and_clipped_effort_axis():
+    N = 200
+    tau = np.zeros((N, 2))
+    tau[:, 0] = np.sin(np.linspace(0, 6, N)) * 5.0
+    tau[100, 1] = 25000.0  # a commanded CTC spike
+    fig = plot_run(_result(2, [False, False], np.full((N, 2), 1e-3), tau, limit=[8.0, 8.0]))
+    ax = fig.axes
+    assert ax[0].get_ylabel() == "torque [N m]" and ax[1].get_ylabel() == "tracking error [deg]"
+    lo, hi = ax[0].get_ylim()
+    assert hi == pytest.approx(8.0 * 1.15) and lo == pytest.approx(-8.0 * 1.15)  # clipped to the limit range
+    notes = [t.get_text() for t in ax[0].texts]
+    assert any("25000 N m off scale" in t for t in notes), notes
+    styles = {ln.get_label(): ln.get_linestyle() for ln in ax[0].lines}
+    assert styles["applied"] == "-" and styles["commanded"] == ":"
+    # legends outside the axes (to their right)
+    fig.canvas.draw()
+    for a in (ax[0], ax[2]):
+        leg = a.get_legend().get_window_extent()
+        assert leg.x0 >= a.get_window_extent().x1
+    # the error curve is drawn in degrees
+    line = [ln for ln in ax[1].lines if ln.get_label() == "e_1 [deg]"][0]
+    assert np.allclose(line.get_ydata(), math.degrees(1e-3))
+
+
+def test_run_plot_prismatic_units():
+    N = 50
+    fig = plot_run(_result(6, [True] * 6, np.full((N, 6), 2e-4), np.full((N, 6), 40.0), limit=[2000.0] * 6))
+    ax = fig.axes
+    assert ax[0].get_ylabel() == "force [N]" and ax[1].get_ylabel() == "tracking error [mm]"
+    line = [ln for ln in ax[1].lines if ln.get_label() == "e_1 [mm]"][0]
+    assert np.allclose(line.get_ydata(), 0.2)
+    assert ax[0].get_ylim()[1] < 2000.0  # no clipping needed: the axis follows the data, not the far limits
+
+
+def test_effort_axis_without_limits_clips_only_spikes():
+    t = np.linspace(0, 1, 1000)
+    smooth = np.sin(6 * t)[:, None]
+    assert effort_axis_limit(smooth, smooth, None)[0] is None
+    spiky = smooth.copy()
+    spiky[500] = 1e4
+    half, peak = effort_axis_limit(smooth, spiky, None)
+    assert peak == pytest.approx(1e4) and half is not None and half < 2.0
+
+
+def test_locus_outside_the_box_is_dropped():
+    seg = np.array([[0.0, 0.0], [0.1, 0.0], [0.3, 0.0], [0.35, 0.0], [0.1, 0.1], [0.05, 0.1]])
+    out = _clip_locus([seg], [-0.2, -0.2], [0.2, 0.2])
+    assert len(out) == 2 and np.allclose(out[0], seg[:2]) and np.allclose(out[1], seg[4:])
+    assert all(np.all(np.abs(o) <= 0.2) for o in out)
+
+
+def test_workspace_view_ignores_a_far_locus_piece_and_handles_narrow_paths(fivebar):
+    class Run:
+        controller = "ctc"
+
+    run = Run()
+    run.time = np.arange(100)
+    run.platform = np.column_stack([np.zeros(100), np.linspace(0.02, 0.15, 100)])
+    run.platform_desired = run.platform
+    theta = np.linspace(0, 2 * np.pi, 80)
+    ring = np.column_stack([0.07 * np.cos(theta), 0.03 + 0.055 * np.sin(theta)])  # crossed by the path
+    stray = np.column_stack([np.linspace(0.0, 0.035, 10), np.full(10, -0.155)])  # far from the path
+    fig = plot_workspace(fivebar, [run], locus=[ring, stray])
+    ax = fig.axes[0]
+    assert ax.get_ylim()[0] > -0.05  # the stray piece does not stretch the view
+    assert ax.get_xlim()[0] < -0.07 < 0.07 < ax.get_xlim()[1]  # the crossed locus is in view
+    assert ax.get_aspect() == 1.0
+    # a narrow region (no locus): axes not equal, said in the title
+    run.platform = np.column_stack([np.zeros(100), np.linspace(0.0, 1.0, 100)])  # 10 times the smallest view
+    fig = plot_workspace(fivebar, [run], locus=None)
+    assert fig.axes[0].get_aspect() != 1.0 and "not to scale" in fig.axes[0].get_title()
+    # a path that does not translate (a pure rotation): the view is a quarter of the 0.4 m box, not 1e-6 m
+    run.platform = np.zeros((100, 2))
+    run.platform_desired = run.platform
+    ax = plot_workspace(fivebar, [run], locus=None).axes[0]
+    assert ax.get_xlim()[1] - ax.get_xlim()[0] >= 0.25 * 0.4 and ax.get_aspect() == 1.0
+
+
+def test_run_plot_mixed_actuators_use_a_twin_axis():
+    N = 50
+    err = np.column_stack([np.full(N, 1e-3), np.full(N, 2e-4)])  # 1 mrad (revolute), 0.2 mm (prismatic)
+    fig = plot_run(_result(2, [False, True], err, np.full((N, 2), 3.0), limit=[8.0, 100.0]))
+    labels = {a.get_ylabel(): a for a in fig.axes}
+    assert "torque [N m] / force [N]" in labels
+    deg, mm = labels["tracking error [deg]"], labels["tracking error [mm] (dashed)"]
+    assert np.allclose(deg.lines[0].get_ydata(), math.degrees(1e-3)) and deg.lines[0].get_label() == "e_1 [deg]"
+    assert np.allclose(mm.lines[0].get_ydata(), 0.2) and mm.lines[0].get_label() == "e_2 [mm]"
