@@ -68,7 +68,7 @@ def _cpp_loop(pc, robot, js):
     def run():
         ctrl.reset(js.q[0])
         plant.reset(js.q[0])
-        rows, cs, ps, log = kern.run_periods(ctrl._k, plant._k, DEMO_PLANT.control_period, 0, N,
+        rows, cs, ps, log = kern.run_periods(ctrl.kernel, plant.kernel, DEMO_PLANT.control_period, 0, N,
                                              DEMO_PLANT.torque_limit)
         assert rows == N and not cs and not ps
         return log

@@ -439,10 +439,33 @@ class Controller:
                                     f"delta={delta:.3e}; it must lie in [0, 1]")
         raise SingularityError(f"{self.name}: the controller kernel stopped with status {status}")  # pragma: no cover
 
-    def _on_kernel_path(self) -> bool:
-        """True when step() is one kernel call (the controller's own estimator and reference)."""
+    @property
+    def kernel(self):
+        """The hot-path controller kernel (estimate + law in one ``step(t, q_a, qd_a) -> status``; its
+        torques in ``kernel.tau``); what :meth:`step` calls when :attr:`on_kernel_path`."""
+        return self._k
+
+    @property
+    def kernels(self):
+        """The robot kernels (:mod:`parallel_ctc.hotpath`) that made :attr:`kernel`."""
+        return self._kern
+
+    @property
+    def on_kernel_path(self) -> bool:
+        """True when :meth:`step` is one kernel call (the controller's own estimator and reference):
+        a loop may then call ``kernel.step`` itself and :meth:`raise_for_status` on a nonzero status."""
         est = self.estimator
         return type(est) is PlatformEstimator and est._k is self._k.estimator and self.reference is self._ref
+
+    def raise_for_status(self, status: int, t: float, q_a=None, qd_a=None) -> None:
+        """Raise the package's error for a nonzero status of ``kernel.step`` at time ``t`` (s), as
+        :meth:`step` would (``q_a``, ``qd_a`` (n,): the measurement of that step, for the messages);
+        :data:`parallel_ctc.hotpath.codes.NONFINITE_MEASUREMENT` is a non-finite measurement."""
+        if status == _codes.NONFINITE_MEASUREMENT:
+            shown = [np.asarray(a).tolist() if a is not None else None for a in (q_a, qd_a)]
+            raise InvalidInputError(f"non-finite measurement: q_a={shown[0]}, qd_a={shown[1]}")
+        if status:
+            self._raise(status, t, self._k.delta, None, q_a)
 
     def _kernel_for_law(self):
         return self._law_k if self._law_k is not None else self._k

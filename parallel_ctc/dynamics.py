@@ -113,8 +113,8 @@ def _kernel_state(robot, data, q, kin, closure_tol):
         closure_tol = check_closure_tol(closure_tol)
         kern, ws = robot.kernels, robot.workspace(data)
         out = kern.analyze(ws, q, 0.0 if closure_tol is None else closure_tol, False)
-        if out[0] & _codes.OPEN:
-            _closed_or_raise(robot, out[7], closure_tol, "configuration q")
+        if out.flags & _codes.OPEN:
+            _closed_or_raise(robot, out.closure_error, closure_tol, "configuration q")
         return kern, ws, report_from_workspace(robot, ws, q, out)
     kern, ws = robot.python_kernels, robot.python_workspace(data)
     n, m = robot.n, robot.m
@@ -270,9 +270,9 @@ def inverse_dynamics(robot, data, q, v, a, *, kin=None, closure_tol=CLOSURE_TOL)
         closure_tol = check_closure_tol(closure_tol)
         kern, ws = robot.kernels, robot.workspace(data)
         out = kern.analyze(ws, q, 0.0 if closure_tol is None else closure_tol, False)
-        if out[0] & _codes.OPEN:
-            _closed_or_raise(robot, out[7], closure_tol, "configuration q")
-        if out[0] & _IRREGULAR:
+        if out.flags & _codes.OPEN:
+            _closed_or_raise(robot, out.closure_error, closure_tol, "configuration q")
+        if out.flags & _IRREGULAR:
             kin = report_from_workspace(robot, ws, q, out)
     else:
         kern, ws, kin = _kernel_state(robot, data, q, kin, closure_tol)

@@ -632,6 +632,38 @@ def test_run_periods_is_the_loop_in_cpp(law, keep):
     np.testing.assert_array_equal(np.concatenate([g["sat"] for g in logs]).astype(bool), np.any(np.abs(T) > lim, axis=1))
 
 
+@pytest.mark.parametrize("law, keep", [(0, False), (2, False), (2, True)])
+def test_python_run_periods_is_the_step_loop(law, keep):
+    """PythonKernels.run_periods, the reference of the C++ loop, gives bit for bit the step-by-step
+    loop on the Python kernels (measure, step, clip, period), in chunks as in one call; the log
+    rows are the step's (tau_a the clipped tau_c, sat where |tau_c| > limit, q_est the estimate)."""
+    robot, js, cfg, plant_cfg, _ = _paper()
+    kern = PythonKernels(build_spec(robot))
+    Qs, Ts, Ss, ss = _closed_loop(kern, robot, js, cfg, plant_cfg, law, keep)
+    N = len(js.time)
+    for chunk in (100, N):
+        pl = _kernel_plant(kern, robot, js, plant_cfg)
+        ctl = _controller(kern, law, js, cfg, robot, keep)
+        logs, k, status = [], 0, (0, 0)
+        while k < N:
+            out = kern.run_periods(ctl, pl, plant_cfg.control_period, k, min(k + chunk, N),
+                                   plant_cfg.torque_limit, last_is_final=min(k + chunk, N) == N)
+            logs.append(out.log)
+            k += out.rows
+            if out.controller_status or out.plant_status:
+                status = (out.controller_status, out.plant_status)
+                break
+        log = {key: np.concatenate([g[key] for g in logs]) for key in logs[0]}
+        assert status == (ss, 0) and len(log["q"]) == len(Qs)
+        np.testing.assert_array_equal(log["q"], Qs)
+        np.testing.assert_array_equal(log["tau_c"], Ts)
+        np.testing.assert_array_equal(log["sigma"], Ss)
+        lim = np.asarray(plant_cfg.torque_limit)
+        np.testing.assert_array_equal(log["tau_a"], np.clip(Ts, -lim, lim))
+        np.testing.assert_array_equal(log["sat"].astype(bool), np.any(np.abs(Ts) > lim, axis=1))
+        assert np.all(np.isfinite(log["q_est"])) and log["q_est"].shape == log["q"].shape
+
+
 def _rss_bytes():
     with open("/proc/self/statm") as fh:
         return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")

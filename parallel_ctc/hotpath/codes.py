@@ -10,7 +10,7 @@ from __future__ import annotations
 __all__ = ["OPEN", "LEG", "TYPE1_EXACT", "TYPE2", "TYPE1", "NEAR", "COORDINATES", "NEAR_COORDINATES",
            "status_of", "FREE", "LAWS", "OK", "NOT_CONVERGED", "SINGULAR", "EST_INCONSISTENT", "EST_TYPE1",
            "STOP_COORDINATES", "STOP_NEAR_COORDINATES", "STOP_TYPE1", "MODEL_SINGULAR", "NONFINITE_TORQUE",
-           "BAD_SIGMA", "NONFINITE_STATE"]
+           "BAD_SIGMA", "NONFINITE_STATE", "NONFINITE_MEASUREMENT"]
 
 # analyze flags
 OPEN = 1  # closure residual above closure_tol * L: nothing else computed
@@ -58,3 +58,4 @@ MODEL_SINGULAR = 6  # controller: the general model's solve is singular
 NONFINITE_TORQUE = 7  # controller: a non-finite torque
 BAD_SIGMA = 8  # controller: a custom sigma function returned a value outside [0, 1] (python kernels only)
 NONFINITE_STATE = 1  # plant: non-finite q or v after a period
+NONFINITE_MEASUREMENT = 100  # run_periods: a non-finite encoder reading (before the controller step)

@@ -22,6 +22,8 @@ import sys
 
 import numpy as np
 
+from ..results import Analysis, ClosureEval, ClosureSolve, Estimate, Periods
+
 __all__ = ["load", "NativeKernels", "module_path"]
 
 
@@ -68,6 +70,17 @@ def load():
     except OSError as exc:  # a module that does not load (e.g. a missing library)
         return None, f"native backend does not load: {str(exc).splitlines()[0]}"
     return NativeKernels, ""
+
+
+def _named(fn, result):
+    """``fn`` returning the NamedTuple ``result`` (:mod:`parallel_ctc.hotpath.results`) of its C++ tuple."""
+    make = result._make
+
+    def call(*args, **kwargs):
+        return make(fn(*args, **kwargs))
+
+    call.__doc__ = f"{getattr(fn, '__name__', 'kernel')}: returns a {result.__name__}"
+    return call
 
 
 def _ints(a):
@@ -128,11 +141,11 @@ class NativeKernels:
         s.body_joint_ids = _ints(spec.body_joint_ids)
         self._core = m.Core(s)
         # the kernels: the module's functions themselves (no Python layer in between)
-        self.closure = m.closure
+        self.closure = _named(m.closure, ClosureEval)
         self.closure_error_scaled = m.closure_error_scaled
-        self.solve_closure = m.solve_closure
+        self.solve_closure = _named(m.solve_closure, ClosureSolve)
         self.least_squares_closure = m.least_squares_closure
-        self.analyze = m.analyze
+        self.analyze = _named(m.analyze, Analysis)
         self.coordinate_weakness = m.coordinate_weakness
         self.closure_drift = m.closure_drift
         self.general_model = m.general_model
@@ -217,7 +230,7 @@ class NativeKernels:
         """Control periods k0 <= k < k1 (t = k dtc) with no Python in between: exact encoder readings
         (q_a = pl.q[idx_qa], qd_a = pl.v[idx_a]), ``ctl.step``, the torques clipped to +-torque_limit
         (n,) (None: no limit), the log row, ``pl.period`` (not after row k1 - 1 with last_is_final,
-        the last period of a run). Returns ``(rows, ctl_status, plant_status, log)``: the rows logged,
+        the last period of a run). Returns a Periods ``(rows, ctl_status, plant_status, log)``: the rows logged,
         the controller's status code at row ``rows`` where it stopped (0 none, 100 a non-finite
         measurement), the plant's (0, or 1 for a non-finite state after the period of row rows - 1),
         and ``log``, a dict of arrays with ``rows`` rows: q (plant q before the step), q_a, qd_a,
@@ -227,7 +240,7 @@ class NativeKernels:
         lim = None if torque_limit is None else _vec(torque_limit)
         out = self._m.run_periods(ctl._e, pl._p, float(dtc), int(k0), int(k1), lim, bool(last_is_final))
         pl._pull()
-        return out
+        return Periods._make(out)
 
     def plant(self, model, cms, cds, *, dt, nsub, coulomb_velocity, passive_friction, pin_radius,
               closure_stiffness, closure_damping, lam_rows, leg_passive):
@@ -293,7 +306,7 @@ class NativeEstimator:
         self._e = est
         self._views = views
         self.ws = ws
-        self.estimate = est.estimate  # (q_a, qd_a, xd_des, t=None) -> (status, residual, assembly_mode)
+        self.estimate = _named(est.estimate, Estimate)  # (q_a, qd_a, xd_des, t=None) -> Estimate
 
     def reset(self, q0, v0=None):
         self._e.reset(np.asarray(q0, dtype=float), None if v0 is None else np.asarray(v0, dtype=float))

@@ -14,6 +14,7 @@ import numpy as np
 from .analysis import AnalysisKernels, null_plan
 from .closure import ClosurePlan, ClosureKernels
 from .control import ControllerKernel, Estimator
+from .loop import run_periods as _run_periods
 from .models import ModelKernels
 from .plant import PlantKernel
 
@@ -141,3 +142,9 @@ class PythonKernels(ClosureKernels, AnalysisKernels, ModelKernels):
 
     def plant(self, model, cms, cds, **settings) -> PlantKernel:
         return PlantKernel(self, model, cms, cds, **settings)
+
+    def run_periods(self, ctl, pl, dtc, k0, k1, torque_limit=None, last_is_final=True):
+        """Control periods k0 <= k < k1 with the controller kernel ``ctl`` on the plant kernel ``pl``
+        (:func:`parallel_ctc.hotpath.python.loop.run_periods`; the native kernels' loop has the same
+        contract). Returns a :class:`~parallel_ctc.hotpath.results.Periods`."""
+        return _run_periods(self, ctl, pl, dtc, k0, k1, torque_limit, last_is_final)

@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import codes
+from ..results import Analysis
 from .small import det_sign, solve, sv2, svd2, svd_full, svd_small, svd_values
 
 #: relative singular-value threshold below which a matrix is called rank deficient
@@ -236,9 +237,9 @@ class AnalysisKernels:
 
         ``use_K``: ws.K already holds K at q (else one kinematics pass computes it);
         ``closure_tol`` > 0: the closure error must be at most closure_tol * L, else the flags
-        are OPEN and nothing else is computed. Returns
-        ``(flags, delta, rank_loss, beta, cond_A, cond_B, cond_J, closure_error)`` (closure_error
-        -1.0 when not computed); writes ws.Ka/Kd/Kx (views of ws.Kp), N, A, B, J_inv, t_s, sv, t_1.
+        are OPEN and nothing else is computed. Returns an
+        :class:`~parallel_ctc.hotpath.results.Analysis` ``(flags, delta, rank_loss, beta, cond_A, cond_B,
+        cond_J, closure_error)`` (closure_error -1.0 when not computed); writes ws.Ka/Kd/Kx (views of ws.Kp), N, A, B, J_inv, t_s, sv, t_1.
         ``N`` (python kernels only): another basis (n, nc) of the left null space of K_d to use.
         """
         model, d = self.model, ws.pin_data
@@ -252,7 +253,7 @@ class AnalysisKernels:
             _fk(model, d, q)
             r_cl = self.closure_error_scaled(ws, self._residual(ws))
         if closure_tol > 0.0 and not r_cl <= closure_tol * self.L:
-            return codes.OPEN, 0.0, 0, 0.0, math.inf, math.inf, math.inf, r_cl
+            return Analysis(codes.OPEN, 0.0, 0, 0.0, math.inf, math.inf, math.inf, r_cl)
         np.dot(ws.K, self.perm_P, out=ws.Kp)
         K_a, K_d, K_x = ws.Ka, ws.Kd, ws.Kx
         orthonormal = N is None
@@ -268,7 +269,7 @@ class AnalysisKernels:
             out = self._analyze_2(ws, q, K_a, K_d, K_x, N, A, B, leg, orthonormal)
         else:
             out = self._analyze_n(ws, q, K_a, K_d, K_x, N, A, B, leg, orthonormal)
-        return out + (r_cl,)
+        return Analysis(*out, r_cl)
 
     # ------------------------------------------------------------------ n = 2
     def _analyze_2(self, ws, q, K_a, K_d, K_x, N, A, B, leg, orthonormal):

@@ -16,6 +16,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from ..results import ClosureEval, ClosureSolve
 from .small import inf_norm, solve, solve_or_none
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -153,7 +154,7 @@ class ClosureKernels:
         self._jacobian(ws)
 
     def closure(self, ws, q, jacobian):
-        """One kinematics pass at q: ws.phi (and ws.K with ``jacobian``); returns (max|Phi|, closure error)."""
+        """One kinematics pass at q: ws.phi (and ws.K with ``jacobian``); returns a ClosureEval (max|Phi|, closure error)."""
         if jacobian:
             _cjj(self.model, ws.pin_data, q)
             r = self._residual(ws)
@@ -161,13 +162,13 @@ class ClosureKernels:
         else:
             _fk(self.model, ws.pin_data, q)
             r = self._residual(ws)
-        return r, self.closure_error_scaled(ws, r)
+        return ClosureEval(r, self.closure_error_scaled(ws, r))
 
     # ------------------------------------------------------------------ solves
     def solve_closure(self, ws, q0, free, tol, max_iter, max_step, jac_at_solution):
         """Newton on Phi = 0 over the ``free`` coordinates (codes.FREE) from q0 (geometry.solve_closure).
 
-        Returns (status, iterations, residual); the last iterate in ws.q (the solution when
+        Returns a ClosureSolve (status, iterations, residual); the last iterate in ws.q (the solution when
         status is 0), Phi there in ws.phi, and K there in ws.K with ``jac_at_solution``.
         """
         model, d = self.model, ws.pin_data
@@ -185,7 +186,7 @@ class ClosureKernels:
                 jacobian(ws)
             if r < tol:
                 ws.q = q
-                return 0, it, r
+                return ClosureSolve(0, it, r)
             if not jac_at_solution:
                 jacobian(ws)
             np.dot(K, S, out=J)
@@ -200,7 +201,7 @@ class ClosureKernels:
             np.dot(S, x, out=dv)
             q = _integrate(model, q, dv)
         ws.q = q
-        return 1, max_iter, r
+        return ClosureSolve(1, max_iter, r)
 
     def least_squares_closure(self, ws, q0, free, max_iter=40, tol=1e-14):
         """Levenberg-Marquardt on ||Phi||^2 over ``free`` (geometry.least_squares_closure).

@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import codes
+from ..results import Estimate
 from .analysis import COORDINATE_WEAKNESS_TOL, coordinate_weakness
 from .models import transition
 from .small import solve, svd_small
@@ -96,7 +97,7 @@ class Estimator:
 
     # ------------------------------------------------------------------ estimate
     def estimate(self, q_a, qd_a, xd_des, t):
-        """(status, residual, assembly_mode) at time t (None: no time); q, v and ws at the estimate."""
+        """An Estimate (status, residual, assembly_mode) at time t (None: no time); q, v and ws at the estimate."""
         kern, ws = self.kern, self.ws
         model = kern.model
         dt = 0.0
@@ -106,19 +107,18 @@ class Estimator:
             self.t_last = t
         guess = _integrate(model, self.q_track, dt * self.v_track) if dt > 0 else self.q_track.copy()
         guess[kern.idx_qa] = q_a
-        status, _, _ = kern.solve_closure(ws, guess, 0, self.tol, 25, 0.5, True)
-        if status == 0:
+        if kern.solve_closure(ws, guess, 0, self.tol, 25, 0.5, True).status == 0:
             self.residual = 0.0
         else:
             # no exact FGM solution near the prediction (beyond the fold): the closest configuration
             self.residual = kern.least_squares_closure(ws, guess, 0)
             if self.residual > self.accept_residual:
-                return codes.EST_INCONSISTENT, self.residual, self.assembly_mode
+                return Estimate(codes.EST_INCONSISTENT, self.residual, self.assembly_mode)
         q = ws.q
         flags, delta, rank_loss, beta, cA, cB, cJ, _ = kern.analyze(ws, q, 0.0, True)
         self.flags, self.delta, self.beta, self.rank_loss, self.conds = flags, delta, beta, rank_loss, (cA, cB, cJ)
         if flags & codes.TYPE1_EXACT:
-            return codes.EST_TYPE1, self.residual, self.assembly_mode
+            return Estimate(codes.EST_TYPE1, self.residual, self.assembly_mode)
         # the velocity handed to the controller: attenuated in the controller's band (section 3.3)
         att_c = self._attenuated(1.0)
         xd_c = self._platform_velocity(att_c, qd_a, xd_des)
@@ -161,11 +161,11 @@ class Estimator:
         if self.residual > 0.0 and att is not None:
             if self._ws2 is None:
                 self._ws2 = kern.workspace()
-            d2 = kern.analyze(self._ws2, self.q_track, 0.0, False)[1]
+            d2 = kern.analyze(self._ws2, self.q_track, 0.0, False).delta
             mode_track = 1 if d2 > 0 else (-1 if d2 < 0 else 0)
             if mode_track:
                 self.assembly_mode = mode_track
-        return codes.OK, self.residual, self.assembly_mode
+        return Estimate(codes.OK, self.residual, self.assembly_mode)
 
 
 class ControllerKernel:
@@ -246,7 +246,7 @@ class ControllerKernel:
         est = self.estimator
         q_d, qd_d, qdd_d, xd_d, xdd_d = self.reference_at(t)
         self.q_d, self.qd_d = q_d, qd_d
-        status, _, _ = est.estimate(q_a, qd_a, xd_d, t)
+        status = est.estimate(q_a, qd_a, xd_d, t).status
         if status:
             return status
         flags, delta = est.flags, est.delta
