@@ -179,7 +179,7 @@ def reference_robots() -> list:
     """Names of the built-in robots that ship a reference crossing (``robots/<name>/reference.yaml``),
     sorted: the five-bar (the paper's experiment, :func:`paper_experiment`) and the robots of
     :func:`load_reference`."""
-    from .description import robots_dir
+    from .description.load import robots_dir
 
     return sorted(p.parent.name for p in robots_dir().glob(f"*/{REFERENCE_FILE}"))
 
@@ -262,7 +262,7 @@ def load_reference(name) -> ReferenceCrossing:
     The five-bar's file is the paper's reference instance: run it with :func:`paper_experiment`.
     """
     from ._yaml import read_yaml
-    from .description import robots_dir
+    from .description.load import robots_dir
     from .errors import DescriptionError
     from .validation import bounded_repr, check_in_range, check_vector
 

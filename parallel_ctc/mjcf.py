@@ -32,7 +32,7 @@ triangle inequality (the DexTAR's proximal links carry only zz_iR) gets its two 
 principal moments raised until it holds: about axes the joint cannot turn, so the mass
 matrix of the robot is unchanged; the file says so in a comment.
 
-**Import** (``load_robot("robot.xml")``, :mod:`parallel_ctc._mjcf_read`) reads a MuJoCo model with loops:
+**Import** (``load_robot("robot.xml")``, :mod:`parallel_ctc.description.mjcf_read`) reads a MuJoCo model with loops:
 the tree through Pinocchio's MJCF parser, the ``connect`` equalities as point closures and
 the ``weld`` equalities as frame closures (the rows that vanish identically, such as z of a
 planar loop, are dropped as for Gepetto's files), the actuated joints from the
@@ -160,7 +160,7 @@ def _body_name(model, jid: int, used: set) -> str:
 
 def _check_exportable(robot) -> None:
     """Closures MuJoCo's connect/weld cannot express: a DescriptionError naming the closure."""
-    from .description import FRAME_ROWS, POINT_ROWS, _identically_zero_rows
+    from .description.closures import FRAME_ROWS, POINT_ROWS, _identically_zero_rows
 
     for c in robot.closures:
         full = 3 if c.kind == "point" else 6

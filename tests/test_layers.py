@@ -65,7 +65,8 @@ def test_the_graph_is_read():
     assert "parallel_ctc.kinematics" in GRAPH["parallel_ctc.dynamics"]
     assert "parallel_ctc.cli.common" in GRAPH["parallel_ctc.cli.runs"]
     assert "parallel_ctc.cli.runs" in GRAPH["parallel_ctc.cli"]  # `from . import runs` inside build_parser
-    assert "parallel_ctc.geometry" in GRAPH["parallel_ctc.description"]  # a lazy import
+    assert "parallel_ctc.hotpath" in GRAPH["parallel_ctc.description.model"]  # a lazy import
+    assert "parallel_ctc.geometry" in GRAPH["parallel_ctc.description.mobility"]  # two levels up (from ..)
 
 
 def test_no_import_cycle():

@@ -51,7 +51,7 @@ def _fivebar_with_meshes(folder: Path, *filenames: str) -> Path:
 @pytest.fixture
 def geometry_reads(monkeypatch):
     """Every URDF (file text or string) Pinocchio's visual-geometry builders are given."""
-    import parallel_ctc.description as desc
+    import parallel_ctc.description.meshes as desc
 
     seen: list[str] = []
     from_file, from_text = pin.buildGeomFromUrdf, pin.buildGeomFromUrdfString

@@ -248,7 +248,8 @@ def test_ctc_ignores_platform_wrench():
 def test_reference_file_control_platform_wrench(tmp_path, monkeypatch):
     """The reference file's control.platform_wrench reaches ReferenceCrossing and the controllers'
     config; a bad value is a DescriptionError naming the key."""
-    from parallel_ctc import description, experiments
+    from parallel_ctc import experiments
+    from parallel_ctc.description import load as description
 
     robot = get_robot("gough_stewart")  # before robots_dir is redirected below (the copy holds no URDF)
     ref = experiments.load_reference("gough_stewart")

@@ -219,7 +219,7 @@ def test_demo_delta_cli_json_and_units(tmp_path, capsys):
 def test_reference_file_errors_name_the_file_and_the_key(tmp_path, monkeypatch):
     import shutil
 
-    import parallel_ctc.description as description
+    import parallel_ctc.description.load as description
     from parallel_ctc.errors import DescriptionError, InvalidInputError
 
     with pytest.raises(InvalidInputError, match="robot '3rrr' has no reference crossing; robots with one: delta"):

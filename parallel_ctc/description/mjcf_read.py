@@ -1,4 +1,4 @@
-"""Reading a MuJoCo MJCF file with loops, for :func:`parallel_ctc.description.load_robot`.
+"""Reading a MuJoCo MJCF file with loops, for :func:`parallel_ctc.description.load_robot` (:mod:`.mjcf_sidecar`).
 
 What the loader needs from an MJCF model, in this package's terms:
 
@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .errors import DescriptionError
-from .validation import bounded_repr, short_path
+from ..errors import DescriptionError
+from ..validation import bounded_repr, short_path
 
 __all__ = ["MjcfContent", "read_mjcf", "WORLD_BODY"]
 
@@ -160,6 +160,30 @@ def read_mjcf(path: Path, *, allow_external_meshes: bool = False) -> MjcfContent
     """Read the MJCF file ``path``; see the module docstring for what is mapped and refused."""
     path = Path(path)
     root = _parse(path)
+    _refuse_include_and_tendons(root, path)
+    compiler = root.find("compiler")
+    autolimits = _bool(compiler.get("autolimits") if compiler is not None else None, True)
+    defaults = _Defaults(root)
+    world = root.find("worldbody")
+    if world is None:
+        raise DescriptionError(f"{path.name}: no <worldbody>: not a robot model")
+    for el in world.iter():
+        _check_numbers(el, path)
+    names = _TreeNames(world, defaults, path)
+    specs = _equality_specs(root, names, path)  # checked before any parse
+    actuated, limits = _actuators(root, defaults, names.joints, autolimits, path)
+    # the tree, through a wrapped copy
+    model, visual, missing, external = _build(path, root, world, allow_external_meshes)
+    for i in range(1, model.njoints):
+        if model.joints[i].shortname() == "JointModelComposite":  # pragma: no cover - refused above
+            raise DescriptionError(f"{path.name}: joint '{model.names[i]}' is a composite joint (several joints in one body)")
+    aliases: dict = {}
+    closures = [_closure(model, s, path, aliases) for s in specs]
+    name = root.get("model") or path.stem
+    return MjcfContent(model, visual, closures, actuated, limits, name, missing, external)
+
+
+def _refuse_include_and_tendons(root: ET.Element, path: Path) -> None:
     inc = root.find(".//include")
     if inc is not None:
         raise DescriptionError(
@@ -171,50 +195,50 @@ def read_mjcf(path: Path, *, allow_external_meshes: bool = False) -> MjcfContent
         raise DescriptionError(
             f"{path.name}: tendon {_label(el, 0)} is not supported: parallel_ctc maps loops given as connect/weld "
             "equalities only; model the loop as bodies and joints closed by a connect")
-    compiler = root.find("compiler")
-    autolimits = _bool(compiler.get("autolimits") if compiler is not None else None, True)
-    defaults = _Defaults(root)
-    world = root.find("worldbody")
-    if world is None:
-        raise DescriptionError(f"{path.name}: no <worldbody>: not a robot model")
 
-    for el in world.iter():
-        _check_numbers(el, path)
-    bodies: dict[str, ET.Element] = {}
-    sites: dict[str, ET.Element] = {}
-    joints: dict[str, ET.Element] = {}
-    nonzero_ref: list[str] = []
 
-    def walk(el: ET.Element, childclass: str | None):
+class _TreeNames:
+    """The named bodies, sites and joints of ``<worldbody>``, and the joints with a ``ref`` other than 0;
+    a body with several joints is refused (Pinocchio would merge them into one composite joint)."""
+
+    def __init__(self, world: ET.Element, defaults: _Defaults, path: Path):
+        self.bodies: dict[str, ET.Element] = {}
+        self.sites: dict[str, ET.Element] = {}
+        self.joints: dict[str, ET.Element] = {}
+        self.nonzero_ref: list[str] = []
+        self._defaults, self._path = defaults, path
+        for s in world.findall("site"):
+            if s.get("name"):
+                self.sites[s.get("name")] = s
+        self._walk(world, None)
+
+    def _walk(self, el: ET.Element, childclass: str | None) -> None:
         for b in el.findall("body"):
             cls = b.get("childclass", childclass)
             name = b.get("name")
             if name:
-                bodies[name] = b
+                self.bodies[name] = b
             js = b.findall("joint") + b.findall("freejoint")
             if len(js) > 1:
                 names = [j.get("name", "?") for j in js]
                 raise DescriptionError(
-                    f"{path.name}: body '{name or '?'}' has {len(js)} joints {names}: Pinocchio merges them into one "
-                    "composite joint, which parallel_ctc does not support; give each joint its own body (massless "
+                    f"{self._path.name}: body '{name or '?'}' has {len(js)} joints {names}: Pinocchio merges them into "
+                    "one composite joint, which parallel_ctc does not support; give each joint its own body (massless "
                     "intermediate bodies)")
             for j in js:
                 if j.get("name"):
-                    joints[j.get("name")] = j
-                ref = j.get("ref", defaults.attrs("joint", j.get("class", cls)).get("ref"))
+                    self.joints[j.get("name")] = j
+                ref = j.get("ref", self._defaults.attrs("joint", j.get("class", cls)).get("ref"))
                 if ref is not None and float(ref) != 0.0:
-                    nonzero_ref.append(j.get("name", "?"))
+                    self.nonzero_ref.append(j.get("name", "?"))
             for s in b.findall("site"):
                 if s.get("name"):
-                    sites[s.get("name")] = s
-            walk(b, cls)
+                    self.sites[s.get("name")] = s
+            self._walk(b, cls)
 
-    for s in world.findall("site"):
-        if s.get("name"):
-            sites[s.get("name")] = s
-    walk(world, None)
 
-    # ---------------------------------------------------------------- equalities (checked before any parse)
+def _equality_specs(root: ET.Element, names: _TreeNames, path: Path) -> list[dict]:
+    """One closure spec per connect/weld equality (its sites or bodies checked); other equalities refused."""
     specs = []
     eq = root.find("equality")
     for k, e in enumerate(list(eq) if eq is not None else []):
@@ -233,26 +257,9 @@ def read_mjcf(path: Path, *, allow_external_meshes: bool = False) -> MjcfContent
         if (s1 or s2) and (b1 or b2):
             raise DescriptionError(f"{path.name}: equality {lab} names both sites and bodies; give site1/site2 or body1/body2")
         if s1 or s2:
-            for key, s in (("site1", s1), ("site2", s2)):
-                if not s:
-                    raise DescriptionError(f"{path.name}: equality {lab} has no {key}; a site closure needs both sites")
-                if s not in sites:
-                    raise DescriptionError(f"{path.name}: equality {lab}: {key} {bounded_repr(s)} does not exist; "
-                                           f"sites: {bounded_repr(sorted(sites), 300)}")
+            _check_sites(lab, s1, s2, names, path)
         else:
-            if not b1:
-                raise DescriptionError(f"{path.name}: equality {lab} has neither site1/site2 nor body1")
-            for key, b in (("body1", b1), ("body2", b2)):
-                if b is not None and b != "world" and b not in bodies:
-                    raise DescriptionError(f"{path.name}: equality {lab}: {key} {bounded_repr(b)} does not exist; "
-                                           f"bodies: {bounded_repr(sorted(bodies), 300)}")
-            if b1 == (b2 or "world"):
-                raise DescriptionError(f"{path.name}: equality {lab} ties body '{b1}' to itself")
-            if nonzero_ref:
-                raise DescriptionError(
-                    f"{path.name}: equality {lab} between bodies is defined at the reference configuration qpos0, but "
-                    f"joints {bounded_repr(nonzero_ref, 200)} have a ref other than 0, which this reader does not "
-                    "support; give the closures as site1/site2 pairs or set ref to 0")
+            _check_bodies(lab, b1, b2, names, path)
         kind = "point" if e.tag == "connect" else "frame"
         specs.append({"el": e, "label": lab, "kind": kind, "sites": (s1, s2) if s1 else None,
                       "bodies": None if s1 else (b1, b2 or "world"),
@@ -262,8 +269,37 @@ def read_mjcf(path: Path, *, allow_external_meshes: bool = False) -> MjcfContent
     if not specs:
         raise DescriptionError(f"{path.name}: no <connect> or <weld> equality: a parallel robot needs its loop closures "
                                "as equality constraints")
+    return specs
 
-    # ---------------------------------------------------------------- actuators
+
+def _check_sites(lab: str, s1, s2, names: _TreeNames, path: Path) -> None:
+    for key, s in (("site1", s1), ("site2", s2)):
+        if not s:
+            raise DescriptionError(f"{path.name}: equality {lab} has no {key}; a site closure needs both sites")
+        if s not in names.sites:
+            raise DescriptionError(f"{path.name}: equality {lab}: {key} {bounded_repr(s)} does not exist; "
+                                   f"sites: {bounded_repr(sorted(names.sites), 300)}")
+
+
+def _check_bodies(lab: str, b1, b2, names: _TreeNames, path: Path) -> None:
+    if not b1:
+        raise DescriptionError(f"{path.name}: equality {lab} has neither site1/site2 nor body1")
+    for key, b in (("body1", b1), ("body2", b2)):
+        if b is not None and b != "world" and b not in names.bodies:
+            raise DescriptionError(f"{path.name}: equality {lab}: {key} {bounded_repr(b)} does not exist; "
+                                   f"bodies: {bounded_repr(sorted(names.bodies), 300)}")
+    if b1 == (b2 or "world"):
+        raise DescriptionError(f"{path.name}: equality {lab} ties body '{b1}' to itself")
+    if names.nonzero_ref:
+        raise DescriptionError(
+            f"{path.name}: equality {lab} between bodies is defined at the reference configuration qpos0, but "
+            f"joints {bounded_repr(names.nonzero_ref, 200)} have a ref other than 0, which this reader does not "
+            "support; give the closures as site1/site2 pairs or set ref to 0")
+
+
+def _actuators(root: ET.Element, defaults: _Defaults, joints: dict, autolimits: bool,
+               path: Path) -> tuple[list[str], list]:
+    """The actuated joints (one per actuator with a joint transmission, in order) and their limits."""
     actuated, limits = [], []
     act = root.find("actuator")
     for k, a in enumerate(list(act) if act is not None else []):
@@ -288,16 +324,7 @@ def read_mjcf(path: Path, *, allow_external_meshes: bool = False) -> MjcfContent
         limits.append(_limit(a.tag, attrs, autolimits, lab, path))
     if not actuated:
         raise DescriptionError(f"{path.name}: no <actuator> with a joint transmission: the actuated joints are read from them")
-
-    # ---------------------------------------------------------------- the tree, through a wrapped copy
-    model, visual, missing, external = _build(path, root, world, allow_external_meshes)
-    for i in range(1, model.njoints):
-        if model.joints[i].shortname() == "JointModelComposite":  # pragma: no cover - refused above
-            raise DescriptionError(f"{path.name}: joint '{model.names[i]}' is a composite joint (several joints in one body)")
-    aliases: dict = {}
-    closures = [_closure(model, s, path, aliases) for s in specs]
-    name = root.get("model") or path.stem
-    return MjcfContent(model, visual, closures, actuated, limits, name, missing, external)
+    return actuated, limits
 
 
 def _limit(tag: str, attrs: dict, autolimits: bool, lab: str, path: Path) -> float | None:
