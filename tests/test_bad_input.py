@@ -231,7 +231,7 @@ def test_out_is_a_file_is_refused_before_any_simulation(tmp_path, capsys, monkey
 
 @pytest.mark.slow
 def test_a_failure_while_writing_outputs_leaves_the_old_files(tmp_path, capsys, monkeypatch):
-    import parallel_ctc.plots as plots
+    import parallel_ctc.viz.plots as plots
 
     out = tmp_path / "out"
     out.mkdir()

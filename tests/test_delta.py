@@ -396,10 +396,11 @@ def test_viewer_draws_the_delta(delta):
     """The motor axes (0, -1, 0) are unaligned revolutes: the viewer reads their axis from the
     concrete joint model, and the static page holds every visual."""
     from parallel_ctc import viz
+    from parallel_ctc.viz.shapes import _joint_axis
 
     for i in (1, 2, 3):
         jm = delta.model.joints[delta.model.getJointId(f"theta{i}")]
-        np.testing.assert_array_equal(viz._joint_axis(jm), [0.0, -1.0, 0.0])
+        np.testing.assert_array_equal(_joint_axis(jm), [0.0, -1.0, 0.0])
     v = viz.RobotViewer(delta, locus=False)
     try:
         html = v.static_html()

@@ -43,7 +43,7 @@ def test_every_declared_dependency_is_imported():
     deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
     names = [re.match(r"[A-Za-z0-9_.\-]+", d).group(0).lower() for d in deps]
     assert "yourdfpy" not in names
-    source = "\n".join(p.read_text() for p in (ROOT / "parallel_ctc").glob("*.py"))
+    source = "\n".join(p.read_text() for p in (ROOT / "parallel_ctc").rglob("*.py"))
     for name in names:
         mod = IMPORT_NAME.get(name, name.replace("-", "_"))
         assert re.search(rf"^\s*(import|from) ({mod})\b", source, re.M), f"{name} ({mod}) is never imported"
@@ -51,7 +51,7 @@ def test_every_declared_dependency_is_imported():
 
 #: imported only lazily behind an extra, or brought by a declared dependency (pin brings coal/hppfcl, meshcat umsgpack)
 OPTIONAL_IMPORTS = {"meshcat": "viz extra", "umsgpack": "meshcat's", "coal": "pin's", "hppfcl": "pin's (older)",
-                    "mujoco": "mujoco extra"}
+                    "mujoco": "mujoco extra", "nanobind": "native extra"}
 
 
 def test_every_third_party_import_is_declared():
@@ -60,7 +60,7 @@ def test_every_third_party_import_is_declared():
     deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
     declared = {re.match(r"[A-Za-z0-9_.\-]+", d).group(0).lower() for d in deps}
     to_dist = {"pinocchio": "pin", "yaml": "pyyaml", "distributed": "dask"}
-    source = "\n".join(p.read_text() for p in (ROOT / "parallel_ctc").glob("*.py"))
+    source = "\n".join(p.read_text() for p in (ROOT / "parallel_ctc").rglob("*.py"))
     imported = set(re.findall(r"^\s*(?:import|from) ([A-Za-z_]\w*)(?:\.\w+)*(?: import |\s*$| as )", source, re.M))
     third = imported - set(sys.stdlib_module_names) - {"parallel_ctc"} - set(OPTIONAL_IMPORTS)
     missing = sorted(m for m in third if to_dist.get(m, m) not in declared)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import parallel_ctc as pc
-from parallel_ctc.plots import _clip_locus, effort_axis_limit, plot_run, plot_workspace
+from parallel_ctc.viz.plots import _clip_locus, effort_axis_limit, plot_run, plot_workspace
 from parallel_ctc.simulation import SimulationResult
 
 

@@ -65,14 +65,14 @@ def _write_outputs(robot, results, plan, out: Path, html=True, allow_external_me
 
 
 def _produce_outputs(robot, results, out: Path, html=True, allow_external_meshes=False):
-    from ..plots import plot_workspace
+    from ..viz.plots import plot_workspace
 
     for name, res in results.items():
         res.plot(out / f"{name}.png", title=f"{robot.name}, {name}: torques and tracking errors")
         res.save(out / f"{name}.npz")  # writes {name}.npz and {name}.json
     if robot.n >= 2 and not robot.free_flyer:
         from ..errors import ParallelCtcError
-        from ..viz import _cached_locus
+        from ..viz.locus import _cached_locus
 
         try:  # the Type-2 locus of the workspace slice through the start pose (world x, y)
             locus = [seg[:, :2] for seg in _cached_locus(robot, robot.platform_coordinates(next(iter(results.values())).q[0]), 61)]

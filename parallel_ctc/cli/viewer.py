@@ -25,7 +25,8 @@ def _setup_view(p):
 @command("view", "show a robot in Meshcat: a live server (Ctrl-C stops it) or, with --html, a static page")(_setup_view)
 def _view(args) -> int:
     from .. import load_robot
-    from ..viz import RobotViewer, _require_meshcat
+    from ..viz import RobotViewer
+    from ..viz.offline import _require_meshcat
 
     _require_meshcat()  # the install hint before any work
     if args.html is not None:
