@@ -26,7 +26,7 @@ near_type2 / near_coordinates > none):
   independent of N and of units; 0 where B loses rank: a stretched or folded RR leg, a
   UPS leg at zero length) and ``t_1`` the lost actuated direction (B t_1 = 0). The
   general model (6)/(17) is undefined there as at Type 2. A ratio of B's singular values
-  cannot serve: when all legs are stretched B ~ 0 with cond(B) = 1 (issue 9), and a
+  cannot serve: when all legs are stretched B ~ 0 with cond(B) = 1, and a
   boundary pose found by Newton is a double root, accurate to ~sqrt(tol) only, so an
   exact rank test never fires; beta has a fixed scale (column norms 1) and TYPE1_TOL sits
   above that resolution.
@@ -66,12 +66,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ClosureError, InvalidInputError
-from .geometry import CLOSURE_TOL, _closed_or_raise, assembly_modes, check_closure_tol, close_actuated
+from .errors import InvalidInputError
+from .geometry import CLOSURE_TOL, _closed_or_raise, check_closure_tol
+from .geometry import assembly_mode, forward_geometry  # noqa: F401  (their home is geometry.forward)
 from .hotpath import codes as _codes
 from .hotpath.python import Workspace as _PyWorkspace
 from .hotpath.python import analysis as _an
-from .validation import check_configuration
+from .validation import check_configuration, check_vector
 
 __all__ = ["KinematicsReport", "analyze", "forward_geometry", "assembly_mode", "split_jacobian", "left_null_space", "type1_proximity",
            "locked_motions", "coordinate_weakness", "has_angle_chain", "platform_speed", "RANK_TOL", "TYPE1_TOL",
@@ -384,40 +385,8 @@ def platform_speed(robot, xd) -> tuple[float | None, float | None]:
     platform's angular speed for one rotation axis (the 6-UPS yaw crossing) or a free-flyer's
     angular velocity; for a chain of several Euler angles it is not |omega| in general.
     """
-    from .validation import check_vector
-
     rot = np.asarray(robot.platform_is_rotation, dtype=bool)
     v = check_vector("xd", xd, rot.size, fix=f"the platform velocity coordinates, {rot.size} values in m/s and rad/s")
     linear = float(np.linalg.norm(v[~rot])) if np.any(~rot) else None
     angular = float(np.linalg.norm(v[rot])) if np.any(rot) else None
     return linear, angular
-
-
-# ------------------------------------------------------------------------ FGM with the aspect
-def assembly_mode(robot, data, q) -> int:
-    """Assembly-mode (aspect) label: sign of det(J_inv), +1 or -1 (0 at a singularity).
-
-    Invariant to the choice of N; it flips when a Type-2 singularity is crossed with the
-    working mode kept (the crossing this package is about).
-    """
-    return analyze(robot, data, q).assembly_mode
-
-
-def forward_geometry(robot, data, q_a, guess=None, *, assembly_mode=None, tol=1e-11, max_iter=60):
-    """Forward geometric model: the closed configuration q (nq,) with actuated coordinates q_a.
-
-    ``guess``: a configuration to start from (default: the robot's reference). With
-    ``assembly_mode`` (+1/-1, the sign of det J_inv) the solution of that aspect is
-    returned, searching the assembly modes if the guess leads to the other one.
-    """
-    q = close_actuated(robot, data, q_a, guess, tol=tol, max_iter=max_iter)
-    if assembly_mode is None:
-        return q
-    # the solver's own solutions: closed to its tol (the caller's choice), so no second closure check
-    if analyze(robot, data, q, closure_tol=None).assembly_mode == assembly_mode:
-        return q
-    q_a = q[robot.idx_qa]
-    for sol in assembly_modes(robot, q_a):
-        if analyze(robot, data, sol, closure_tol=None).assembly_mode == assembly_mode:
-            return sol
-    raise ClosureError(f"no assembly mode with sign(det J_inv) = {assembly_mode} found for q_a = {q_a.tolist()}")

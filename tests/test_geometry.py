@@ -220,7 +220,7 @@ def test_gough_stewart_assembly_modes_are_distinct_closed_poses(gough):
 
 def test_gough_stewart_dedupes_opposite_quaternions(gough):
     """q and q with the quaternion negated are the same pose: one assembly mode."""
-    from parallel_ctc.geometry import _dedupe, _platform_key
+    from parallel_ctc.geometry.seeding import _dedupe, _platform_key
 
     q = np.array(gough.q_ref)
     q2 = q.copy()
@@ -263,7 +263,7 @@ def _circle_intersections(c1, c2, r):
 def test_degenerate_joint_limits_are_treated_as_absent():
     """fivebar_nolimits: Pinocchio reads lower = upper = 0; seeds then use [-pi, pi] (revolute)
     and +-a geometric scale (prismatic), not the single point 0."""
-    from parallel_ctc.geometry import _geometric_scale, joint_range
+    from parallel_ctc.geometry.seeding import _geometric_scale, joint_range
 
     r = pc.load_robot(KIN / "fivebar_nolimits.yaml")
     assert np.all(r.model.lowerPositionLimit == 0) and np.all(r.model.upperPositionLimit == 0)
@@ -364,3 +364,29 @@ def test_default_mode_search_finds_what_a_much_larger_search_finds(name):
             assert_allclose(r.actuated(m), q_a, atol=0)
         xs = [r.platform_coordinates(m) for m in modes]
         assert min(np.abs(a - b).max() for i, a in enumerate(xs) for b in xs[:i]) > 1e-6
+
+
+def test_mode_searches_and_continuation_take_data_second(fivebar):
+    """assembly_modes, working_modes and continuation take (robot, data, ...) as every algorithm does
+    (data None: a fresh one); the older data= keyword after the arguments still works, with a
+    DeprecationWarning. forward_geometry and assembly_mode live in geometry, kinematics re-exports them."""
+    d = fivebar.create_data()
+    qa, x = fivebar.actuated(fivebar.q_ref), [0.0, 0.15]
+    modes = pc.assembly_modes(fivebar, d, qa)
+    assert len(modes) == 2 and all(np.array_equal(a, b) for a, b in zip(modes, pc.assembly_modes(fivebar, None, qa)))
+    with pytest.warns(DeprecationWarning, match=r"pass data second, assembly_modes\(robot, data, \.\.\.\)"):
+        old = pc.assembly_modes(fivebar, qa, data=d)
+    assert all(np.array_equal(a, b) for a, b in zip(modes, old))
+    with pytest.warns(DeprecationWarning, match="working_modes"):
+        old = pc.working_modes(fivebar, x)
+    assert all(np.array_equal(a, b) for a, b in zip(pc.working_modes(fivebar, d, x), old))
+    path = [[0.0, 0.15], [0.0, 0.16]]
+    with pytest.warns(DeprecationWarning, match="continuation"):
+        old = pc.continuation(fivebar, path, fivebar.q_ref, kind="igm", data=d)
+    assert np.array_equal(old, pc.continuation(fivebar, d, path, fivebar.q_ref, kind="igm"))
+    from parallel_ctc import kinematics
+
+    assert kinematics.forward_geometry is pc.geometry.forward_geometry is pc.forward_geometry
+    assert kinematics.assembly_mode is pc.geometry.assembly_mode
+    assert pc.assembly_mode(fivebar, d, modes[0]) == pc.analyze(fivebar, d, modes[0]).assembly_mode
+    assert {pc.assembly_mode(fivebar, d, q) for q in modes} == {-1, 1}

@@ -116,7 +116,7 @@ def _modes(args) -> int:
 
     robot = load_robot(args.robot)
     data = robot.create_data()
-    sols = assembly_modes(robot, args.actuated, n_seeds=args.seeds)
+    sols = assembly_modes(robot, data, args.actuated, n_seeds=args.seeds)
     items = []
     for q in sols:
         rep = analyze(robot, data, q)
