@@ -46,16 +46,19 @@ wraps every top-level body in one fixed body first.
 from __future__ import annotations
 
 import math
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, NamedTuple
 
+import coal  # Pinocchio's collision library (a dependency of pin): the visual primitives
 import numpy as np
 import pinocchio as pin
+import yaml
 
-from .errors import DescriptionError, InvalidInputError, MissingDependencyError, RobotNotFoundError
-from .validation import bounded_repr, short_path
+from ._yaml import read_yaml
+from .description.closures import FRAME_ROWS, POINT_ROWS, _identically_zero_rows
+from .errors import DescriptionError, InvalidInputError, MissingDependencyError
+from .validation import check_bool, check_choice, check_in_range, check_vector, short_path
 
 __all__ = [
     "DEFAULT_SOLREF", "DEFAULT_SOLIMP", "DEFAULT_TIMESTEP", "DEFAULT_INTEGRATOR", "MIN_MASS", "MIN_INERTIA",
@@ -160,8 +163,6 @@ def _body_name(model, jid: int, used: set) -> str:
 
 def _check_exportable(robot) -> None:
     """Closures MuJoCo's connect/weld cannot express: a DescriptionError naming the closure."""
-    from .description.closures import FRAME_ROWS, POINT_ROWS, _identically_zero_rows
-
     for c in robot.closures:
         full = 3 if c.kind == "point" else 6
         dropped = [r for r in range(full) if r not in c.rows]
@@ -180,10 +181,20 @@ def _check_exportable(robot) -> None:
 
 
 def _solver_tuple(name: str, value, size: int, fix: str) -> tuple:
-    from .validation import check_vector
-
     arr = check_vector(name, value, size, fix=fix)
     return tuple(float(v) for v in arr)
+
+
+class _ExportOptions(NamedTuple):
+    """The checked arguments of :func:`export_mjcf`."""
+
+    model: Any
+    solref: tuple
+    solimp: tuple
+    timestep: float
+    integrator: str
+    sidecar: bool
+    visuals: bool
 
 
 def export_mjcf(robot, path=None, *, model=None, solref=DEFAULT_SOLREF, solimp=DEFAULT_SOLIMP,
@@ -203,8 +214,23 @@ def export_mjcf(robot, path=None, *, model=None, solref=DEFAULT_SOLREF, solimp=D
     closure: joint types MuJoCo has no equivalent for, a free joint that is not a child of
     the base, a closure whose dropped rows are not identically zero.
     """
-    from .validation import check_bool, check_choice, check_in_range
+    opts = _export_options(robot, path, model, solref, solimp, timestep, integrator, sidecar, visuals)
+    _check_exportable(robot)
+    root, world = _mujoco_root(robot, opts)
+    bodies = _add_bodies(root, world, opts.model)
+    _add_sites(root, robot, opts.model, bodies)
+    if opts.visuals and robot.visual_model is not None and opts.model is not None:
+        _export_visuals(robot, bodies)
+    _add_closures_and_motors(root, robot, opts)
+    ET.indent(root, space="  ")
+    text = ET.tostring(root, encoding="unicode") + "\n"
+    if path is not None:
+        _write_export(robot, Path(path), text, opts.sidecar)
+    return text
 
+
+def _export_options(robot, path, model, solref, solimp, timestep, integrator, sidecar, visuals) -> _ExportOptions:
+    """The arguments of :func:`export_mjcf` checked (InvalidInputError naming the bad one) and completed."""
     model = robot.model if model is None else model
     if not isinstance(model, pin.Model) or model.nv != robot.model.nv or model.njoints != robot.model.njoints:
         raise InvalidInputError("export_mjcf: model must be a pinocchio.Model of the robot's own tree "
@@ -224,8 +250,11 @@ def export_mjcf(robot, path=None, *, model=None, solref=DEFAULT_SOLREF, solimp=D
     sidecar = check_bool("sidecar", sidecar)
     if sidecar and path is None:
         raise InvalidInputError("export_mjcf: sidecar=True needs a path (the YAML is written beside the .xml)")
-    _check_exportable(robot)
+    return _ExportOptions(model, solref, solimp, timestep, integrator, sidecar, visuals)
 
+
+def _mujoco_root(robot, opts: _ExportOptions) -> tuple[ET.Element, ET.Element]:
+    """The ``<mujoco>`` element with its header comment, compiler, option and defaults; and its ``<worldbody>``."""
     root = ET.Element("mujoco", model=str(robot.name))
     root.append(ET.Comment(
         f" parallel_ctc export of robot '{robot.name}': virtual tree (one body per Pinocchio joint), loop closures as "
@@ -233,20 +262,25 @@ def export_mjcf(robot, path=None, *, model=None, solref=DEFAULT_SOLREF, solimp=D
         "singularity thresholds: the YAML with the same stem beside this file. "))
     ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="false",
                   boundmass=_fmt(MIN_MASS), boundinertia=_fmt(MIN_INERTIA))
-    opt = ET.SubElement(root, "option", timestep=_fmt(timestep), integrator=integrator,
-                        gravity=_fmt(model.gravity.linear))
+    opt = ET.SubElement(root, "option", timestep=_fmt(opts.timestep), integrator=opts.integrator,
+                        gravity=_fmt(opts.model.gravity.linear))
     ET.SubElement(opt, "flag", contact="disable")
     default = ET.SubElement(root, "default")
     # dry friction (frictionloss) is a constraint too: as stiff as the closures, else it creeps
     # (MuJoCo's default 0.02 s: 0.015 rad/s under 2/3 of the friction torque on a DexTAR motor)
-    ET.SubElement(default, "joint", solreffriction=_fmt(solref), solimpfriction=_fmt(solimp))
+    ET.SubElement(default, "joint", solreffriction=_fmt(opts.solref), solimpfriction=_fmt(opts.solimp))
     ET.SubElement(default, "geom", contype="0", conaffinity="0", group="1")
     ET.SubElement(default, "site", size="0.004", rgba="1 0.2 0.2 1", group="4")
-    world = ET.SubElement(root, "worldbody")
+    return root, ET.SubElement(root, "worldbody")
 
+
+def _add_bodies(root: ET.Element, world: ET.Element, model) -> dict[int, ET.Element]:
+    """One ``<body>`` per Pinocchio joint (placement, joints, inertial) under its parent's; returns them by joint id.
+
+    A rotational inertia raised to MuJoCo's triangle inequality is named in a comment at the top of ``root``.
+    """
     bodies = {0: world}
     used: set = set()
-    friction, damping, armature = np.asarray(model.friction), np.asarray(model.damping), np.asarray(model.armature)
     fixed_inertia = []
     for jid in range(1, model.njoints):
         jm = model.joints[jid]
@@ -264,26 +298,7 @@ def export_mjcf(robot, path=None, *, model=None, solref=DEFAULT_SOLREF, solimp=D
         body = ET.SubElement(bodies[parent], "body", name=_body_name(model, jid, used))
         _pose_attrs(body, model.jointPlacements[jid])
         bodies[jid] = body
-        sl = slice(jm.idx_v, jm.idx_v + jm.nv)
-
-        def one(values, what):
-            vals = np.asarray(values[sl], dtype=float)
-            if vals.size and np.ptp(vals) > 1e-15 and kind in ("ball", "free"):
-                raise DescriptionError(
-                    f"joint '{name}' has a different {what} on each of its {jm.nv} coordinates ({vals.tolist()}); "
-                    f"MuJoCo's {kind} joint takes one value")
-            return vals
-
-        fr, dm, ar = one(friction, "dry friction"), one(damping, "damping"), one(armature, "armature")
-        for k, (mtype, axis) in enumerate(axes):
-            jname = name if len(axes) == 1 else f"{name}__{'xyz'[k] if k < 2 else 'theta'}"
-            jel = ET.SubElement(body, "joint", name=jname, type=mtype)
-            if axis is not None:
-                jel.set("axis", _fmt(axis))
-            kk = 0 if kind in ("ball", "free") else k
-            for attr, vals in (("armature", ar), ("damping", dm), ("frictionloss", fr)):
-                if vals.size and vals[kk] != 0:
-                    jel.set(attr, _fmt(vals[kk]))
+        _add_joints(body, model, jid, kind, axes)
         I = model.inertias[jid]
         I3, changed = _principal_fix(np.asarray(I.inertia))
         if changed:
@@ -294,8 +309,40 @@ def export_mjcf(robot, path=None, *, model=None, solref=DEFAULT_SOLREF, solimp=D
         root.insert(1, ET.Comment(
             " rotational inertias raised to satisfy MuJoCo's triangle inequality (two smaller principal moments, about "
             f"axes their joint does not turn in this tree): {', '.join(fixed_inertia)} "))
+    return bodies
 
-    # sites: every closure frame, and the platform
+
+def _add_joints(body: ET.Element, model, jid: int, kind: str, axes) -> None:
+    """The MuJoCo joints of Pinocchio joint ``jid`` (``axes`` from :func:`_joint_axes`) with its armature,
+    damping and dry friction; a ball or free joint takes one value of each (DescriptionError otherwise)."""
+    jm = model.joints[jid]
+    name = model.names[jid]
+    sl = slice(jm.idx_v, jm.idx_v + jm.nv)
+
+    def one(values, what):
+        vals = np.asarray(values[sl], dtype=float)
+        if vals.size and np.ptp(vals) > 1e-15 and kind in ("ball", "free"):
+            raise DescriptionError(
+                f"joint '{name}' has a different {what} on each of its {jm.nv} coordinates ({vals.tolist()}); "
+                f"MuJoCo's {kind} joint takes one value")
+        return vals
+
+    friction, damping, armature = np.asarray(model.friction), np.asarray(model.damping), np.asarray(model.armature)
+    fr, dm, ar = one(friction, "dry friction"), one(damping, "damping"), one(armature, "armature")
+    for k, (mtype, axis) in enumerate(axes):
+        jname = name if len(axes) == 1 else f"{name}__{'xyz'[k] if k < 2 else 'theta'}"
+        jel = ET.SubElement(body, "joint", name=jname, type=mtype)
+        if axis is not None:
+            jel.set("axis", _fmt(axis))
+        kk = 0 if kind in ("ball", "free") else k
+        for attr, vals in (("armature", ar), ("damping", dm), ("frictionloss", fr)):
+            if vals.size and vals[kk] != 0:
+                jel.set(attr, _fmt(vals[kk]))
+
+
+def _add_sites(root: ET.Element, robot, model, bodies: dict[int, ET.Element]) -> None:
+    """A ``<site>`` at every closure frame and one at the platform (``platform``, or ``platform_origin``
+    when a closure frame is already named ``platform`` elsewhere: said in a comment)."""
     sites: dict[str, tuple[int, Any]] = {}
     for c in robot.closures:
         for fname, fid in ((c.frame1, c.frame1_id), (c.frame2, c.frame2_id)):
@@ -312,13 +359,13 @@ def export_mjcf(robot, path=None, *, model=None, solref=DEFAULT_SOLREF, solimp=D
     if plat_name != "platform":
         root.insert(1, ET.Comment(f" the platform site is '{plat_name}' (a closure frame is named 'platform') "))
 
-    if visuals and robot.visual_model is not None and model is not None:
-        _export_visuals(robot, bodies)
 
+def _add_closures_and_motors(root: ET.Element, robot, opts: _ExportOptions) -> None:
+    """The closures as ``connect``/``weld`` equalities between their sites, and one motor per actuated joint."""
     eq = ET.SubElement(root, "equality")
     for c in robot.closures:
         ET.SubElement(eq, "connect" if c.kind == "point" else "weld", name=c.name, site1=c.frame1, site2=c.frame2,
-                      solref=_fmt(solref), solimp=_fmt(solimp))
+                      solref=_fmt(opts.solref), solimp=_fmt(opts.solimp))
     act = ET.SubElement(root, "actuator")
     lim = robot.actuator_limits
     for k, j in enumerate(robot.actuated_joints):
@@ -326,26 +373,23 @@ def export_mjcf(robot, path=None, *, model=None, solref=DEFAULT_SOLREF, solimp=D
         if lim is not None:
             m.set("ctrlrange", _fmt([-lim[k], lim[k]]))
             m.set("forcerange", _fmt([-lim[k], lim[k]]))
-    ET.indent(root, space="  ")
-    text = ET.tostring(root, encoding="unicode") + "\n"
-    if path is not None:
-        path = Path(path)
-        if path.suffix != ".xml":
-            raise InvalidInputError(f"export_mjcf: the MJCF file must end in .xml, got '{short_path(path)}'")
-        ypath = path.with_suffix(".yaml")
-        if sidecar:
-            _refuse_foreign_yaml(ypath)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text, encoding="utf-8")
-        if sidecar:
-            ypath.write_text(_sidecar_text(robot, path.name), encoding="utf-8")
-    return text
+
+
+def _write_export(robot, path: Path, text: str, sidecar: bool) -> None:
+    """Write the MJCF ``text`` to ``path`` (.xml) and, with ``sidecar``, the YAML beside it (never over a foreign one)."""
+    if path.suffix != ".xml":
+        raise InvalidInputError(f"export_mjcf: the MJCF file must end in .xml, got '{short_path(path)}'")
+    ypath = path.with_suffix(".yaml")
+    if sidecar:
+        _refuse_foreign_yaml(ypath)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text, encoding="utf-8")
+    if sidecar:
+        ypath.write_text(_sidecar_text(robot, path.name), encoding="utf-8")
 
 
 def _export_visuals(robot, bodies) -> None:
     """Primitive visual geometries (box, cylinder, sphere, capsule) of the robot; meshes are left out."""
-    import coal
-
     for go in robot.visual_model.geometryObjects:
         g = go.geometry
         jid = int(go.parentJoint)
@@ -371,8 +415,6 @@ def _export_visuals(robot, bodies) -> None:
 def _refuse_foreign_yaml(ypath: Path) -> None:
     if not ypath.exists():
         return
-    from ._yaml import read_yaml
-
     try:
         raw = read_yaml(ypath)
     except DescriptionError:
@@ -385,8 +427,6 @@ def _refuse_foreign_yaml(ypath: Path) -> None:
 
 def _sidecar_text(robot, xml_name: str) -> str:
     """The YAML beside an exported MJCF file: platform joints, reference, thresholds, workspace."""
-    import yaml
-
     seed = {}
     q = robot.q_ref
     if q is not None:
