@@ -7,7 +7,8 @@ Constants shared by :mod:`parallel_ctc.experiments` (the demo and the studies) a
 
 from __future__ import annotations
 
-from .planning import reference_instance
+from .planning import MAX_DURATION, reference_instance
+from .validation import check_in_range
 
 __all__ = ["REFERENCE", "PAPER_ETA", "PAPER_TARGETS"]
 
@@ -20,9 +21,6 @@ PAPER_ETA = tuple(float(e) for e in REFERENCE["control"]["eta"])
 
 def PAPER_TARGETS(duration=0.8):
     """(time, platform point) pairs the paper's trajectory must reach: Pf at half time, P0 at the end."""
-    from .planning import MAX_DURATION
-    from .validation import check_in_range
-
     duration = check_in_range("duration", duration, 0.1, MAX_DURATION, fix="the paper's trajectory lasts 0.8 s")
     tr = _REF["trajectory"]
     s = duration / float(tr["duration"])

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._yaml import load_yaml_file
 from .errors import InvalidInputError
-from .planning import MAX_DURATION, MAX_WAYPOINTS
+from .planning import MAX_DURATION, MAX_WAYPOINTS, plan_crossing
+from .validation import bounded_repr, check_number, check_vector
 
 TRAJECTORY_KEYS = ("criterion", "waypoints")
 WAYPOINT_KEYS = ("t", "x", "kind")
@@ -23,10 +25,6 @@ def load_trajectory_file(robot, path):
     by :func:`parallel_ctc._yaml.load_yaml_file` (size cap, UTF-8, no duplicate keys,
     no aliases).
     """
-    from .planning import plan_crossing
-    from ._yaml import load_yaml_file
-    from .validation import bounded_repr, check_number, check_vector
-
     shown = str(path) if len(str(path)) <= 120 else str(path)[:120] + "..."
     where = f"trajectory file '{shown}'"
     spec = load_yaml_file(path, "trajectory file")

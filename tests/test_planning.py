@@ -146,7 +146,7 @@ def test_exact_effort_is_the_inverse_dynamics_of_the_plan(six_ups_plan):
     """The planner's efforts are those of (6) away from the crossing (identity: J_inv^T tau = J_inv^T w_b +
     w_p, eq. 11) and (13) at it: the minimum-norm exact solution, which meets (11) because the criterion holds."""
     from parallel_ctc.dynamics import wrenches
-    from parallel_ctc.planning import _exact_effort
+    from parallel_ctc.planning.trajectory import _exact_effort
 
     gs, plan = six_ups_plan
     d = gs.create_data()
