@@ -28,7 +28,6 @@ JOINT_CONVERSIONS = {
 }
 
 
-
 def _normalise(raw: dict, path: Path) -> tuple[dict, dict[str, str]]:
     """Translate the Gepetto keys (closed_loop/type/name_mot) to this package's schema.
 
