@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .campaign import InlineEngine, cached_robot
 from .control import CONTROLLERS, ControllerConfig, Reference, make_controller
 from .errors import InvalidInputError
 from .planning import paper_trajectory
@@ -70,8 +71,6 @@ def _study_run(robot, js, T, speed, mu, k, name, e, plant):
     """One run of the study (worker side): the paper's controller ``name`` with eta ``e`` on the
     shipped sampled plan ``js`` of duration ``T``; returns the study row (see overconstraint_study).
     ``robot``: the robot, or its description path (a worker loads it once)."""
-    from .campaign import cached_robot
-
     robot = cached_robot(robot) if isinstance(robot, str) else robot
     ref = Reference.from_joint_trajectory(js)
     ctrl = make_controller(name, robot, ref, demo_config(robot, eta=e), q0=js.q[0])
@@ -102,7 +101,6 @@ def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1),
     ``base_plant``: the plant settings each row modifies (default the demo plant; a
     ``parallel_ctc.mujoco_plant.MujocoConfig`` runs the study on MuJoCo).
     """
-    from .campaign import InlineEngine
     from .planning import MAX_DURATION
     from .validation import check_choice, check_in_range, check_vector
 

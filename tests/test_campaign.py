@@ -104,9 +104,9 @@ def test_a_run_that_raises_is_recorded(monkeypatch):
     assert rec["index"] == 4 and rec["seed"] == 123 and not rec["crossed"] and not rec["returned"]
     assert rec["failure"].startswith("run raised AttributeError")
     # in a campaign: the run whose simulation raises is recorded with its error, the others go on
-    import parallel_ctc.simulation as sim
+    import parallel_ctc.campaign.run as campaign_run  # where run_one looks simulate up
 
-    real, calls = sim.simulate, []
+    real, calls = campaign_run.simulate, []
 
     def flaky(*a, **kw):
         calls.append(1)
@@ -114,7 +114,7 @@ def test_a_run_that_raises_is_recorded(monkeypatch):
             raise RuntimeError("solver exploded " + "x" * 1000)
         return real(*a, **kw)
 
-    monkeypatch.setattr(sim, "simulate", flaky)
+    monkeypatch.setattr(campaign_run, "simulate", flaky)
     res = run_campaign("fivebar", controllers=["ctc"], runs=3, seed=0, engine=InlineEngine(), progress=False,
                        perturbation=Perturbation(durations=(0.4,)))
     assert [r["index"] for r in res.runs] == [0, 1, 2] and len(calls) == 3
@@ -124,6 +124,19 @@ def test_a_run_that_raises_is_recorded(monkeypatch):
     assert res.runs[0]["failure"] is None and res.runs[0]["max_error"] > 0
     assert res.summary()["ctc"]["runs"] == 3
     assert res.table_rows()[0]["failed_runs"] == 1
+
+
+def test_description_is_the_deprecated_name_of_robot():
+    # run_campaign(robot=...) as everything else in the package; description= still works for one release
+    with pytest.warns(DeprecationWarning, match=r"run_campaign\(description=\.\.\.\) is deprecated: use run_campaign\(robot=\.\.\.\)"):
+        with pytest.raises(InvalidInputError, match="robot must be a robot name or a path, got int"):
+            run_campaign(description=3, engine=InlineEngine(), progress=False)
+    with pytest.raises(TypeError, match="both 'robot' and its deprecated name 'description'"):
+        run_campaign("fivebar", description="fivebar")
+    bad = [SampledPlan(duration=0.4, trajectory=None, targets=[])]
+    with pytest.warns(DeprecationWarning, match=r"run_one\(robot=\.\.\.\)"):
+        rec = run_one(description="fivebar", plans=bad, controller="ctc", perturbation=Perturbation(), seed=123)
+    assert rec == {**run_one("fivebar", bad, "ctc", Perturbation(), 123), "elapsed_s": rec["elapsed_s"]}
 
 
 def test_bad_input(tmp_path, capsys):

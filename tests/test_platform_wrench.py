@@ -289,17 +289,18 @@ def test_cli_simulate_platform_wrench_reaches_the_controller(tmp_path, capsys):
 def test_campaign_passes_platform_wrench_to_every_run(monkeypatch):
     """run_campaign(platform_wrench=...) reaches the controllers of its runs (InlineEngine); a bad
     value is refused before anything runs; the CLI's --platform-wrench is the same argument."""
-    from parallel_ctc import campaign, control
+    from parallel_ctc import campaign
+    from parallel_ctc.campaign import run as campaign_run  # where run_one looks make_controller up
     from parallel_ctc.cli import main
 
     seen = []
-    real = control.make_controller
+    real = campaign_run.make_controller
 
     def spy(name, robot, reference, config, q0=None):
         seen.append((name, config.platform_wrench))
         return real(name, robot, reference, config, q0)
 
-    monkeypatch.setattr(control, "make_controller", spy)
+    monkeypatch.setattr(campaign_run, "make_controller", spy)
     res = campaign.run_campaign("fivebar", controllers=["multi_model", "overconstraint_free"], runs=1, seed=0,
                                 engine=campaign.InlineEngine(), progress=False, platform_wrench="keep")
     assert sorted(seen) == [("multi_model", "keep"), ("overconstraint_free", "keep")]
