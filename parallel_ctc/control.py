@@ -352,7 +352,7 @@ class Controller:
         self.data = robot.create_data()
         q0 = robot.q_ref if q0 is None else q0
         # the hot-path controller kernel (estimator + law); a custom sigma function runs on the Python kernels
-        kern = robot.kernels if config.sigma is None else robot.python_kernels
+        kern = self.data.kernels if config.sigma is None else robot.python_kernels
         self._kern = kern
         self._k = self._make_kernel(kern, reference)
         self._ref = reference
@@ -513,7 +513,7 @@ class Controller:
                 self._raise(status, t, kin.delta, kin)
             law.q_d, law.qd_d = q_d, qd_d
             state = est
-        native = robot.kernels.backend != "python" and law is k
+        native = self._kern.backend != "python" and law is k
         self.last = {"sigma": law.sigma, "delta": law.delta, "q": q, "v": np.array(v) if native else v,
                      "u": law.u, "error": law.e, "q_a_desired": law.q_d, "qd_a_desired": law.qd_d,
                      "assembly_mode": state.assembly_mode, "estimate_residual": state.residual}

@@ -111,7 +111,8 @@ def _kernel_state(robot, data, q, kin, closure_tol):
     if kin is None:
         q = check_configuration(robot, q, "configuration q")
         closure_tol = check_closure_tol(closure_tol)
-        kern, ws = robot.kernels, robot.workspace(data)
+        ws = robot.workspace(data)
+        kern = data.kernels
         out = kern.analyze(ws, q, 0.0 if closure_tol is None else closure_tol, False)
         if out.flags & _codes.OPEN:
             _closed_or_raise(robot, out.closure_error, closure_tol, "configuration q")
@@ -268,7 +269,8 @@ def inverse_dynamics(robot, data, q, v, a, *, kin=None, closure_tol=CLOSURE_TOL)
         # the hot path: the kernels' analyze and (6) on the workspace, no report unless irregular
         q = check_configuration(robot, q, "configuration q")
         closure_tol = check_closure_tol(closure_tol)
-        kern, ws = robot.kernels, robot.workspace(data)
+        ws = robot.workspace(data)
+        kern = data.kernels
         out = kern.analyze(ws, q, 0.0 if closure_tol is None else closure_tol, False)
         if out.flags & _codes.OPEN:
             _closed_or_raise(robot, out.closure_error, closure_tol, "configuration q")

@@ -359,7 +359,7 @@ def analyze(robot, data, q, *, K=None, N=None, closure_tol=CLOSURE_TOL) -> Kinem
     tol = 0.0 if closure_tol is None else closure_tol
     if K is None and N is None:
         ws = robot.workspace(data)
-        out = robot.kernels.analyze(ws, q, tol, False)
+        out = data.kernels.analyze(ws, q, tol, False)
     else:  # another K or N: the reference kernels
         ws = robot.python_workspace(data)
         if K is not None:
@@ -368,8 +368,8 @@ def analyze(robot, data, q, *, K=None, N=None, closure_tol=CLOSURE_TOL) -> Kinem
                 raise InvalidInputError(f"K must be the closure Jacobian (nc, nv) = {ws.K.shape}, got shape {K.shape}")
             np.copyto(ws.K, K)
         out = robot.python_kernels.analyze(ws, q, tol, K is not None, N=None if N is None else np.asarray(N, dtype=float))
-    if out[0] & _codes.OPEN:
-        _closed_or_raise(robot, out[7], closure_tol, "configuration q")
+    if out.flags & _codes.OPEN:
+        _closed_or_raise(robot, out.closure_error, closure_tol, "configuration q")
     return report_from_workspace(robot, ws, q, out)
 
 

@@ -90,11 +90,11 @@ def robots():
 def massive_fivebar():
     """A fresh five-bar whose distal links carry mass (so f_d != 0 and the projection matters)."""
     r = load_robot("fivebar")
+    model = pin.Model(r.model)
     for k, name in enumerate(("d1", "d2")):
-        jid = r.model.getJointId(name)
-        r.model.inertias[jid] = pin.Inertia(0.08 + 0.02 * k, np.array([0.045, 0.003, 0.0]), np.diag([1e-6, 6e-5, 6.2e-5]))
-    r.model_changed()  # the kernels (a native copy of the model among them) see the new inertias
-    return r
+        jid = model.getJointId(name)
+        model.inertias[jid] = pin.Inertia(0.08 + 0.02 * k, np.array([0.045, 0.003, 0.0]), np.diag([1e-6, 6e-5, 6.2e-5]))
+    return r.with_model(model)  # a new robot: its kernels (a native copy of the model among them) see the new inertias
 
 
 def frictionless(name):

@@ -12,6 +12,7 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import parallel_ctc as pc
@@ -135,7 +136,39 @@ def test_backend_selection_and_its_errors(monkeypatch):
     assert auto.backend == "python" and auto.backend_reason == "native backend not built (test)"
     with pytest.raises(InvalidInputError, match="not built \\(test\\)"):
         pc.load_robot("fivebar", backend="native")
-    assert auto.use_backend("python").backend == "python"
+    assert auto.with_backend("python").backend == "python"
+
+
+def test_the_backend_belongs_to_the_data():
+    """create_data(backend=...) gives data whose kernels every algorithm uses; the robot itself never
+    changes: with_backend / with_model give new robots, use_backend / model_changed are deprecated
+    aliases of them (they return the new robot and leave the old one as it was)."""
+    r = pc.load_robot("fivebar", backend="python")
+    d = r.create_data()
+    assert d.backend == "python" and d.kernels is r.kernels and r.workspace(d) is d.ws
+    x = r.platform_coordinates(r.q_ref) + np.array([0.004, -0.003])
+    auto = r.with_backend("auto")
+    assert r.backend == "python" and auto.model is r.model
+    da = auto.create_data()
+    assert da.kernels is auto.kernels and da.backend == auto.backend
+    q_py, q_auto = pc.inverse_geometry(r, d, x), pc.inverse_geometry(r, r.create_data(backend="auto"), x)
+    np.testing.assert_allclose(q_py, q_auto, atol=1e-12)
+    assert pc.analyze(r, d, q_py).delta == pytest.approx(pc.analyze(auto, da, q_py).delta, abs=1e-12)
+    with pytest.raises(InvalidInputError, match="backend"):
+        r.create_data(backend="fast")
+    with pytest.warns(DeprecationWarning, match="with_backend"):
+        other = r.use_backend("auto")
+    assert r.backend == "python" and other is not r and other.kernels is auto.kernels
+    # an edited model: a new robot whose kernels see it (the mass moves the gravity torque), the old unchanged
+    model = pin.Model(r.model)
+    jid = model.getJointId(r.actuated_joints[0])
+    model.inertias[jid] = pin.Inertia(2.0 * model.inertias[jid].mass, model.inertias[jid].lever, model.inertias[jid].inertia)
+    heavy = r.with_model(model)
+    assert heavy.model is model and r.model is not model and heavy.kernels is not r.kernels
+    with pytest.warns(DeprecationWarning, match="with_model"):
+        assert r.model_changed().model is r.model
+    with pytest.raises(InvalidInputError, match="other joints"):
+        r.with_model(pin.buildSampleModelHumanoid())
 
 
 def test_a_controller_and_plant_loop_allocates_nothing_per_step(robots):

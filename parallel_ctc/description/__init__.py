@@ -29,7 +29,8 @@ from .idle import IdleMotion
 from .load import builtin_robots, load_robot, robots_dir
 from .meshes import mesh_is_inside, mesh_roots
 from .mjcf_sidecar import MJCF_SIDECAR_KEYS
-from .model import BACKENDS, FRAME_ROWS, POINT_ROWS, Closure, ParallelRobot, RobotData
+from ..hotpath import BACKENDS
+from .model import FRAME_ROWS, POINT_ROWS, Closure, ParallelRobot, RobotData
 from .schema import CLOSURE_KEYS, IDLE_POLICIES, NESTED_KEYS, TOP_KEYS, VIRTUAL_COORDS
 
 __all__ = ["Closure", "IdleMotion", "ParallelRobot", "RobotData", "load_robot", "builtin_robots", "robots_dir"]

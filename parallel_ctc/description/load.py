@@ -109,14 +109,13 @@ def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_m
     ``backend``: the hot-path kernels the robot's computations run on (:mod:`parallel_ctc.hotpath`):
     ``"auto"`` (the compiled ones when installed and able to serve this robot, else the pure-Python
     reference), ``"python"`` or ``"native"`` (InvalidInputError with the reason when unavailable).
-    ``robot.backend`` says which one runs; ``robot.use_backend`` changes it.
+    ``robot.backend`` says which one runs; ``robot.create_data(backend=...)`` gives data of another
+    backend and ``robot.with_backend(...)`` a robot whose default is another.
     """
     allow_external_meshes = check_bool("allow_external_meshes", allow_external_meshes)
     backend = _check_backend(backend)
     robot = _load(name_or_path, check, allow_external_meshes, platform)
-    if backend != "auto":
-        robot.use_backend(backend)
-    return robot
+    return robot if backend == "auto" else robot.with_backend(backend)
 
 
 def _load(name_or_path, check, allow_external_meshes, platform) -> ParallelRobot:

@@ -5,11 +5,16 @@ chain from the base, the platform its own body on joints whose coordinates are t
 coordinates x), the loop closures (:class:`Closure`) and the index sets that split the tree
 velocity ``v = (qd_a, qd_d, xd)`` into actuated, passive and platform parts. Scratch memory
 lives in a :class:`RobotData` from :meth:`ParallelRobot.create_data` (Pinocchio's Model/Data
-split). The hot-path backend (``kernels``, ``use_backend``, ``workspace``) is selected here too.
+split). The hot-path backend belongs to the data: ``create_data(backend=...)`` gives a data whose
+``kernels`` (:mod:`parallel_ctc.hotpath`) and workspace every algorithm on it uses; the robot's own
+``backend`` (``load_robot(..., backend=...)``) is the default, and :meth:`ParallelRobot.with_backend`
+gives another robot rather than changing this one.
 """
 
 from __future__ import annotations
 
+import copy
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
@@ -18,6 +23,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidInputError, UnknownNameError
+from ..hotpath import BACKENDS, BackendUnavailable, PythonKernels, build_spec, select
+from ..validation import check_choice
 from .meshes import _some
 
 if TYPE_CHECKING:  # only for the annotations (idle builds robots of this module)
@@ -54,9 +61,10 @@ class Closure:
 class RobotData:
     """Per-use scratch memory of a :class:`ParallelRobot` (Pinocchio ``Data`` and buffers).
 
-    ``ws`` is the hot-path workspace of the robot's kernels (:mod:`parallel_ctc.hotpath`): the
-    preallocated buffers every kernel writes (with the Python backend it shares ``pin_data``,
-    ``K_full`` and ``phi``); made on first use when None.
+    ``kernels``: the hot-path kernels (:mod:`parallel_ctc.hotpath`) of the backend this data was
+    made for (``robot.create_data(backend=...)``); every algorithm given this data runs on them.
+    ``ws``: their workspace, the preallocated buffers every kernel writes (with the Python backend
+    it shares ``pin_data``, ``K_full`` and ``phi``); made on first use when None.
     """
 
     pin_data: Any
@@ -64,7 +72,12 @@ class RobotData:
     phi: np.ndarray  # (nc,) closure residual
     extra: dict = field(default_factory=dict)
     ws: Any = None
-    ws_kernels: Any = None  # the kernels ws belongs to (a workspace of other kernels is remade)
+    kernels: Any = None
+
+    @property
+    def backend(self) -> str:
+        """``"python"`` or ``"native"``: the backend of :attr:`kernels`."""
+        return self.kernels.backend
 
 
 class ParallelRobot:
@@ -108,8 +121,7 @@ class ParallelRobot:
         backend: str = "auto",
     ):
         self._backend = _check_backend(backend)
-        self._kernels = None  # the hot-path kernels, made on first use (see kernels)
-        self._py_kernels = None
+        self._kernels = {}  # backend asked for -> its kernels: derived from the model, made on first use
         self.name = name
         self.model = model
         self.visual_model = visual_model
@@ -208,35 +220,48 @@ class ParallelRobot:
                 mask.extend([True] * self.model.joints[i].nv)
         return np.array(mask, dtype=bool)
 
-    def create_data(self) -> RobotData:
-        """A fresh scratch workspace (Pinocchio Data + buffers) for this robot."""
+    def create_data(self, backend: str | None = None) -> RobotData:
+        """A fresh scratch workspace (Pinocchio Data + buffers) for this robot.
+
+        ``backend``: ``"auto"`` (native when it loads and covers this robot, else Python),
+        ``"python"`` or ``"native"`` (InvalidInputError with the reason when unavailable); None:
+        the robot's own (``robot.backend``). The data carries those kernels (``data.kernels``).
+        """
         data = RobotData(
             pin_data=self.model.createData(),
             K_full=np.zeros((self.nc, self.model.nv)),
             phi=np.zeros(self.nc),
+            kernels=self.kernels_for(self._backend if backend is None else backend),
         )
         self.workspace(data)
         return data
 
     # ------------------------------------------------------------------ hot-path backend
-    @property
-    def kernels(self):
-        """The hot-path kernels of this robot (:func:`parallel_ctc.hotpath.select` for its backend)."""
-        k = self._kernels
+    def kernels_for(self, backend: str):
+        """The hot-path kernels of this robot for ``backend`` (:func:`parallel_ctc.hotpath.select`);
+        the same object for the same backend (kernels hold no state of a computation)."""
+        backend = _check_backend(backend)
+        k = self._kernels.get(backend)
         if k is None:
-            from ..hotpath import BackendUnavailable, select
-
             try:
-                k = select(self, self._backend)
+                k = select(self, backend)
             except BackendUnavailable as exc:
                 raise InvalidInputError(f"robot '{self.name}': backend='native' is not available: {exc}; "
                                         "use backend='auto' or 'python' (the pure-Python kernels)") from None
-            self._kernels = k
+            self._kernels[backend] = k
+            if k.backend == "python":
+                self._kernels.setdefault("python", k)
         return k
 
     @property
+    def kernels(self):
+        """The hot-path kernels of this robot's own backend (those of ``create_data()``)."""
+        return self.kernels_for(self._backend)
+
+    @property
     def backend(self) -> str:
-        """The backend in use: ``"python"`` or ``"native"`` (``backend_reason`` says why not native)."""
+        """The backend of this robot's data: ``"python"`` or ``"native"`` (``backend_reason`` says why
+        not native)."""
         return self.kernels.backend
 
     @property
@@ -244,50 +269,73 @@ class ParallelRobot:
         """Why ``backend="auto"`` runs the Python kernels ("" when native, or when python was asked)."""
         return self.kernels.reason if self._backend == "auto" else ""
 
+    def with_backend(self, backend: str) -> "ParallelRobot":
+        """This robot with another default backend (a new robot sharing the model; this one is
+        unchanged): ``"auto"``, ``"python"`` or ``"native"`` (InvalidInputError with the reason when
+        unavailable)."""
+        other = copy.copy(self)
+        other._backend = _check_backend(backend)
+        other._kernels = self._kernels  # the same model: the same kernels per backend
+        other.kernels  # noqa: B018 - a native backend that cannot serve this robot fails here
+        return other
+
+    def with_model(self, model: "pin.Model") -> "ParallelRobot":
+        """This robot on an edited copy of its model (masses, inertias, friction, limits; the same
+        joints and frames): a new robot whose kernels are built from ``model``."""
+        if not isinstance(model, pin.Model):
+            raise InvalidInputError(f"with_model: model must be a pinocchio.Model, got {type(model).__name__}")
+        if (model.nq, model.nv, list(model.names)) != (self.model.nq, self.model.nv, list(self.model.names)):
+            raise InvalidInputError(f"with_model: the model of robot '{self.name}' has other joints "
+                                    f"(nq={model.nq}, nv={model.nv}); edit a copy, pin.Model(robot.model)")
+        other = copy.copy(self)
+        other.model = model
+        other._kernels = {}
+        return other
+
     def use_backend(self, backend: str) -> "ParallelRobot":
-        """Select the hot-path backend: ``"auto"`` (native when it loads, else Python), ``"python"`` or
-        ``"native"`` (InvalidInputError with the reason when unavailable). Data made before keep theirs."""
-        self._backend = _check_backend(backend)
-        self._kernels = self._py_kernels = None
-        self.kernels  # noqa: B018 - a native backend that cannot serve this robot fails here
-        return self
+        """Deprecated: ``robot.with_backend(backend)`` (a new robot; this one no longer changes)."""
+        warnings.warn("robot.use_backend(b) is deprecated and no longer changes the robot: use "
+                      "robot = robot.with_backend(b), or robot.create_data(backend=b)", DeprecationWarning, stacklevel=2)
+        return self.with_backend(backend)
+
+    def model_changed(self) -> "ParallelRobot":
+        """Deprecated: ``robot.with_model(model)`` (a new robot with kernels of the edited model)."""
+        warnings.warn("robot.model_changed() is deprecated and no longer changes the robot: use "
+                      "robot = robot.with_model(model)", DeprecationWarning, stacklevel=2)
+        return self.with_model(self.model)
 
     @property
     def python_kernels(self):
         """The pure-Python kernels of this robot (the reference implementation), whatever its backend."""
         k = self.kernels
-        if k.backend == "python":
-            return k
-        if self._py_kernels is None:
-            from ..hotpath import PythonKernels, build_spec
-
-            self._py_kernels = PythonKernels(build_spec(self))
-        return self._py_kernels
+        return k if k.backend == "python" else self.kernels_for("python")
 
     def workspace(self, data: RobotData):
-        """The hot-path workspace of ``data`` for this robot's kernels (made on first use).
+        """The hot-path workspace of ``data`` for its kernels (``data.kernels``; made on first use).
 
         With the Python backend it shares ``data.pin_data``, ``data.K_full`` and ``data.phi``; with
         the native one ``data.K_full`` and ``data.phi`` become the native workspace's K and Phi
         (numpy views of its buffers), so that both read the closure kernel's last result."""
-        k = self.kernels
+        if data.kernels is None:  # a RobotData made by hand: this robot's kernels
+            data.kernels = self.kernels
         ws = data.ws
-        if ws is None or data.ws_kernels is not k:
+        if ws is None:
+            k = data.kernels
             if k.backend == "python":
                 ws = k.workspace(data.pin_data, data.K_full, data.phi)
             else:
                 ws = k.workspace()
                 data.K_full, data.phi = ws.K, ws.phi
-            data.ws, data.ws_kernels = ws, k
+            data.ws = ws
         return ws
 
     def python_workspace(self, data: RobotData):
-        """A workspace of the Python kernels on ``data`` (the same as :meth:`workspace` with the Python
-        backend); for the paths only the reference implementation covers. With another backend it has
-        its own K and Phi (the other backend's workspace owns data.K_full and data.phi)."""
-        k = self.kernels
-        if k.backend == "python":
-            return self.workspace(data)
+        """A workspace of the Python kernels on ``data`` (the same as :meth:`workspace` for data of the
+        Python backend); for the paths only the reference implementation covers. For data of another
+        backend it has its own K and Phi (that backend's workspace owns data.K_full and data.phi)."""
+        ws = self.workspace(data)
+        if data.kernels.backend == "python":
+            return ws
         pk = self.python_kernels
         ws = data.extra.get("_python_ws")
         if ws is None or data.extra.get("_python_ws_kernels") is not pk:
@@ -295,16 +343,9 @@ class ParallelRobot:
             data.extra["_python_ws_kernels"] = pk
         return ws
 
-    def model_changed(self) -> "ParallelRobot":
-        """Remake the hot-path kernels after ``robot.model`` was edited in place (masses, inertias,
-        friction): compiled kernels hold a copy of the model made when they were built (the Python
-        kernels read it live). Data made before get new workspaces at their next use."""
-        self._kernels = self._py_kernels = None
-        return self
-
     def __getstate__(self):
         state = dict(self.__dict__)
-        state["_kernels"] = state["_py_kernels"] = None  # rebuilt on first use where unpickled
+        state["_kernels"] = {}  # rebuilt on first use where unpickled
         return state
 
     def joint_id(self, name: str) -> int:
@@ -409,12 +450,7 @@ class ParallelRobot:
         return f"ParallelRobot({self.name!r}, n={self.n}, m={self.m}, nc={self.nc})"
 
 
-#: the hot-path backends ``load_robot(backend=...)`` accepts
-BACKENDS = ("auto", "python", "native")
-
-
 def _check_backend(backend):
-    from ..validation import check_choice
-
+    """``backend`` if it is one of :data:`parallel_ctc.hotpath.BACKENDS`, else InvalidInputError."""
     return check_choice("backend", backend, BACKENDS,
                         fix="'auto' (the compiled kernels when installed, else Python), 'python' or 'native'")

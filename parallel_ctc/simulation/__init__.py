@@ -33,8 +33,7 @@ Physical options that matter for the overconstraint:
 """
 
 
-from .config import PlantConfig, body_names, perturbed_model
-from .plant import Plant
+from .plant import Plant, PlantConfig, body_names, perturbed_model
 from .result import SimulationResult
 from .run import runs_on_kernels, simulate
 

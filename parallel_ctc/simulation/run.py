@@ -23,8 +23,7 @@ from ..hotpath import codes
 from ..hotpath.python.small import svd_full
 from ..planning import MAX_DURATION, JointTrajectory
 from ..validation import check_in_range
-from .config import PlantConfig
-from .plant import Plant
+from .plant import Plant, PlantConfig
 from .result import SimulationResult
 
 __all__ = ["simulate"]
@@ -147,8 +146,8 @@ def _logged_kinematics(robot, Q, LAM, closure_tol):
     delta, mode, internal, norm = np.zeros(N), np.zeros(N, dtype=int), np.zeros(N), np.zeros(N)
     if not N:
         return delta, mode, internal, norm
-    kern = robot.kernels
-    ws = robot.workspace(robot.create_data())
+    data = robot.create_data()
+    kern, ws = data.kernels, robot.workspace(data)
     tol = 0.0 if closure_tol is None else float(closure_tol)
     for k in range(N):
         out = kern.analyze(ws, Q[k], tol, False)
