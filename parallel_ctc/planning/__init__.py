@@ -47,7 +47,6 @@ least-jerk plan slows down next to the locus before crossing; when efforts are c
 planner then raises the crossing velocities until the exact efforts fit
 (:mod:`parallel_ctc.planning.speed`).
 
-
 Modules, from the bottom up: :mod:`~.splines` (B-spline basis, cost, x(t)), :mod:`~.qp` (the
 ProxQP solve), :mod:`~.rates` (platform rates to tree velocities), :mod:`~.criterion`
 (criterion (9) and its derivatives at a point), :mod:`~.trajectory` (waypoints, plans,

@@ -21,7 +21,6 @@ __all__ = ["CRITERION_TOL", "CRITERION_STEP"]
 #: the largest platform wrench |w_p| along the plan (N, N m) and tau the shorter waypoint interval around the crossing (s)
 CRITERION_TOL = 1e-6
 
-
 #: step of the differences in time of the criterion: this fraction of the waypoint interval around the crossing
 #: (the planner's; the check of :meth:`CrossingPlan.criterion_at` uses 1.5 times it on 7 points)
 CRITERION_STEP = 1e-3

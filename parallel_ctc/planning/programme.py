@@ -34,7 +34,6 @@ CORRIDOR_SAMPLES = 48
 #: most unknowns (control points x coordinates) of the programme
 MAX_UNKNOWNS = 2400
 
-
 #: inside the controller's switching band around a crossing (|delta| < alpha eps), the faster plans of the
 #: crossing-speed search progress at least this fraction of their crossing speed (:meth:`_Programme.band_rows`)
 BAND_SPEED = 0.5
