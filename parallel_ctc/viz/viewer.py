@@ -29,7 +29,7 @@ from .shapes import _fallback_visuals, _homog, _joint_axis, _ribbon, _rot_y_to
 
 
 class RobotViewer:
-    """A Meshcat view of a parallel robot (see the module docstring for what is drawn).
+    """A Meshcat view of a parallel robot (what is drawn: see :mod:`parallel_ctc.viz`).
 
     ``RobotViewer(robot)`` records the scene offline (use :meth:`static_html`);
     ``RobotViewer(robot, server=True)`` starts meshcat's server (``url``), whose child
