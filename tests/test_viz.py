@@ -20,6 +20,8 @@ import pytest
 from parallel_ctc import inverse_geometry, load_robot
 from parallel_ctc.errors import MissingDependencyError
 
+import devtools
+
 viz = pytest.importorskip("parallel_ctc.viz")
 
 Y_SING = float(np.sqrt(0.09**2 - (0.09 - 0.059) ** 2))  # five-bar Type-2 point (0, 0.084493)
@@ -224,7 +226,7 @@ def _shot(chromium, page, tmp_path, name):
     import matplotlib.image as mimg
     from matplotlib.colors import rgb_to_hsv
 
-    png = viz.screenshot(page, tmp_path / f"{name}.png", chromium=chromium, timeout=40)
+    png = devtools.screenshot(chromium, page, tmp_path / f"{name}.png")  # once the viewer has drawn its frames
     img = mimg.imread(png)[..., :3]
     return img, rgb_to_hsv(img)
 
