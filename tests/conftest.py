@@ -15,29 +15,18 @@ ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).resolve().parent / "data"
 
 
-def pytest_sessionstart(session):
-    """Build the native backend once (cached per pin version, Python and sources; docs/native-backend.md)
-    so that its parity tests run; PARALLEL_CTC_NATIVE=off skips it. A machine where it cannot be built
-    gets one line and the pure-Python path (the parity tests then skip, or fail when
-    PARALLEL_CTC_REQUIRE_NATIVE=1)."""
-    import os
-    import time
+def pytest_report_header(config):
+    """The hot-path backend the native tests run on, one header line. Nothing is compiled here: the
+    native kernels are a distribution of their own, built when installed (`pip install ./native`;
+    docs/native-backend.md). Without them the native tests skip, or fail when
+    PARALLEL_CTC_REQUIRE_NATIVE=1 (CI)."""
+    from parallel_ctc.hotpath import native
 
-    if os.environ.get("PARALLEL_CTC_NATIVE", "").strip().lower() in ("off", "0", "no", "false"):
-        return
-    from parallel_ctc.hotpath.native import build as native_build
+    factory, reason = native.load()
+    return f"native backend: {native.module_path()}" if factory is not None else \
+        f"native backend not used ({reason}): the pure-Python path is tested"
 
-    tr = session.config.pluginmanager.get_plugin("terminalreporter")
-    say = tr.write_line if tr is not None else print
-    if native_build.module_path().exists():
-        return
-    t0 = time.perf_counter()
-    try:
-        path = native_build.build(log=None)
-    except native_build.BuildError as exc:
-        say(f"native backend not built ({exc}); the pure-Python path is tested")
-        return
-    say(f"native backend built in {time.perf_counter() - t0:.0f} s ({path.parent})")
+
 ROBOTS = pc.builtin_robots()
 
 #: half-widths of the box of platform coordinates sampled around each robot's reference pose

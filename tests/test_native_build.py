@@ -1,20 +1,32 @@
-"""The native backend's build key, loader and command line (docs/native-backend.md).
+"""The native backend as a distribution of its own (native/, docs/native-backend.md): its loader and CLI.
 
-What must hold on every machine, built or not: a module is loaded only for the exact pin version,
-Python ABI and sources it was built from; where it is not available the package says so in one
-line and runs on the Python kernels; ``--backend native`` refuses to run without it (one line,
-exit 2), ``--backend python`` forces the Python kernels; ``check`` names the backend.
+What must hold on every machine, installed or not: nothing is compiled by the test session or by
+``pip install .``; the native kernels are loaded only when built for the ``pin`` that runs (and, in
+a checkout, from the C++ sources in native/); where they are not available the package says in
+one line what to run (``pip install ./native``) and runs on the Python kernels; ``--backend
+native`` refuses to run without them (one line, exit 2), ``--backend python`` forces the Python
+kernels; ``check`` names the backend. The installed module finds the pin wheel's libraries through
+its rpath.
 """
 
 from __future__ import annotations
 
 import os
+import re
+import shutil
 import subprocess
 import sys
+import tomllib
+import types
+from importlib.metadata import version
+from pathlib import Path
 
+import pinocchio
 import pytest
 
-from parallel_ctc.hotpath.native import build as nb
+from parallel_ctc.hotpath import native
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _run(args, **env):
@@ -24,90 +36,164 @@ def _run(args, **env):
                           timeout=300)
 
 
-def test_key_names_pin_python_and_sources(tmp_path, monkeypatch):
-    key = nb.build_key()
-    assert key.startswith("pin") and sys.implementation.cache_tag in key and key.endswith(nb.source_hash())
-    monkeypatch.setenv("PARALLEL_CTC_NATIVE_DIR", str(tmp_path))
-    assert nb.cache_root() == tmp_path
-    assert nb.module_path().parent == tmp_path / key
+def _require_native():
+    factory, reason = native.load()
+    if factory is None:
+        if os.environ.get("PARALLEL_CTC_REQUIRE_NATIVE") == "1":
+            pytest.fail(f"PARALLEL_CTC_REQUIRE_NATIVE=1 but {reason}")
+        pytest.skip(reason)
 
 
-def test_source_hash_changes_with_the_sources(tmp_path, monkeypatch):
-    """A copy of the sources with one byte changed gets another key (a stale build is never loaded)."""
-    import shutil
+@pytest.fixture
+def fresh_loader(monkeypatch):
+    """The loader as in a new process (nothing imported yet)."""
+    monkeypatch.delenv("PARALLEL_CTC_NATIVE", raising=False)
+    monkeypatch.setattr(native, "_MOD", None)
+    return monkeypatch
 
+
+def _fake_build(monkeypatch, **attrs):
+    """An installed parallel_ctc_native that says it was built from ``attrs`` (PIN_VERSION, SOURCE_HASH)."""
+    mod = types.ModuleType("parallel_ctc_native")
+    mod.__dict__.update(attrs)
+    monkeypatch.setitem(sys.modules, "parallel_ctc_native", mod)
+
+
+# ------------------------------------------------------------------ packaging
+def test_the_main_distribution_ships_no_cpp_and_needs_no_build_tools():
+    """`pip install .` and `pip install ".[test]"` compile nothing: no C++ in the package, no build tools."""
+    main = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert not list((ROOT / "parallel_ctc").rglob("*.[ch]pp")) and not list((ROOT / "parallel_ctc").rglob("CMakeLists.txt"))
+    assert not any("native.src" in p for p in main["tool"]["setuptools"]["packages"])
+    assert not any(".cpp" in str(v) or "CMakeLists" in str(v) for v in main["tool"]["setuptools"]["package-data"].values())
+    tools = {"nanobind", "cmake", "ninja", "scikit-build-core", "pin[build]"}
+    for extra, reqs in main["project"]["optional-dependencies"].items():
+        names = {re.match(r"[A-Za-z0-9_.\-\[\]]+", r).group(0).lower() for r in reqs}
+        assert not names & tools, f"the [{extra}] extra brings build tools: {names & tools}"
+    assert main["build-system"]["build-backend"] == "setuptools.build_meta"
+
+
+def test_the_native_distribution_pins_the_pin_it_links():
+    """Build requirement and run-time requirement: the exact pin of the main distribution."""
+    main = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    nat = tomllib.loads((ROOT / "native" / "pyproject.toml").read_text())
+    pin = next(d for d in main["project"]["dependencies"] if re.match(r"pin\s*==", d)).split("#")[0].replace(" ", "")
+    assert nat["project"]["name"] == "parallel-ctc-native"
+    assert nat["build-system"]["build-backend"] == "scikit_build_core.build"
+    assert pin in [r.replace(" ", "") for r in nat["build-system"]["requires"]]
+    assert pin in [r.replace(" ", "") for r in nat["project"]["dependencies"]]
+    cmake = (ROOT / "native" / "CMakeLists.txt").read_text()
+    assert f"find_package(pinocchio {pin.split('==')[1]} EXACT" in cmake
+    assert "$ORIGIN/../cmeel.prefix/lib" in cmake
+
+
+def test_source_hash_changes_with_the_sources(tmp_path):
+    """A copy of the sources with one byte changed gets another hash (a stale build is not loaded)."""
     src = tmp_path / "native"
-    shutil.copytree(nb.SOURCE_DIR, src, ignore=shutil.ignore_patterns("__pycache__"))
-    monkeypatch.setattr(nb, "SOURCE_DIR", src)
-    h0 = nb.source_hash()
+    shutil.copytree(ROOT / "native", src, ignore=shutil.ignore_patterns("build", "__pycache__"))
+    h0 = native.source_hash(src)
+    assert h0 == native.source_hash(ROOT / "native") and re.fullmatch(r"[0-9a-f]{64}", h0)
     f = src / "src" / "models.cpp"
     f.write_text(f.read_text() + "\n// changed\n")
-    assert nb.source_hash() != h0
+    assert native.source_hash(src) != h0
 
 
-def test_loader_gives_one_line_reasons(tmp_path, monkeypatch):
-    from parallel_ctc.hotpath import native
-
-    monkeypatch.setenv("PARALLEL_CTC_NATIVE", "off")
+# ------------------------------------------------------------------ loader without the native kernels
+def test_loader_gives_one_line_reasons(fresh_loader):
+    fresh_loader.setenv("PARALLEL_CTC_NATIVE", "off")
     factory, reason = native.load()
     assert factory is None and reason == "native backend off (PARALLEL_CTC_NATIVE=off)"
-    monkeypatch.delenv("PARALLEL_CTC_NATIVE")
-    monkeypatch.setenv("PARALLEL_CTC_NATIVE_DIR", str(tmp_path))  # an empty cache: not built
-    monkeypatch.setattr(native, "_MOD", None)
+    fresh_loader.delenv("PARALLEL_CTC_NATIVE")
+    fresh_loader.setitem(sys.modules, "parallel_ctc_native", None)  # not installed
     factory, reason = native.load()
-    assert factory is None and "\n" not in reason and "parallel-ctc build-native" in reason
+    assert factory is None and "\n" not in reason
+    assert reason.startswith("native backend not installed") and "`pip install ./native`" in reason
+    assert native.module_path() is None
 
 
-def test_cli_backend_option_without_a_build(tmp_path):
-    env = {"PARALLEL_CTC_NATIVE_DIR": str(tmp_path)}  # nothing built there
+def test_a_module_built_for_another_pin_is_not_loaded(fresh_loader):
+    _fake_build(fresh_loader, PIN_VERSION="0.0.1", SOURCE_HASH="")
+    factory, reason = native.load()
+    assert factory is None and f"built for pin 0.0.1, pin {pinocchio.__version__} is installed" in reason
+    assert "`pip install ./native`" in reason
+
+
+def test_a_module_built_from_other_sources_is_not_loaded(fresh_loader, tmp_path):
+    src = tmp_path / "native"
+    shutil.copytree(ROOT / "native", src, ignore=shutil.ignore_patterns("build", "__pycache__"))
+    fresh_loader.setattr(native, "source_folder", lambda: src)
+    _fake_build(fresh_loader, PIN_VERSION=pinocchio.__version__, SOURCE_HASH=native.source_hash(src))
+    (src / "src" / "plant.cpp").write_text("// edited\n")
+    factory, reason = native.load()
+    assert factory is None and f"built from other C++ sources than {src}" in reason
+    assert "`pip install ./native`" in reason
+
+
+def test_cli_backend_option_without_the_native_backend(tmp_path):
+    shadow = tmp_path / "parallel_ctc_native"  # a parallel_ctc_native that is not there
+    shadow.mkdir()
+    (shadow / "__init__.py").write_text("raise ImportError('absent (test)')\n")
+    env = {"PYTHONPATH": os.pathsep.join(p for p in [str(tmp_path), os.environ.get("PYTHONPATH")] if p)}
     r = _run(["check", "fivebar", "--backend", "native"], **env)
     assert r.returncode == 2 and r.stdout == ""
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and "--backend native" in lines[0] and "build-native" in lines[0], r.stderr
+    assert len(lines) == 1 and "--backend native" in lines[0] and "pip install ./native" in lines[0], r.stderr
     r = _run(["check", "fivebar"], **env)  # auto: the Python kernels, and why
     assert r.returncode == 0, r.stderr
-    assert "hot-path backend: python (native backend not built" in r.stdout
+    assert "hot-path backend: python (native backend not installed" in r.stdout
+    r = _run(["build-native", "--print-path"], **env)
+    assert r.returncode == 2 and "pip install ./native" in r.stderr
     r = _run(["check", "fivebar", "--backend", "python"])
     assert r.returncode == 0 and "hot-path backend: python (pure-Python kernels asked for" in r.stdout
 
 
-def test_build_without_tools_is_one_line(tmp_path, monkeypatch):
-    """A missing tool (here: no cmake on the path) gives a BuildError naming it and the install."""
-    monkeypatch.setenv("PARALLEL_CTC_NATIVE_DIR", str(tmp_path))
-    monkeypatch.setattr(nb, "_tool", lambda name: (_ for _ in ()).throw(nb.BuildError(
-        f"'{name}' not found: pip install \"parallel_ctc[native]\" (cmake, ninja, nanobind, pin[build])")))
-    with pytest.raises(nb.BuildError, match="not found: pip install"):
-        nb.build(log=None)
-    assert not nb.module_path().exists()
+def test_build_native_without_a_source_folder_says_what_to_run(monkeypatch, capsys):
+    from parallel_ctc.cli import main
+    from parallel_ctc.cli import native as cli_native
+
+    monkeypatch.setattr(cli_native, "_native_folder", lambda: None)
+    assert main(["build-native"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no native/ source folder" in err[0] and "pip install ./native" in err[0]
 
 
-def test_cli_check_names_the_native_backend_when_built():
-    from parallel_ctc.hotpath import native
+# ------------------------------------------------------------------ the installed native kernels
+def test_installed_module_matches_the_runtime_pin_and_the_sources():
+    _require_native()
+    import parallel_ctc_native as built
 
-    if native.load()[0] is None:
-        if os.environ.get("PARALLEL_CTC_REQUIRE_NATIVE") == "1":
-            pytest.fail("PARALLEL_CTC_REQUIRE_NATIVE=1 but the native backend is not built")
-        pytest.skip("native backend not built")
+    assert built.PIN_VERSION == pinocchio.__version__ == version("pin")
+    assert f"pin=={built.PIN_VERSION}" in [r.replace(" ", "") for r in _requires("parallel-ctc-native")]
+    if native.source_folder() is not None:
+        assert built.SOURCE_HASH == native.source_hash(native.source_folder())
+    assert native.module_path().name.startswith("_pctc_native") and native.module_path().is_file()
+
+
+def _requires(dist):
+    from importlib.metadata import requires
+
+    return [r.split(";")[0] for r in requires(dist) or []]
+
+
+def test_installed_module_finds_the_pin_libraries_through_its_rpath():
+    """Imported first in a fresh interpreter (pinocchio not imported, no LD_LIBRARY_PATH), the module loads
+    libpinocchio_default from the cmeel prefix of the environment it is installed in."""
+    _require_native()
+    code = ("import sys, parallel_ctc_native._pctc_native as m\n"
+            "assert 'pinocchio' not in sys.modules\n"
+            "print(m.__file__)\n"
+            "print(*sorted({l.split()[-1] for l in open('/proc/self/maps') if 'libpinocchio_default' in l}))\n")
+    env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    module, libs = r.stdout.splitlines()
+    site = Path(module).resolve().parents[1]
+    assert libs and all(Path(lib).resolve().parent == (site / "cmeel.prefix" / "lib").resolve() for lib in libs.split())
+
+
+def test_cli_check_names_the_native_backend_when_installed():
+    _require_native()
     r = _run(["check", "fivebar", "--backend", "native"])
     assert r.returncode == 0 and "hot-path backend: native" in r.stdout, r.stderr
-    r = _run(["build-native"])  # already built for this key: returns its path at once
-    assert r.returncode == 0 and r.stdout.strip() == str(nb.module_path())
-
-
-def test_a_build_folder_configured_elsewhere_is_started_afresh(tmp_path):
-    """The package installed in another place (another venv) since the last build: CMake refuses a build folder
-    whose cache names another source folder ("does not match the source"), so it is emptied first; one
-    configured for this source is kept (incremental rebuilds)."""
-    bdir = tmp_path / "build"
-    bdir.mkdir()
-    (bdir / "obj.o").write_text("x")
-    (bdir / "CMakeCache.txt").write_text(f"# cache\nCMAKE_HOME_DIRECTORY:INTERNAL={nb.SOURCE_DIR}\n")
-    assert nb._configured_source(bdir) == nb.SOURCE_DIR
-    assert not nb._reset_if_moved(bdir) and (bdir / "obj.o").exists()
-    (bdir / "CMakeCache.txt").write_text("CMAKE_HOME_DIRECTORY:INTERNAL=/elsewhere/site-packages/parallel_ctc/hotpath/native\n")
-    said = []
-    assert nb._reset_if_moved(bdir, said.append) and not bdir.exists()
-    assert "/elsewhere" in said[0]
-    empty = tmp_path / "none"
-    empty.mkdir()
-    assert nb._configured_source(empty) is None and not nb._reset_if_moved(empty)
+    r = _run(["build-native", "--print-path"])
+    assert r.returncode == 0 and r.stdout.strip() == str(native.module_path())

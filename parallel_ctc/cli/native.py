@@ -1,17 +1,21 @@
 """The native backend from the command line: ``build-native`` and the ``--backend`` option.
 
-``parallel-ctc build-native`` compiles the C++ hot-path kernels on this machine (CMake, Ninja,
-nanobind, g++, against the installed pin wheel; docs/native-backend.md) into the user cache,
-once per pin version, Python and source version. Every command that computes takes
-``--backend auto|python|native``: ``auto`` (default) runs the native kernels where they are
-built, ``python`` the pure-Python ones, ``native`` refuses to run (one line, exit 2) where the
-native kernels are not available.
+The native (C++) hot-path kernels are a distribution of their own, ``parallel-ctc-native``, built
+when it is installed: ``pip install ./native`` in the parallel_ctc source folder
+(docs/native-backend.md). ``parallel-ctc build-native`` runs that pip command for the checkout
+this package is installed from (or ``./native``) and prints the installed module's path. Every
+command that computes takes ``--backend auto|python|native``: ``auto`` (default) runs the native
+kernels where they are installed, ``python`` the pure-Python ones, ``native`` refuses to run (one
+line, exit 2) where the native kernels are not available.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import subprocess
 import sys
+from pathlib import Path
 
 from ..errors import InvalidInputError
 from .common import EXIT_BAD_INPUT, EXIT_OK, command
@@ -23,8 +27,8 @@ _ASKED = "auto"  # the --backend of this process's command
 
 def add_backend_arg(p) -> None:
     p.add_argument("--backend", choices=BACKEND_CHOICES, default="auto",
-                   help="hot-path kernels: auto (native where built, else Python; default), python, or native "
-                        "(an error where the native kernels are not built: parallel-ctc build-native)")
+                   help="hot-path kernels: auto (native where installed, else Python; default), python, or native "
+                        "(an error where the native kernels are not installed: pip install ./native)")
 
 
 def apply_backend(args) -> None:
@@ -59,25 +63,50 @@ def backend_line(robot) -> tuple[str, str]:
 def _setup_build(p):
     p.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
                    help="parallel compile jobs (default: Ninja's; each job needs about 2 GB of memory)")
-    p.add_argument("--force", action="store_true", help="rebuild even if the module for this pin/Python/sources exists")
+    p.add_argument("--incremental", action="store_true",
+                   help="reuse native/build/ and this environment's build tools (pip --no-build-isolation): after a "
+                        "change of one C++ file only that file is compiled again")
     p.add_argument("--verbose", "-v", action="store_true", help="show the compiler output")
-    p.add_argument("--print-path", action="store_true", help="print where the module for this key goes, and exit")
+    p.add_argument("--print-path", action="store_true", help="print the installed module's path, and exit")
 
 
-@command("build-native", "compile the native (C++) hot-path kernels on this machine (a few minutes, once)")(_setup_build)
+def _native_folder() -> Path | None:
+    """native/ of the checkout this package is installed from (editable), else ./native."""
+    from ..hotpath.native import source_folder
+
+    here = Path.cwd() / "native"
+    return source_folder() or (here if (here / "src" / "parallel_ctc_native").is_dir() else None)
+
+
+@command("build-native", "build and install the native (C++) hot-path kernels: pip install ./native (a few minutes)")(
+    _setup_build)
 def _build(args) -> int:
-    from ..hotpath.native import build as nb
+    from ..hotpath import native
 
     if args.print_path:
-        print(nb.module_path())
+        path = native.module_path()
+        if path is None:
+            raise InvalidInputError(f"the native backend is not installed: {native.INSTALL_HINT}")
+        print(path)
         return EXIT_OK
     if args.jobs is not None and not 1 <= args.jobs <= 64:
         raise InvalidInputError(f"--jobs = {args.jobs}: expected 1 to 64 parallel compile jobs")
-    try:
-        path = nb.build(jobs=args.jobs, force=args.force, verbose=args.verbose,
-                        log=lambda line: print(line, file=sys.stderr))
-    except nb.BuildError as exc:
-        print(f"parallel-ctc build-native: error: {exc}", file=sys.stderr)
+    folder = _native_folder()
+    if folder is None:
+        raise InvalidInputError("no native/ source folder (the package is installed from a wheel): "
+                                + native.INSTALL_HINT)
+    cmd = [sys.executable, "-m", "pip", "install", str(folder)] + (["-v"] if args.verbose else [])
+    if args.incremental:
+        if importlib.util.find_spec("scikit_build_core") is None or importlib.util.find_spec("nanobind") is None:
+            raise InvalidInputError("--incremental builds with this environment's tools: pip install "
+                                    "scikit-build-core nanobind 'cmeel-eigen~=3.4.0' 'cmeel-urdfdom[build]>=6'")
+        cmd += ["--no-build-isolation", "-Cbuild-dir=build/{wheel_tag}"]
+    env = dict(os.environ, **({"CMAKE_BUILD_PARALLEL_LEVEL": str(args.jobs)} if args.jobs else {}))
+    print("$ " + " ".join(cmd), file=sys.stderr)
+    rc = subprocess.run(cmd, env=env, stdout=sys.stderr).returncode
+    if rc != 0:
+        print(f"parallel-ctc build-native: error: pip install {folder} failed (exit {rc})", file=sys.stderr)
         return EXIT_BAD_INPUT
-    print(path)
+    importlib.invalidate_caches()
+    print(native.module_path())
     return EXIT_OK

@@ -1,8 +1,11 @@
 """The native hot-path kernels: the Python kernels' algorithms compiled against Pinocchio's C++ API.
 
-:func:`load` returns ``(make_kernels, "")`` when the extension module built for this ``pin``
-version, this Python and these sources is in the cache (see :mod:`.build`), else
-``(None, reason)`` with a one-line reason. ``make_kernels(spec)`` gives a :class:`NativeKernels`
+The extension module is a distribution of its own, ``parallel-ctc-native`` (the folder ``native/``
+of the parallel_ctc checkout, built at install time by ``pip install ./native``;
+docs/native-backend.md), imported as ``parallel_ctc_native._pctc_native``. :func:`load` returns
+``(make_kernels, "")`` when it is installed, built for the ``pin`` that runs and, in a checkout,
+from the C++ sources in ``native/``; else ``(None, reason)`` with a one-line reason saying what to
+run. ``make_kernels(spec)`` gives a :class:`NativeKernels`
 with the interface of :class:`parallel_ctc.hotpath.python.PythonKernels` (same methods, arguments,
 workspace buffers and return codes), computing the same quantities (parity tests:
 tests/test_native_parity.py; tolerances in docs/native-backend.md).
@@ -16,22 +19,20 @@ public layer then uses the Python kernels). ``PARALLEL_CTC_NATIVE=off`` turns th
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import os
-import sys
+from pathlib import Path
 
 import numpy as np
 
 from ..results import Analysis, ClosureEval, ClosureSolve, Estimate, Periods
 
-__all__ = ["load", "NativeKernels", "module_path"]
+__all__ = ["load", "NativeKernels", "module_path", "source_folder", "source_hash", "INSTALL_HINT"]
 
 
-def module_path():
-    """Path of the extension module built for this pin version, Python ABI and sources."""
-    from .build import module_path as path  # (imported here: `python -m ...native.build` runs it as __main__)
-
-    return path()
+#: what to run where the native kernels are not installed (or were built for another pin or other sources)
+INSTALL_HINT = "run `pip install ./native` in the parallel_ctc source folder"
 
 _MOD = None
 
@@ -40,22 +41,50 @@ def _disabled() -> bool:
     return os.environ.get("PARALLEL_CTC_NATIVE", "").strip().lower() in ("off", "0", "no", "false")
 
 
+def source_folder() -> Path | None:
+    """The native distribution's folder of this checkout (``native/`` beside the package, an
+    editable install), or None where the package is installed from a wheel."""
+    folder = Path(__file__).resolve().parents[3] / "native"
+    return folder if (folder / "src" / "parallel_ctc_native").is_dir() else None
+
+
+def source_hash(folder: Path) -> str:
+    """sha256 of the lines "<path>:<sha256 of the file>" over native/CMakeLists.txt and
+    native/src/*.cpp, *.hpp, paths sorted: the hash CMakeLists.txt writes into the built module."""
+    names = sorted(["CMakeLists.txt"] + [f"src/{p.name}" for p in (folder / "src").iterdir()
+                                         if p.suffix in (".cpp", ".hpp")])
+    lines = "".join(f"{n}:{hashlib.sha256((folder / n).read_bytes()).hexdigest()}\n" for n in names)
+    return hashlib.sha256(lines.encode()).hexdigest()
+
+
+def module_path() -> Path | None:
+    """Path of the installed extension module, or None where parallel-ctc-native is not installed."""
+    try:
+        spec = importlib.util.find_spec("parallel_ctc_native._pctc_native")
+    except ImportError:
+        return None
+    return Path(spec.origin) if spec is not None and spec.origin else None
+
+
 def _module():
-    """The extension module for the current key, imported once (ImportError with the reason otherwise)."""
+    """The installed extension module, imported once (ImportError with the one-line reason otherwise)."""
     global _MOD
     if _MOD is None:
-        from .build import MODULE
+        try:
+            import parallel_ctc_native as built
+        except ImportError:
+            raise ImportError(f"native backend not installed: {INSTALL_HINT}") from None
+        import pinocchio
 
-        path = module_path()
-        if not path.exists():
-            raise ImportError("native backend not built for this pin/Python/sources: run `parallel-ctc build-native`")
-        import pinocchio  # noqa: F401  (loads the wheel's libraries the module links)
+        if built.PIN_VERSION != pinocchio.__version__:
+            raise ImportError(f"native backend built for pin {built.PIN_VERSION}, pin {pinocchio.__version__} "
+                              f"is installed: {INSTALL_HINT}")
+        folder = source_folder()
+        if folder is not None and built.SOURCE_HASH != source_hash(folder):
+            raise ImportError(f"native backend built from other C++ sources than {folder}: {INSTALL_HINT}")
+        from parallel_ctc_native import _pctc_native
 
-        spec = importlib.util.spec_from_file_location(MODULE, path)
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-        sys.modules.setdefault(MODULE, mod)
-        _MOD = mod
+        _MOD = _pctc_native
     return _MOD
 
 
