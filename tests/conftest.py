@@ -1,7 +1,9 @@
-"""Shared fixtures of the foundation suite: built-in robots, random closed configurations."""
+"""Shared fixtures: built-in robots, random closed configurations, and the plans that take seconds to
+build (the paper's five-bar crossing, the reference crossings), each built once per session."""
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -66,6 +68,35 @@ def rrr() -> pc.ParallelRobot:
 @pytest.fixture
 def gough() -> pc.ParallelRobot:
     return get_robot("gough_stewart")
+
+
+# ------------------------------------------------------------------ plans built once per session
+@functools.lru_cache(maxsize=None)
+def paper_plan():
+    """(plan, 1 ms samples) of the paper's five-bar crossing (planning.paper_trajectory, 0.8 s).
+    Shared by every module that reads it: tests must not modify it."""
+    from parallel_ctc.planning import paper_trajectory
+
+    plan = paper_trajectory(get_robot("fivebar"))
+    return plan, plan.sample(np.arange(0.0, 0.8 + 1e-9, 1e-3))
+
+
+@pytest.fixture(scope="session")
+def paper():
+    return paper_plan()
+
+
+@functools.lru_cache(maxsize=None)
+def reference_case(name: str):
+    """(robot, reference, plan, plan sampled at the control period) of a robot's reference crossing
+    (robots/<name>/reference.yaml; experiments.reference_plan). The 6-UPS's takes tens of seconds."""
+    from parallel_ctc.experiments import load_reference, reference_plan
+
+    robot = pc.load_robot(name)
+    ref = load_reference(name)
+    plan = reference_plan(robot, ref)
+    js = plan.sample(np.arange(0.0, plan.trajectory.times[-1] + 1e-9, ref.control_period))
+    return robot, ref, plan, js
 
 
 def random_closed_configs(robot, k: int = 4, seed: int = 0) -> list[np.ndarray]:

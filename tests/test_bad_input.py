@@ -22,6 +22,8 @@ from parallel_ctc.experiments import PAPER_TARGETS, overconstraint_study, paper_
 from parallel_ctc.planning import paper_trajectory, plan_crossing
 from parallel_ctc.simulation import PlantConfig, simulate
 
+from conftest import paper_plan
+
 ROBOTS = Path(__file__).resolve().parents[1] / "robots" / "urdf"
 P0 = ["0", "0.15"]
 
@@ -569,7 +571,7 @@ _JS = {}
 
 def _js(robot):
     if "js" not in _JS:
-        _JS["js"] = paper_trajectory(robot).sample(np.arange(0.0, 0.05, 1e-3))
+        _JS["js"] = paper_plan()[0].sample(np.arange(0.0, 0.05, 1e-3))  # planning.paper_trajectory(robot)
     return _JS["js"]
 
 

@@ -90,13 +90,12 @@ def test_simulate_prints_the_snapped_crossings_and_their_speed(capsys):
     assert "max_error_unit: rad" in out and "effort_unit: N m" in out
 
 
-def test_crossing_info_matches_the_plan():
+def test_crossing_info_matches_the_plan(paper):
     from parallel_ctc import load_robot
     from parallel_ctc.cli.runs import crossing_info
-    from parallel_ctc.planning import paper_trajectory
 
     robot = load_robot("fivebar")
-    plan = paper_trajectory(robot)
+    plan, _ = paper  # planning.paper_trajectory of the five-bar
     info = crossing_info(robot, plan)
     assert [c["t"] for c in info] == [0.3, 0.5]
     for c in info:  # the speed is the norm of the planned crossing velocity, evaluated independently here

@@ -9,7 +9,6 @@ yaw; the five-bar has no angle (no angular rate); a mixed robot reports both.
 
 from __future__ import annotations
 
-import functools
 import math
 from pathlib import Path
 
@@ -23,15 +22,18 @@ from parallel_ctc.cli.runs import crossing_info, crossing_lines
 from parallel_ctc.errors import InvalidInputError
 from parallel_ctc.kinematics import platform_speed
 from parallel_ctc.planning import paper_trajectory
-from parallel_ctc.trajectory_file import load_trajectory_file
+
+from conftest import reference_case
 
 GS_TRAJ = Path(__file__).resolve().parents[1] / "robots" / "gough_stewart" / "crossing.yaml"
 
 
-@functools.lru_cache(maxsize=None)
 def _gs():
-    robot = load_robot("gough_stewart")
-    return robot, load_trajectory_file(robot, str(GS_TRAJ))
+    """The 6-UPS and its plan of GS_TRAJ: the reference crossing's (shared with test_spatial_crossings),
+    which plans that file with every limit checked, as load_trajectory_file does."""
+    robot, ref, plan, _ = reference_case("gough_stewart")
+    assert ref.trajectory_path.resolve() == GS_TRAJ.resolve() and not ref.waive_limits
+    return robot, plan
 
 
 def _central_difference(traj, t, h=1e-5):

@@ -23,6 +23,8 @@ from parallel_ctc.kinematics import analyze
 from parallel_ctc.planning import plan_crossing, reference_instance
 from parallel_ctc.simulation import simulate
 
+Y_S = float(np.sqrt(0.09**2 - (0.09 - 0.059) ** 2))
+
 _spec = importlib.util.spec_from_file_location(
     "estimator_study", Path(__file__).resolve().parent.parent / "scripts" / "estimator_study.py")
 _estimator_study = importlib.util.module_from_spec(_spec)

@@ -8,20 +8,13 @@ import pytest
 import parallel_ctc as pc
 from parallel_ctc.control import ControllerConfig, Reference, make_controller
 from parallel_ctc.experiments import paper_experiment
-from parallel_ctc.planning import paper_trajectory, plan_crossing
+from parallel_ctc.planning import plan_crossing
 from parallel_ctc.simulation import PlantConfig, simulate
 
 
 @pytest.fixture(scope="module")
 def fivebar():
     return pc.load_robot("fivebar")
-
-
-@pytest.fixture(scope="module")
-def paper(fivebar):
-    plan = paper_trajectory(fivebar)
-    js = plan.sample(np.arange(0.0, 0.8 + 1e-9, 1e-3))
-    return plan, js
 
 
 # ------------------------------------------------------------------------------ experiment

@@ -17,7 +17,6 @@ from parallel_ctc.planning import (
     UnplannedCrossingWarning,
     check_path_crossings,
     find_singularity_on_line,
-    paper_trajectory,
     plan_crossing,
     platform_rates,
 )
@@ -30,13 +29,6 @@ Y_S = math.sqrt(0.09**2 - 0.031**2)  # the five-bar's Type-2 point on the y axis
 @pytest.fixture(scope="module")
 def fivebar():
     return pc.load_robot("fivebar")
-
-
-@pytest.fixture(scope="module")
-def paper(fivebar):
-    plan = paper_trajectory(fivebar)
-    js = plan.sample(np.arange(0.0, 0.8 + 1e-9, 1e-3))
-    return plan, js
 
 
 def test_free_flyer_rates_are_the_local_twist():
@@ -273,10 +265,8 @@ def test_unplanned_crossing_is_an_error_or_a_warning(fivebar):
     assert plan.crossing_times == []
 
 
-def test_planned_paths_keep_delta_sign_inside_segments(fivebar):
-    from parallel_ctc.planning import paper_trajectory
-
-    plan = paper_trajectory(fivebar)
+def test_planned_paths_keep_delta_sign_inside_segments(paper):
+    plan, _ = paper  # planning.paper_trajectory of the five-bar
     times, dl = check_path_crossings(plan)
     flips = times[np.flatnonzero(np.sign(dl[:-1]) != np.sign(dl[1:]))]
     # delta changes sign only at the two crossing waypoints (0.3 s and 0.5 s)

@@ -15,25 +15,17 @@ import numpy as np
 import pytest
 
 from parallel_ctc import load_robot
-from parallel_ctc.experiments import load_reference, reference_experiment, reference_plan, reference_robots
+from parallel_ctc.experiments import load_reference, reference_experiment, reference_robots
+
+from conftest import reference_case
 
 ROBOTS = ("gough_stewart", "delta")
 
 
 @functools.lru_cache(maxsize=None)
-def _case(name):
-    """(robot, reference, plan, plan sampled at the control period) of a robot's reference crossing."""
-    robot = load_robot(name)
-    ref = load_reference(name)
-    plan = reference_plan(robot, ref)
-    js = plan.sample(np.arange(0.0, plan.trajectory.times[-1] + 1e-9, ref.control_period))
-    return robot, ref, plan, js
-
-
-@functools.lru_cache(maxsize=None)
 def _closed_loop(name):
     """The overconstraint-free law (27) on the reference crossing, the reference file's plant."""
-    robot, ref, plan, js = _case(name)
+    robot, ref, plan, js = reference_case(name)
     _, _, res = reference_experiment(robot, ref, controllers=["overconstraint_free"], plan=plan, reference=js)
     r = res["overconstraint_free"]
     return r, r.summary(r.meta["targets"])
@@ -41,7 +33,7 @@ def _closed_loop(name):
 
 @pytest.fixture(params=ROBOTS)
 def case(request):
-    return _case(request.param)
+    return reference_case(request.param)
 
 
 def test_the_spatial_robots_ship_a_reference_crossing():
@@ -116,7 +108,7 @@ def test_plan_stays_in_its_corridor(case):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ROBOTS)
 def test_overconstraint_free_control_crosses_once_as_planned(name):
-    robot, ref, plan, js = _case(name)
+    robot, ref, plan, js = reference_case(name)
     r, s = _closed_loop(name)
     n_cross = len(plan.crossing_times)
     assert s["failure"] is None
@@ -149,7 +141,7 @@ def test_six_ups_plan_needs_no_more_than_its_actuators():
     from parallel_ctc.dynamics import wrenches
     from parallel_ctc.planning import BAND_SPEED, CROSSING_WINDOW
 
-    robot, ref, plan, js = _case("gough_stewart")
+    robot, ref, plan, js = reference_case("gough_stewart")
     search = plan.info["crossing_speed_search"]
     assert search["tried"][0]["factor"] == 1.0 and search["tried"][0]["effort_ratio"] > 10.0
     assert search["factor"] > 1.0
@@ -187,7 +179,7 @@ def test_six_ups_keeping_the_platform_wrench_tracks_closer_than_the_paper_models
     closer (docs/experiments.md)."""
     from parallel_ctc.control import ControllerConfig
 
-    robot, ref, plan, js = _case("gough_stewart")
+    robot, ref, plan, js = reference_case("gough_stewart")
     r_keep, s_keep = _closed_loop("gough_stewart")
     cfg = ControllerConfig.critically_damped(robot.n, ref.omega, eta=tuple(ref.eta), torque_limit=tuple(ref.torque_limit),
                                              platform_wrench="drop")
