@@ -258,7 +258,7 @@ def _bold_blocked(rows):
 
 
 def rrr_rows():
-    """The 3-RRR crossing of tests/test_crossing.py::test_3rrr_crossing_with_overconstraint_free_control."""
+    """The 3-RRR crossing of tests/test_experiments.py::test_3rrr_crossing_with_overconstraint_free_control."""
     import parallel_ctc as pc
     from parallel_ctc.control import ControllerConfig, Reference, make_controller
     from parallel_ctc.planning import plan_crossing
@@ -365,7 +365,7 @@ TABLES = {t.name: t for t in [
           where_rows, slow=True, subset_ok=False),
     Table("demo_blocked", "parallel-ctc demo fivebar --duration 1.6 --plant-friction 0.5 --pin-radius 0.01",
           BLOCKED_COLUMNS, lambda subset: demo_rows(**BLOCKED), options=BLOCKED),
-    Table("rrr", "pytest tests/test_crossing.py::test_3rrr_crossing_with_overconstraint_free_control",
+    Table("rrr", "pytest tests/test_experiments.py::test_3rrr_crossing_with_overconstraint_free_control",
           [col("controller", "name", "key", str), col("criterion", "criterion", "exact", str),
            col("crossing theta (rad)", "crossing_theta", fmt=lambda v: f"{v:.4f}"), col("crossed", "crossed", "exact", str),
            col("assembly modes", "assembly_modes", "exact", str), col("final error (m)", "final_error_m"),

@@ -4,7 +4,7 @@ Prints the Markdown tables of the section "Cross-check on MuJoCo" of docs/experi
 
 1. the demo (0.8 s, four controllers) on the Pinocchio plant and on MuJoCo;
 2. the blocked demo (1.6 s, passive friction mu = 0.5, r = 10 mm);
-3. the 3-RRR crossing of tests/test_crossing.py::test_3rrr_crossing_with_overconstraint_free_control
+3. the 3-RRR crossing of tests/test_experiments.py::test_3rrr_crossing_with_overconstraint_free_control
    ((27), criterion "wrench"), PlantConfig() against MujocoConfig();
 4. the overconstraint study, (27) and (27) + eta with both signs, durations 0.8 / 1.6 / 2.4 s,
    mu = 0 and 0.2 at r = 5 mm, mu = 0.3 and 0.5 at r = 10 mm (the elastic rows have no MuJoCo
@@ -61,7 +61,7 @@ DEMO_HEAD = ["controller", "Pinocchio plant", "MuJoCo plant", "max error (deg)",
 
 
 def rrr_rows():
-    """The 3-RRR crossing (the run of tests/test_crossing.py) on both plants, one row per plant."""
+    """The 3-RRR crossing (the run of tests/test_experiments.py) on both plants, one row per plant."""
     import numpy as np
 
     from parallel_ctc.control import ControllerConfig, Reference, make_controller
