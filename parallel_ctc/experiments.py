@@ -70,8 +70,8 @@ STUDY_KEYS = ("crossed", "plant_crossed", "returned", "assembly_modes", "max_err
 def _study_run(robot, js, T, speed, mu, k, name, e, plant):
     """One run of the study (worker side): the paper's controller ``name`` with eta ``e`` on the
     shipped sampled plan ``js`` of duration ``T``; returns the study row (see overconstraint_study).
-    ``robot``: the robot, or its description path (a worker loads it once)."""
-    robot = cached_robot(robot) if isinstance(robot, str) else robot
+    ``robot``: the robot, or (its description path, its backend choice) (a worker loads it once)."""
+    robot = cached_robot(*robot) if isinstance(robot, tuple) else robot
     ref = Reference.from_joint_trajectory(js)
     ctrl = make_controller(name, robot, ref, demo_config(robot, eta=e), q0=js.q[0])
     res = simulate(robot, ctrl, js, config=plant, targets=PAPER_TARGETS(T))
@@ -145,7 +145,7 @@ def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1),
     with eng:
         shipped = [eng.share(js) for js in plans]
         # in this process the robot itself; to a worker its description path (loaded once there)
-        who = robot if isinstance(eng, InlineEngine) else str(robot.yaml_path)
+        who = robot if isinstance(eng, InlineEngine) else (str(robot.yaml_path), robot.backend_choice)
         work = [((who, shipped[p], *args), {}) for p, args in tasks]
         for i, row, _, err in eng.map(_study_run, work):
             if row is None:  # lost twice on the engine: the row says so instead of disappearing

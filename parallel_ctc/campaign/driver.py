@@ -31,7 +31,8 @@ __all__ = ["run_campaign"]
 @renamed_keyword("description", "robot")
 def run_campaign(robot="fivebar", *, controllers=None, runs: int = 20, seed: int = 0,
                  perturbation: Perturbation = Perturbation(), trajectory=None, workers=None, scheduler=None,
-                 engine=None, base_plant=None, progress=True, platform_wrench="drop") -> CampaignResult:
+                 engine=None, base_plant=None, progress=True, platform_wrench="drop",
+                 backend="auto") -> CampaignResult:
     """Run a campaign: ``runs`` draws x every controller (default: all four), on ``engine`` (default
     a :class:`DaskEngine` of ``workers`` processes, or the cluster at ``scheduler``).
 
@@ -42,11 +43,12 @@ def run_campaign(robot="fivebar", *, controllers=None, runs: int = 20, seed: int
     friction, 0.1 ms step, 1 ms control, the robot's motor limits); ``progress``: True (stderr),
     False, or a :class:`Progress`; ``platform_wrench``: the controllers' simplified-model platform
     term, ``"drop"`` (the paper's (21)/(25)) or ``"keep"`` ((24)/(27) + J^{T+}_g w_p, eq. 13;
-    ControllerConfig).
+    ControllerConfig); ``backend``: the hot-path kernels every run uses (``load_robot(backend=...)``,
+    here and on every worker).
     """
     controllers = _check_options(perturbation, base_plant, platform_wrench, controllers)
     seeds = run_seeds(seed, runs)
-    source, model = _robot_source(robot)
+    source, model = _robot_source(robot, backend)
     if trajectory is None and model.n != 2:
         raise InvalidInputError(f"robot '{model.name}' has no paper trajectory (five-bar only): give a trajectory file "
                                 f"(--trajectory FILE)")
@@ -56,12 +58,13 @@ def run_campaign(robot="fivebar", *, controllers=None, runs: int = 20, seed: int
     pri = np.asarray(getattr(model, "actuated_is_prismatic", np.zeros(model.n, bool)), dtype=bool)
     unit = "m" if pri.all() else ("rad" if not pri.any() else "rad|m")
     eng = engine if engine is not None else DaskEngine(workers=workers, scheduler=scheduler)
-    tasks = [((c, perturbation, s), {"base_plant": base, "index": i, "platform_wrench": platform_wrench})
+    tasks = [((c, perturbation, s), {"base_plant": base, "index": i, "platform_wrench": platform_wrench,
+                                     "backend": model.backend_choice})
              for i, s in enumerate(seeds) for c in controllers]
     prog = progress if isinstance(progress, Progress) else Progress(len(tasks), "campaign", enabled=bool(progress))
     t0 = time.perf_counter()
     try:
-        records, retried, info, started = _run_tasks(eng, source, plans, tasks, prog)
+        records, retried, info, started = _run_tasks(eng, (source, model.backend_choice), plans, tasks, prog)
     finally:
         prog.close()
     wall = time.perf_counter() - t0
@@ -90,25 +93,27 @@ def _check_options(perturbation, base_plant, platform_wrench, controllers) -> li
     return controllers
 
 
-def _robot_source(robot):
-    """(what the workers load: the name, or the path made absolute, the robot loaded here)."""
+def _robot_source(robot, backend="auto"):
+    """(what the workers load: the name, or the path made absolute, the robot loaded here on ``backend``)."""
     if isinstance(robot, Path):
         robot = str(robot)
     if not isinstance(robot, str):
         raise InvalidInputError(f"robot must be a robot name or a path, got {type(robot).__name__}")
-    model = load_robot(robot)
+    model = load_robot(robot, backend=backend)
     if Path(robot).exists():  # a path: absolute, so that a worker in another folder finds it
         robot = str(Path(robot).resolve())
     return robot, model
 
 
-def _run_tasks(eng, source, plans, tasks, prog):
-    """Map :func:`run_one` over ``tasks`` on the engine: (records in task order, tasks retried, the
-    engine's description, the time its start-up ended)."""
+def _run_tasks(eng, loaded, plans, tasks, prog):
+    """Map :func:`run_one` over ``tasks`` on the engine (``loaded``: what and on which backend each
+    worker loads): (records in task order, tasks retried, the engine's description, the time its
+    start-up ended)."""
     records, retried = [None] * len(tasks), 0
+    source = loaded[0]
     with eng:
         try:
-            eng.warm(cached_robot, source)  # each worker loads the robot once, now
+            eng.warm(cached_robot, *loaded)  # each worker loads the robot once, now
         except ParallelCtcError:
             raise
         except Exception as exc:  # e.g. the path does not exist on a remote worker

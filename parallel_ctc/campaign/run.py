@@ -38,11 +38,11 @@ def summary_error(summary: dict):
 _ROBOTS: dict = {}
 
 
-def cached_robot(robot):
-    """The robot named by ``robot`` (a built-in name or a path), loaded once per process."""
-    key = str(robot)
+def cached_robot(robot, backend: str = "auto"):
+    """The robot named by ``robot`` (a built-in name or a path) on ``backend``, loaded once per process."""
+    key = (str(robot), backend)
     if key not in _ROBOTS:
-        _ROBOTS[key] = load_robot(robot)
+        _ROBOTS[key] = load_robot(robot, backend=backend)
     return _ROBOTS[key]
 
 
@@ -53,7 +53,7 @@ def _bounded(text, limit=300):
 
 @renamed_keyword("description", "robot")
 def run_one(robot, plans, controller: str, perturbation: Perturbation, seed: int, *,
-            base_plant=None, index: int = 0, platform_wrench: str = "drop") -> dict:
+            base_plant=None, index: int = 0, platform_wrench: str = "drop", backend: str = "auto") -> dict:
     """One run: draw the perturbation of ``seed``, simulate ``controller`` on the drawn plan, and
     return the flat record (keys :data:`RUN_KEYS`; ``max_error`` rad or m by actuator type; plus
     ``elapsed_s``, the run's time on its worker, which only the benchmark and the CSV use).
@@ -61,13 +61,14 @@ def run_one(robot, plans, controller: str, perturbation: Perturbation, seed: int
     ``robot``: a built-in name or a description path (``description=`` is its deprecated name).
     Pure: the record depends on the arguments only. An exception inside the simulation is
     recorded in ``failure`` (``crossed``/``returned`` False), never raised. ``platform_wrench``:
-    :class:`~parallel_ctc.control.ControllerConfig`'s (``"drop"``, the paper, or ``"keep"``, eq. 13).
+    :class:`~parallel_ctc.control.ControllerConfig`'s (``"drop"``, the paper, or ``"keep"``, eq. 13);
+    ``backend``: the hot-path kernels the worker loads the robot with (``load_robot(backend=...)``).
     """
     t0 = time.perf_counter()
     record = {"index": int(index), "seed": int(seed), "controller": controller, "crossed": False, "returned": False,
               "max_error": None, "saturated_steps": 0, "failure": None, "perturbation": {}, "elapsed_s": 0.0}
     try:
-        robot = cached_robot(robot)
+        robot = cached_robot(robot, backend)
         d = draw(robot, perturbation, seed, len(plans))
         plan = plans[d["plan"]]
         record["perturbation"] = {"duration": plan.duration, **d["public"]}

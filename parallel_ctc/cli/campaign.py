@@ -105,7 +105,7 @@ def _campaign(args) -> int:
     engine = DaskEngine(workers=args.workers, scheduler=args.scheduler, timeout=args.connect_timeout)
     res = run_campaign(args.robot, controllers=args.controllers, runs=args.runs, seed=args.seed, perturbation=pert,
                        trajectory=args.trajectory, engine=engine, progress=not args.quiet, base_plant=base,
-                       platform_wrench=args.platform_wrench)
+                       platform_wrench=args.platform_wrench, backend=args.backend)
     doc = res.to_json()
     files = []
     if out is not None:

@@ -32,7 +32,7 @@ def _export(args) -> int:
     out = check_output_file(args.mjcf, flag="--mjcf")
     if out.suffix != ".xml":
         raise InvalidInputError(f"--mjcf '{out}': the MJCF file must end in .xml")
-    robot = load_robot(args.robot)
+    robot = load_robot(args.robot, backend=args.backend)
     export_mjcf(robot, out, solref=tuple(args.solref), solimp=tuple(args.solimp), timestep=args.timestep,
                 integrator=args.integrator, sidecar=not args.no_sidecar, visuals=not args.no_visuals)
     print(f"wrote {out}" + ("" if args.no_sidecar else f" and {out.with_suffix('.yaml')}"))

@@ -21,7 +21,7 @@ def _setup_check(p):
 def _check(args) -> int:
     from .. import analyze, load_robot
 
-    robot = load_robot(args.robot, platform=args.platform_joints)
+    robot = load_robot(args.robot, backend=args.backend, platform=args.platform_joints)
     data = robot.create_data()
     rep = analyze(robot, data, robot.q_ref)
     from ..geometry import closure_residual, working_mode
@@ -84,7 +84,7 @@ def kinematics_dict(robot, data, q) -> dict:
 def _kinematics(args) -> int:
     from .. import inverse_geometry, load_robot
 
-    robot = load_robot(args.robot)
+    robot = load_robot(args.robot, backend=args.backend)
     data = robot.create_data()
     q = inverse_geometry(robot, data, args.platform, working_mode=args.working_mode)
     out = kinematics_dict(robot, data, q)
@@ -114,7 +114,7 @@ def _setup_modes(p):
 def _modes(args) -> int:
     from .. import analyze, assembly_modes, load_robot
 
-    robot = load_robot(args.robot)
+    robot = load_robot(args.robot, backend=args.backend)
     data = robot.create_data()
     sols = assembly_modes(robot, data, args.actuated, n_seeds=args.seeds)
     items = []
@@ -199,7 +199,7 @@ def dynamics_dict(robot, data, q, xd, xdd, *, eps=None, alpha=None) -> dict:
 def _dynamics(args) -> int:
     from .. import inverse_geometry, load_robot
 
-    robot = load_robot(args.robot)
+    robot = load_robot(args.robot, backend=args.backend)
     data = robot.create_data()
     q = inverse_geometry(robot, data, args.platform, working_mode=args.working_mode)
     out = dynamics_dict(robot, data, q, args.platform_velocity, args.platform_acceleration, eps=args.eps, alpha=args.alpha)

@@ -164,7 +164,7 @@ def _demo(args) -> int:
     from ..experiments import DEMO_PLANT
 
     out = check_output_dir(args.out) if args.out else None  # before any simulation
-    robot = load_robot("fivebar")
+    robot = load_robot("fivebar", backend=args.backend)
     plant = select_plant(args, replace(DEMO_PLANT, passive_friction=args.plant_friction, pin_radius=args.pin_radius,
                                        closure_stiffness=args.closure_stiffness, closure_damping=args.closure_damping))
     progress = _note_long_run(args.duration, 4, "demo", plant.control_period)
@@ -238,7 +238,7 @@ def _demo_reference(args) -> int:
 
     out = check_output_dir(args.out) if args.out else None  # before any simulation
     ref = load_reference(args.robot)
-    robot = load_robot(args.robot)
+    robot = load_robot(args.robot, backend=args.backend)
     duration = ref.duration if isinstance(args.duration, _Unset) else float(args.duration)
     mu = ref.plant.passive_friction if isinstance(args.plant_friction, _Unset) else float(args.plant_friction)
     r_pin = ref.plant.pin_radius if isinstance(args.pin_radius, _Unset) else float(args.pin_radius)
@@ -403,7 +403,7 @@ def _simulate(args) -> int:
     from ..simulation import simulate
 
     out = check_output_dir(args.out) if args.out else None  # before any simulation
-    robot = load_robot(args.robot, allow_external_meshes=args.allow_external_meshes,  # (H8) meshes read only with the flag
+    robot = load_robot(args.robot, backend=args.backend, allow_external_meshes=args.allow_external_meshes,  # (H8) meshes read only with the flag
                        platform=args.platform_joints)
     if out is not None:  # the page would refuse an external mesh after the run: refuse it now
         from ..viz import check_mesh_paths
@@ -473,7 +473,7 @@ def _study(args) -> int:
     from ..experiments import DEMO_PLANT, overconstraint_study
 
     base = select_plant(args, DEMO_PLANT)
-    robot = load_robot("fivebar")
+    robot = load_robot("fivebar", backend=args.backend)
     n_runs = len(args.frictions) * len(args.stiffnesses) * (1 + 2 * len(args.eta_scales))
     _note_long_run(max(args.durations), len(args.durations) * n_runs, with_progress=False)
     from ..campaign import DaskEngine, Progress  # (H9) the runs go to the campaign engine; progress on stderr

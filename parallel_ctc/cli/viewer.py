@@ -33,7 +33,7 @@ def _view(args) -> int:
         from .common import check_output_file
 
         check_output_file(args.html, "--html")  # before loading or drawing anything
-    robot = load_robot(args.robot, allow_external_meshes=args.allow_external_meshes)  # meshes read only with the flag
+    robot = load_robot(args.robot, backend=args.backend, allow_external_meshes=args.allow_external_meshes)  # meshes read only with the flag
     if args.html is not None:
         from ..viz import write_html
 

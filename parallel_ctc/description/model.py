@@ -265,6 +265,12 @@ class ParallelRobot:
         return self.kernels.backend
 
     @property
+    def backend_choice(self) -> str:
+        """The backend asked for, ``"auto"``, ``"python"`` or ``"native"`` (what a worker process loading
+        this robot again should ask for; :attr:`backend` is what it resolved to here)."""
+        return self._backend
+
+    @property
     def backend_reason(self) -> str:
         """Why ``backend="auto"`` runs the Python kernels ("" when native, or when python was asked)."""
         return self.kernels.reason if self._backend == "auto" else ""
