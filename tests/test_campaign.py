@@ -301,3 +301,24 @@ def test_trajectory_file_scaled_to_each_duration(tmp_path):
     assert set(durations) <= {0.35, 0.7} and durations == [draw(load_robot("fivebar"), Perturbation(durations=(0.35, 0.7)),
                                                                  s, 2)["plan"] * 0.35 + 0.35 for s in run_seeds(3, 4)]
     assert all(r["failure"] is None for r in res.runs)
+
+
+def test_backend_reaches_every_run(monkeypatch):
+    """run_campaign(backend=...) loads the robot of every run with that backend (on the workers:
+    cached_robot(robot, backend)), and a backend that is not one of BACKENDS is refused."""
+    import parallel_ctc.campaign.run as crun
+
+    seen = []
+    real = crun.cached_robot
+
+    def spy(robot, backend="auto"):
+        seen.append(backend)
+        return real(robot, backend)
+
+    monkeypatch.setattr(crun, "cached_robot", spy)
+    res = run_campaign("fivebar", controllers=["overconstraint_free"], runs=2, seed=3, engine=InlineEngine(),
+                       progress=False, backend="python")
+    assert len(res.runs) == 2 and seen == ["python", "python"]
+    assert real("fivebar", "python").backend == "python"
+    with pytest.raises(InvalidInputError, match="backend"):
+        run_campaign("fivebar", runs=1, engine=InlineEngine(), progress=False, backend="gpu")

@@ -168,3 +168,21 @@ def test_abbreviated_options_are_errors_naming_them(argv, named, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "unrecognized arguments" in err and named in err and "invalid float" not in err
+
+
+def test_backend_option_is_passed_not_set_in_the_environment(capsys, monkeypatch):
+    """--backend python reaches the loaded robot (load_robot(backend=)), the process environment is
+    left as it was (no PARALLEL_CTC_NATIVE set behind the user's back), and the next command in the
+    same process runs on its own --backend again."""
+    import os
+
+    monkeypatch.delenv("PARALLEL_CTC_NATIVE", raising=False)
+    code, out, err = run(capsys, "check", "fivebar", "--backend", "python", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["backend"] == "python" and "--backend python" in d["backend_reason"]
+    assert "PARALLEL_CTC_NATIVE" not in os.environ
+    code, out, err = run(capsys, "check", "fivebar", "--json")
+    from parallel_ctc.hotpath import native_status
+
+    assert code == 0 and json.loads(out)["backend"] == ("native" if native_status()[0] else "python")

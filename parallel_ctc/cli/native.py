@@ -18,11 +18,11 @@ import sys
 from pathlib import Path
 
 from ..errors import InvalidInputError
+from ..hotpath import BACKENDS, native_status
 from .common import EXIT_BAD_INPUT, EXIT_OK, command
 
-#: the values of --backend
-BACKEND_CHOICES = ("auto", "python", "native")
-_ASKED = "auto"  # the --backend of this process's command
+#: the values of --backend (the package's one definition)
+BACKEND_CHOICES = BACKENDS
 
 
 def add_backend_arg(p) -> None:
@@ -32,16 +32,10 @@ def add_backend_arg(p) -> None:
 
 
 def apply_backend(args) -> None:
-    """Make ``args.backend`` the process's choice before any robot is loaded (also for the worker
-    processes a campaign starts, through the environment)."""
-    global _ASKED
-    backend = getattr(args, "backend", "auto")
-    _ASKED = backend
-    if backend == "python":
-        os.environ["PARALLEL_CTC_NATIVE"] = "off"
-    elif backend == "native":
-        from ..hotpath import native_status
-
+    """Check ``args.backend`` before the command runs: ``native`` where the native kernels do not load
+    is one line (exit 2). The commands pass it on as ``load_robot(..., backend=args.backend)`` (and to
+    the workers of a campaign or a study, which load the robot with it)."""
+    if getattr(args, "backend", "auto") == "native":
         factory, reason = native_status()
         if factory is None:
             raise InvalidInputError(f"--backend native: {reason} (or use --backend auto or python)")
@@ -51,11 +45,9 @@ def backend_line(robot) -> tuple[str, str]:
     """(backend, reason): the kernels the robot runs on and, for the Python ones, why not native."""
     kern = robot.kernels
     reason = getattr(kern, "reason", "") or ""
-    if kern.backend == "python" and _ASKED == "python":
+    if kern.backend == "python" and robot.backend_choice == "python":
         reason = "pure-Python kernels asked for: --backend python"
     elif kern.backend == "python" and not reason:
-        from ..hotpath import native_status
-
         reason = native_status()[1] or "pure-Python kernels asked for"
     return kern.backend, reason
 
