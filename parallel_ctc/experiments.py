@@ -25,11 +25,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ._yaml import read_yaml
 from .campaign import InlineEngine, cached_robot
-from .control import CONTROLLERS, ControllerConfig, Reference, make_controller
-from .errors import InvalidInputError
-from .planning import paper_trajectory
+from .control import CONTROLLERS, PLATFORM_WRENCH, ControllerConfig, Reference, make_controller
+from .description.load import robots_dir
+from .errors import DescriptionError, InvalidInputError
+from .planning import LIMITS, MAX_DURATION, paper_trajectory, plan_crossing
 from .simulation import PlantConfig, simulate
+from .validation import bounded_repr, check_choice, check_in_range, check_vector
 
 __all__ = ["DEMO_PLANT", "demo_config", "paper_experiment", "overconstraint_study", "PAPER_TARGETS", "STUDY_KEYS",
            "ReferenceCrossing", "reference_robots", "load_reference", "reference_plan", "reference_config",
@@ -101,8 +104,6 @@ def overconstraint_study(robot, *, durations=(0.8, 1.6, 2.4), eta_signs=(1, -1),
     ``base_plant``: the plant settings each row modifies (default the demo plant; a
     ``parallel_ctc.mujoco_plant.MujocoConfig`` runs the study on MuJoCo).
     """
-    from .planning import MAX_DURATION
-    from .validation import check_choice, check_in_range, check_vector
 
     def _list(name, values, lo, hi):
         arr = check_vector(name, values)
@@ -177,7 +178,6 @@ def reference_robots() -> list:
     """Names of the built-in robots that ship a reference crossing (``robots/<name>/reference.yaml``),
     sorted: the five-bar (the paper's experiment, :func:`paper_experiment`) and the robots of
     :func:`load_reference`."""
-    from .description.load import robots_dir
 
     return sorted(p.parent.name for p in robots_dir().glob(f"*/{REFERENCE_FILE}"))
 
@@ -230,8 +230,6 @@ class ReferenceCrossing:
 
 
 def _mapping(where, spec, keys, required=()):
-    from .errors import DescriptionError
-    from .validation import bounded_repr
 
     if not isinstance(spec, dict):
         raise DescriptionError(f"{where} must be a mapping, got {bounded_repr(spec)}")
@@ -259,10 +257,6 @@ def load_reference(name) -> ReferenceCrossing:
     reference file is an :class:`~parallel_ctc.errors.InvalidInputError` listing those that have one.
     The five-bar's file is the paper's reference instance: run it with :func:`paper_experiment`.
     """
-    from ._yaml import read_yaml
-    from .description.load import robots_dir
-    from .errors import DescriptionError
-    from .validation import bounded_repr, check_in_range, check_vector
 
     have = reference_robots()
     if not isinstance(name, str) or name not in have:
@@ -276,50 +270,8 @@ def load_reference(name) -> ReferenceCrossing:
                     tuple(_REFERENCE_KEYS), [k for k, req in _REFERENCE_KEYS.items() if req])
     if spec["robot"] != name:
         raise DescriptionError(f"{where}: robot is {bounded_repr(spec['robot'])}, expected '{name}' (its folder)")
-
-    def vec(key, value, n=None):
-        try:
-            return check_vector(f"{where}: {key}", value, n)
-        except InvalidInputError as exc:
-            raise DescriptionError(str(exc)) from None
-
-    def num(key, value, lo, hi, lo_open=False):
-        try:
-            return check_in_range(f"{where}: {key}", value, lo, hi, lo_open=lo_open)
-        except InvalidInputError as exc:
-            raise DescriptionError(str(exc)) from None
-
-    traj_name = spec["trajectory"]
-    if not isinstance(traj_name, str) or "/" in traj_name or "\\" in traj_name or not traj_name.endswith(".yaml"):
-        raise DescriptionError(f"{where}: trajectory must name a .yaml trajectory file beside it, got {bounded_repr(traj_name)}")
-    traj_path = path.parent / traj_name
-    tw = f"trajectory file '{name}/{traj_name}'"
-    traj = _mapping(tw, read_yaml(traj_path, label=tw, what="trajectory file", doc="docs/trajectory-format.md"),
-                    ("criterion", "waypoints"), ("waypoints",))
-    raw = traj["waypoints"]
-    if not isinstance(raw, list) or len(raw) < 2:
-        raise DescriptionError(f"{tw}: 'waypoints' must be a list of at least 2 waypoints, got {bounded_repr(raw)}")
-    wps = []
-    for k, w in enumerate(raw, 1):
-        w = _mapping(f"{tw}, waypoint #{k}", w, ("t", "x", "kind"), ("t", "x"))
-        wps.append((num(f"waypoint #{k} t", w["t"], 0.0, 600.0), vec(f"waypoint #{k} x", w["x"]).tolist(),
-                    w.get("kind", "rest")))  # plan_crossing checks the order, the kinds and the lengths
-    criterion = traj.get("criterion", "auto")
-
-    ctl = _mapping(f"{where}: control", spec["control"], _CONTROL_KEYS, _CONTROL_REQUIRED)
-    period = num("control.period", ctl["period"], 1e-5, 0.1, lo_open=True)
-    limit = vec("control.torque_limit", ctl["torque_limit"])
-    if not np.all(limit > 0):
-        raise DescriptionError(f"{where}: control.torque_limit must be > 0 for every actuator, got {limit.tolist()}")
-    eta = vec("control.eta", ctl["eta"], len(limit))
-    omega = num("control.omega", ctl["omega"], 0.0, 1e4, lo_open=True)
-    from .control import PLATFORM_WRENCH
-
-    platform_wrench = ctl.get("platform_wrench", "drop")
-    if not (isinstance(platform_wrench, str) and platform_wrench in PLATFORM_WRENCH):
-        raise DescriptionError(f"{where}: control.platform_wrench is {bounded_repr(platform_wrench)}; expected one of "
-                               f"{', '.join(repr(v) for v in PLATFORM_WRENCH)} (the simplified models (21)/(25) "
-                               "as the paper, or + J^{T+}_g w_p, eq. 13)")
+    traj_path, wps, criterion = _reference_waypoints(where, path, name, spec["trajectory"])
+    period, limit, eta, omega, platform_wrench = _reference_control(where, spec["control"])
     pl = _mapping(f"{where}: plant", spec.get("plant") or {}, _PLANT_KEYS)
     try:
         plant = PlantConfig(control_period=period, torque_limit=tuple(limit.tolist()),
@@ -333,11 +285,64 @@ def load_reference(name) -> ReferenceCrossing:
         raise DescriptionError(f"{where}: planner.waive_limits must be a list of {', '.join(WAIVABLE_LIMITS)}, "
                                f"got {bounded_repr(waived)}")
     study = _mapping(f"{where}: study", spec.get("study") or {}, ("durations",))
-    durations = tuple(num("study.durations", v, 0.1, 600.0) for v in vec("study.durations", study.get("durations", [])))
+    durations = tuple(_num(where, "study.durations", v, 0.1, 600.0)
+                      for v in _vec(where, "study.durations", study.get("durations", [])))
     return ReferenceCrossing(robot=name, title=str(spec["title"]), path=path, trajectory_path=traj_path,
                              waypoints=tuple(wps), criterion=criterion, control_period=period,
                              torque_limit=tuple(limit.tolist()), eta=tuple(eta.tolist()), omega=omega, plant=plant,
                              waive_limits=tuple(waived), durations=durations, platform_wrench=platform_wrench)
+
+
+def _vec(where, key, value, n=None):
+    """check_vector on a key of a reference file, as a DescriptionError naming the file."""
+    try:
+        return check_vector(f"{where}: {key}", value, n)
+    except InvalidInputError as exc:
+        raise DescriptionError(str(exc)) from None
+
+
+def _num(where, key, value, lo, hi, lo_open=False):
+    """check_in_range on a key of a reference file, as a DescriptionError naming the file."""
+    try:
+        return check_in_range(f"{where}: {key}", value, lo, hi, lo_open=lo_open)
+    except InvalidInputError as exc:
+        raise DescriptionError(str(exc)) from None
+
+
+def _reference_waypoints(where, path, name, traj_name):
+    """(the trajectory file's path, its waypoints (t, x, kind), its criterion) of a reference file."""
+    if not isinstance(traj_name, str) or "/" in traj_name or "\\" in traj_name or not traj_name.endswith(".yaml"):
+        raise DescriptionError(f"{where}: trajectory must name a .yaml trajectory file beside it, got {bounded_repr(traj_name)}")
+    traj_path = path.parent / traj_name
+    tw = f"trajectory file '{name}/{traj_name}'"
+    traj = _mapping(tw, read_yaml(traj_path, label=tw, what="trajectory file", doc="docs/trajectory-format.md"),
+                    ("criterion", "waypoints"), ("waypoints",))
+    raw = traj["waypoints"]
+    if not isinstance(raw, list) or len(raw) < 2:
+        raise DescriptionError(f"{tw}: 'waypoints' must be a list of at least 2 waypoints, got {bounded_repr(raw)}")
+    wps = []
+    for k, w in enumerate(raw, 1):
+        w = _mapping(f"{tw}, waypoint #{k}", w, ("t", "x", "kind"), ("t", "x"))
+        wps.append((_num(where, f"waypoint #{k} t", w["t"], 0.0, 600.0), _vec(where, f"waypoint #{k} x", w["x"]).tolist(),
+                    w.get("kind", "rest")))  # plan_crossing checks the order, the kinds and the lengths
+    return traj_path, wps, traj.get("criterion", "auto")
+
+
+def _reference_control(where, control):
+    """(period s, torque_limit (n,), eta (n,), omega rad/s, platform_wrench) of a reference file's ``control``."""
+    ctl = _mapping(f"{where}: control", control, _CONTROL_KEYS, _CONTROL_REQUIRED)
+    period = _num(where, "control.period", ctl["period"], 1e-5, 0.1, lo_open=True)
+    limit = _vec(where, "control.torque_limit", ctl["torque_limit"])
+    if not np.all(limit > 0):
+        raise DescriptionError(f"{where}: control.torque_limit must be > 0 for every actuator, got {limit.tolist()}")
+    eta = _vec(where, "control.eta", ctl["eta"], len(limit))
+    omega = _num(where, "control.omega", ctl["omega"], 0.0, 1e4, lo_open=True)
+    platform_wrench = ctl.get("platform_wrench", "drop")
+    if not (isinstance(platform_wrench, str) and platform_wrench in PLATFORM_WRENCH):
+        raise DescriptionError(f"{where}: control.platform_wrench is {bounded_repr(platform_wrench)}; expected one of "
+                               f"{', '.join(repr(v) for v in PLATFORM_WRENCH)} (the simplified models (21)/(25) "
+                               "as the paper, or + J^{T+}_g w_p, eq. 13)")
+    return period, limit, eta, omega, platform_wrench
 
 
 def reference_plan(robot, ref: ReferenceCrossing, duration=None, data=None):
@@ -349,8 +354,6 @@ def reference_plan(robot, ref: ReferenceCrossing, duration=None, data=None):
     waives (``planner.waive_limits``, e.g. the joint position limits) is reported in
     ``plan.info["limits"]`` and ``plan.info["waived_limits"]`` but does not refuse the plan.
     """
-    from .planning import LIMITS, MAX_DURATION, plan_crossing
-    from .validation import check_in_range
 
     if duration is not None:
         duration = check_in_range("duration", duration, 0.1, MAX_DURATION, fix=f"the reference lasts {ref.duration:g} s")
