@@ -563,7 +563,7 @@ def make_controller(name, robot, reference, config, q0=None) -> Controller:
         cls = CONTROLLERS[name]
     except (KeyError, TypeError):
         raise InvalidInputError(f"unknown controller {bounded_repr(name)}; valid: {sorted(CONTROLLERS)}") from None
-    if not isinstance(reference, Reference):  # (H5) the package's error, not an AttributeError later
+    if not isinstance(reference, Reference): # the package's error, not an AttributeError later
         raise InvalidInputError(f"reference must be a Reference (Reference.from_joint_trajectory(plan.sample(t))), "
                                 f"got {type(reference).__name__}")
     if not isinstance(config, ControllerConfig):

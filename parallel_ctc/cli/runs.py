@@ -403,7 +403,7 @@ def _simulate(args) -> int:
     from ..simulation import simulate
 
     out = check_output_dir(args.out) if args.out else None  # before any simulation
-    robot = load_robot(args.robot, backend=args.backend, allow_external_meshes=args.allow_external_meshes,  # (H8) meshes read only with the flag
+    robot = load_robot(args.robot, backend=args.backend, allow_external_meshes=args.allow_external_meshes, # meshes read only with the flag
                        platform=args.platform_joints)
     if out is not None:  # the page would refuse an external mesh after the run: refuse it now
         from ..viz import check_mesh_paths
@@ -462,7 +462,7 @@ def _setup_study(p):
     add_plant_choice(p)
     p.add_argument("--json", action="store_true", help="print JSON (key rows)")
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
-    from .campaign import add_engine_args  # (H9) --workers K | --scheduler ADDRESS: the campaign engine
+    from .campaign import add_engine_args # --workers K | --scheduler ADDRESS: the campaign engine
 
     add_engine_args(p)
 
@@ -476,7 +476,7 @@ def _study(args) -> int:
     robot = load_robot("fivebar", backend=args.backend)
     n_runs = len(args.frictions) * len(args.stiffnesses) * (1 + 2 * len(args.eta_scales))
     _note_long_run(max(args.durations), len(args.durations) * n_runs, with_progress=False)
-    from ..campaign import DaskEngine, Progress  # (H9) the runs go to the campaign engine; progress on stderr
+    from ..campaign import DaskEngine, Progress # the runs go to the campaign engine; progress on stderr
 
     engine = DaskEngine(workers=args.workers, scheduler=args.scheduler)
     prog = Progress(len(args.durations) * n_runs, "study")

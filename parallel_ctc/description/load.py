@@ -120,7 +120,7 @@ def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_m
 
 def _load(name_or_path, check, allow_external_meshes, platform) -> ParallelRobot:
     """:func:`load_robot` after its argument checks."""
-    # (H5) a name or path of the right type, and OS-level path errors as the package's own
+ # a name or path of the right type, and OS-level path errors as the package's own
     if not isinstance(name_or_path, (str, Path)):
         raise InvalidInputError(f"load_robot: name_or_path must be a robot name or a path (str or Path), got "
                                 f"{type(name_or_path).__name__} {bounded_repr(name_or_path)}")

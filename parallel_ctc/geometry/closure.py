@@ -232,7 +232,7 @@ def _check_vec(v, n, what, names=None):
         raise InvalidInputError(f"{what} needs {n} values{extra}, got {v.size}: {bounded_repr(v.tolist())}")
     if not np.all(np.isfinite(v)):
         raise InvalidInputError(f"{what} must be finite, got {bounded_repr(v.tolist())}")
-    if np.any(np.abs(v) > MAX_ENTRY):  # beyond, Pinocchio's products overflow (H5)
+    if np.any(np.abs(v) > MAX_ENTRY):  # beyond, Pinocchio's products overflow
         raise InvalidInputError(f"{what} = {bounded_repr(v.tolist())}: an entry exceeds {MAX_ENTRY:g} in magnitude")
     return v
 

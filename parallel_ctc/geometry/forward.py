@@ -87,7 +87,7 @@ def assembly_modes(robot, data, q_a, *, n_seeds=64, seed=0, tol=1e-11):
     robot's data, or None for a fresh one.
     """
     q_a = _check_vec(q_a, robot.n, "actuated coordinates q_a", robot.actuated_joints)
-    n_seeds = check_int("n_seeds", n_seeds, 0, 100000)  # (H5) the package's error, not numpy's
+    n_seeds = check_int("n_seeds", n_seeds, 0, 100000) # the package's error, not numpy's
     seed = check_int("seed", seed, 0)
     data = robot.create_data() if data is None else data
     rng = np.random.default_rng(seed)

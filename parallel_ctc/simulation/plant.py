@@ -40,7 +40,7 @@ class PlantConfig:
     encoder_resolution: float | None = None
     encoder_noise: float = 0.0
     seed: int = 0
-    # (H9) per-body and per-motor perturbations, on top of inertia_scale / friction_scale (see perturbed_model)
+ # per-body and per-motor perturbations, on top of inertia_scale / friction_scale (see perturbed_model)
     mass_scales: tuple | None = None  # (nbodies,) true/model mass ratio per body (joint 1..njoints-1 of the model)
     inertia_scales: tuple | None = None  # (nbodies,) true/model ratio of each body's rotational inertia about its COM
     motor_friction_scales: tuple | None = None  # (n,) true/model ratio of each motor's Coulomb and viscous friction
@@ -169,7 +169,7 @@ class Plant:
         self.torque_limit = None if lim is None else np.asarray(lim, dtype=float)
         if self.torque_limit is not None and self.torque_limit.shape != (n,):
             raise InvalidInputError(f"torque_limit needs {n} values, got {self.torque_limit.tolist()}")
-        self.model = perturbed_model(robot, config=config)  # (H9) global and per-body scales of the config
+        self.model = perturbed_model(robot, config=config) # global and per-body scales of the config
         self.pdata = self.model.createData()
         self.cms, self.cds = pinocchio_constraints(robot, self.model)
         for cm in self.cms:

@@ -30,7 +30,7 @@ def check_mesh_paths(robot, visual, *, allow_external: bool = False) -> None:
     roots = mesh_roots(robot)
     where = ", ".join(str(r) for r in roots) or "no description folder"
     left_out = tuple(getattr(robot, "external_meshes", ()) or ())
-    if left_out:  # (H8) load_robot did not read them: a page without them would be incomplete
+    if left_out: # load_robot did not read them: a page without them would be incomplete
         mp = str(left_out[0])
         shown = mp if len(mp) <= 120 else "..." + mp[-117:]
         raise InvalidInputError(
