@@ -67,6 +67,19 @@ def test_the_pages_have_snippets_and_every_snippet_parses():
             compile(s["code"], s["where"], "exec")
 
 
+def test_the_tests_the_pages_cite_exist():
+    # a page that says "tests/test_x.py::test_y" or names a test function sends the reader there
+    defined = set()
+    for f in (ROOT / "tests").glob("test_*.py"):
+        defined |= set(re.findall(r"^def (test_\w+)", f.read_text(encoding="utf-8"), re.M))
+    for page in PAGES:
+        text = page.read_text(encoding="utf-8")
+        for path in set(re.findall(r"tests/test_\w+\.py", text)):
+            assert (ROOT / path).is_file(), f"{page.name} cites {path}, which does not exist"
+        for name in set(re.findall(r"`(?:tests/test_\w+\.py::)?(test_\w+)`", text)):
+            assert name in defined, f"{page.name} cites the test {name}, which does not exist"
+
+
 @pytest.mark.parametrize(
     "page", [pytest.param(p, id=p.name, marks=[pytest.mark.slow] if p.name in SLOW else []) for p in RUNNABLE])
 def test_snippets_run(page, tmp_path):
