@@ -68,7 +68,8 @@ import numpy as np
 from .dynamics import _check_regular, _kernel_state, transition
 from .errors import ClosureError, InvalidInputError, SingularityError
 from .hotpath import codes as _codes
-from .kinematics import _COORD_HINT, report_from_workspace
+from .kinematics import _COORD_HINT, COORDINATE_WEAKNESS_TOL, coordinate_weakness, has_angle_chain, report_from_workspace
+from .validation import bounded_repr, check_in_range, check_int, check_vector
 
 __all__ = ["ControllerConfig", "PLATFORM_WRENCH", "PlatformEstimator", "Controller", "CTC", "MultiModel",
            "OverconstraintFree", "OverconstraintEta", "make_controller", "CONTROLLERS", "Reference"]
@@ -108,8 +109,6 @@ class ControllerConfig:
 
     def __post_init__(self):
         # every field checked where it enters (InvalidInputError naming it); stored as tuples of floats
-        from .validation import check_in_range, check_vector
-
         def _vec(name, value, n=None, positive=False):
             arr = check_vector(name, value, n)
             if arr.size == 0:
@@ -136,8 +135,6 @@ class ControllerConfig:
             raise InvalidInputError(f"sigma must be a function sigma(delta, eps, alpha) -> [0, 1], got a "
                                     f"{type(self.sigma).__name__}")
         if not (isinstance(self.platform_wrench, str) and self.platform_wrench in PLATFORM_WRENCH):
-            from .validation import bounded_repr
-
             raise InvalidInputError(f"platform_wrench = {bounded_repr(self.platform_wrench)}: expected one of "
                                     f"{', '.join(repr(v) for v in PLATFORM_WRENCH)} ('drop': the paper's simplified "
                                     "models (21)/(25); 'keep': + J^{T+}_g w_p, eq. 13)")
@@ -149,8 +146,6 @@ class ControllerConfig:
         ``n`` >= 1 joints, ``omega`` > 0 rad/s (at most 1e4: beyond, the PD gains exceed any
         control rate the simulator supports).
         """
-        from .validation import check_in_range, check_int
-
         n = check_int("n", n, 1, 64)
         omega = check_in_range("omega", omega, 0.0, 1e4, lo_open=True, fix="the PD bandwidth in rad/s, e.g. 40")
         return ControllerConfig(kp=(omega**2,) * n, kv=(2 * omega,) * n, **kw)
@@ -209,8 +204,6 @@ class PlatformEstimator:
                  bias_time=5e-3, band_scale=3.0, _kernel=None):
         # the estimator's own band: it dead-reckons along t_s where s_n / s_1 < band_scale eps and
         # blends FGM and prediction up to band_scale alpha eps (dimensionless, >= 1; see estimate)
-        from .validation import bounded_repr
-
         try:
             band = float(band_scale)
         except (TypeError, ValueError):
@@ -398,8 +391,6 @@ class Controller:
         the angles: kinematics.coordinate_weakness) the controller stops too rather than
         switching models for a singularity the mechanism does not have.
         """
-        from .kinematics import COORDINATE_WEAKNESS_TOL, coordinate_weakness, has_angle_chain
-
         if kin.coordinates:
             raise SingularityError(f"{self.name}: stopped at t={t:.4f} s at a {kin.hint}")
         if (abs(kin.delta) < self.alpha * self.eps and has_angle_chain(self.robot)
@@ -557,8 +548,6 @@ CONTROLLERS = {c.name: c for c in (CTC, MultiModel, OverconstraintFree, Overcons
 
 def make_controller(name, robot, reference, config, q0=None) -> Controller:
     """Controller by name: one of ``ctc``, ``multi_model``, ``overconstraint_free``, ``overconstraint_eta``."""
-    from .validation import bounded_repr
-
     try:
         cls = CONTROLLERS[name]
     except (KeyError, TypeError):

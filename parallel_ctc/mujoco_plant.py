@@ -48,10 +48,11 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import InvalidInputError, SingularityError
-from .geometry import CLOSURE_TOL, closure_residual_and_jacobian
+from .geometry import CLOSURE_TOL, check_closed, closure_residual_and_jacobian
 from .mjcf import (DEFAULT_INTEGRATOR, DEFAULT_SOLIMP, DEFAULT_SOLREF, INTEGRATORS, export_mjcf, mjcf_joint_map,
                    mujoco_to_pin, pin_to_mujoco, require_mujoco)
 from .simulation import Plant, PlantConfig, perturbed_model
+from .validation import check_choice, check_configuration, check_vector
 
 __all__ = ["MujocoConfig", "MujocoPlant", "as_mujoco_config", "PLANTS"]
 
@@ -71,8 +72,6 @@ class MujocoConfig(PlantConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        from .validation import check_choice, check_vector
-
         if self.closure_stiffness is not None:
             raise InvalidInputError(
                 f"closure_stiffness = {self.closure_stiffness:g}: the MuJoCo plant has no elastic-closure model "
@@ -194,9 +193,6 @@ class MujocoPlant(Plant):
     # ---------------------------------------------------------------- state
     def reset(self, q0, v0=None, *, closure_tol=CLOSURE_TOL):
         """Start again at rest (or at ``v0`` (nv,)) at the closed configuration ``q0`` (nq,), as Plant.reset."""
-        from .geometry import check_closed
-        from .validation import check_configuration
-
         robot, mujoco = self.robot, self._mujoco
         q0 = check_configuration(robot, q0, "plant initial configuration q0")
         check_closed(robot, self.kdata, q0, closure_tol, "plant initial configuration q0")

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidInputError, UnknownNameError
-from ..hotpath import BACKENDS, BackendUnavailable, PythonKernels, build_spec, select
+from ..hotpath import BACKENDS, BackendUnavailable, select
 from ..validation import check_choice
 from .meshes import _some
 
