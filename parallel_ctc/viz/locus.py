@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import pinocchio as pin
 from contourpy import contour_generator
@@ -27,9 +29,13 @@ def _is_planar(robot) -> bool:
     return int(np.sum(~robot.platform_is_rotation)) == 2
 
 
+#: robot -> {(slice, resolution): locus}: memoised loci, forgotten with their robot
+_LOCI: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
 def _cached_locus(robot, x, resolution):
-    """type2_locus memoised on the (immutable) robot for a slice and a resolution."""
-    cache = robot.__dict__.setdefault("_locus_cache", {})
+    """type2_locus memoised per robot (immutable: its locus never changes) for a slice and a resolution."""
+    cache = _LOCI.setdefault(robot, {})
     # the slice depends only on the non-translational coordinates (the grid spans the others)
     rot = None if x is None else tuple(np.round(np.asarray(x, dtype=float)[robot.platform_is_rotation], 12))
     key = (rot, int(resolution))
