@@ -28,5 +28,5 @@ print(f"type-2 point: singularity={rep_s.singularity} |delta|={abs(rep_s.delta):
       f"t_s={np.round(rep_s.t_s, 6) + 0.0}")
 
 # every platform position reachable with the actuated joints of P0 (the assembly modes)
-modes = pc.assembly_modes(robot, q[robot.idx_qa], data=data)
+modes = pc.assembly_modes(robot, data, q[robot.idx_qa])
 print(f"assembly modes at q_a(P0): {len(modes)}, labels {sorted(pc.assembly_mode(robot, data, m) for m in modes)}")

@@ -12,16 +12,13 @@ Run: ``python examples/own_control_loop.py``
 import numpy as np
 
 import parallel_ctc as pc
-from parallel_ctc.control import ControllerConfig, Reference, make_controller
-from parallel_ctc.planning import paper_trajectory
-from parallel_ctc.simulation import PlantConfig
 
 robot = pc.load_robot("fivebar")
 data = robot.create_data()
-js = paper_trajectory(robot).sample(np.arange(0.0, 0.8 + 1e-9, 1e-3))
-controller = make_controller("multi_model", robot, Reference.from_joint_trajectory(js),
-                             ControllerConfig.critically_damped(robot.n, omega=40.0))
-plant = PlantConfig().make_plant(robot, q0=js.q[0])   # the true robot (perturbed model)
+js = pc.paper_trajectory(robot).sample(np.arange(0.0, 0.8 + 1e-9, 1e-3))
+controller = pc.make_controller("multi_model", robot, pc.Reference.from_joint_trajectory(js),
+                             pc.ControllerConfig.critically_damped(robot.n, omega=40.0))
+plant = pc.PlantConfig().make_plant(robot, q0=js.q[0])   # the true robot (perturbed model)
 controller.reset(js.q[0])
 
 modes, max_error, period = [pc.assembly_mode(robot, data, plant.q)], 0.0, plant.config.control_period

@@ -11,24 +11,21 @@ Takes about 10 s.  Run: ``python examples/plan_and_simulate.py``
 import numpy as np
 
 import parallel_ctc as pc
-from parallel_ctc.control import ControllerConfig, Reference, make_controller
-from parallel_ctc.planning import plan_crossing
-from parallel_ctc.simulation import PlantConfig, simulate
 
 robot = pc.load_robot("fivebar")
 waypoints = [(0.0, [0.0, 0.15], "rest"),
              (0.4, [0.0, 0.085], "cross"),    # near the locus: snapped onto it
              (0.6, [0.0, 0.02], "rest")]
-plan = plan_crossing(robot, waypoints, criterion="acceleration")
+plan = pc.plan_crossing(robot, waypoints, criterion="acceleration")
 t_c = plan.crossing_times[0]
 print(f"planned crossing at t={t_c:.2f} s, point {np.round(plan.info['crossing_points'][0], 7).tolist()} m, "
       f"speed {np.linalg.norm(plan.info['crossing_velocity'][0]):.3f} m/s")
 print(f"criterion (9) t_s^T w_p and its two derivatives there: {np.abs(plan.criterion_at(t_c)).max():.1e}")
 
 js = plan.sample(np.arange(0.0, 0.6 + 1e-9, 1e-3))  # desired states on the control grid
-config = ControllerConfig.critically_damped(robot.n, omega=40.0)
-ctrl = make_controller("overconstraint_free", robot, Reference.from_joint_trajectory(js), config)
-res = simulate(robot, ctrl, js, config=PlantConfig())
+config = pc.ControllerConfig.critically_damped(robot.n, omega=40.0)
+ctrl = pc.make_controller("overconstraint_free", robot, pc.Reference.from_joint_trajectory(js), config)
+res = pc.simulate(robot, ctrl, js, config=pc.PlantConfig())
 
 s = res.summary()
 print(f"crossed={s['crossed']} assembly_modes={s['assembly_modes']} "

@@ -110,7 +110,9 @@ class CampaignResult:
 
 def plot_campaign(res: CampaignResult, folder: Path) -> list:
     """PNG plots of a :class:`~parallel_ctc.campaign.CampaignResult` into ``folder``: ``success_vs_KEY.png``
-    per perturbation that varies, ``errors.png``; returns the paths written."""
+    per perturbation that varies, ``errors.png``; returns the paths written. ``folder`` is made if
+    it does not exist."""
+    folder.mkdir(parents=True, exist_ok=True)
     import matplotlib  # here, not at import: selecting the Agg backend is for plotting only
 
     matplotlib.use("Agg")
