@@ -9,8 +9,8 @@ same public calls are timed on both (the cases of benchmarks/bench_python_core.p
 analyze, tau (6) incl. kinematics, the (27) controller step with its estimate, one plant period of
 10 substeps). Calls are interleaved, a block of ``number`` calls of one backend then of the other,
 ``rounds`` times, so that the load of a shared machine weighs on both alike. Printed per case:
-median per call (us), the ratio native / python (below 1: native faster) and, where issue 10
-sets one, the target. Then the five-bar's whole 0.8 s paper experiment of (27) (``simulate``, 801
+median per call (us), the ratio native / python (below 1: native faster) and, where one
+is set, the target. Then the five-bar's whole 0.8 s paper experiment of (27) (``simulate``, 801
 periods) on both backends, its real-time factor and experiments per second on one core, and the
 same run with the loop itself in C++ (``kern.run_periods``).
 """
@@ -28,7 +28,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 
-#: issue 10's targets, (robot, case) -> (kind, value): "ratio" native/python at most, or "us" at most
+#: the targets, (robot, case) -> (kind, value): "ratio" native/python at most, or "us" at most
 TARGETS = {
     ("fivebar", "FGM warm"): ("ratio", 0.35),
     ("fivebar", "analyze"): ("ratio", 0.35),

@@ -6,7 +6,7 @@ overhead per run against the same runs executed in this process (InlineEngine).
 Prints the wall time of each engine (engine start-up reported apart), runs/s, the speed-up of 2
 workers over 1, and the overhead per run of a 1-worker Dask engine as a percentage of a run's
 time. Run it on an otherwise idle machine: other processes on the 2 cores distort both.
-The targets (issue 11) are a 2-worker throughput >= 1.7x the single-process rate and an overhead
+The targets are a 2-worker throughput >= 1.7x the single-process rate and an overhead
 under 5 % of a run.
 """
 

@@ -1,6 +1,6 @@
 """Benchmark: controller step and whole-experiment wall time (prints figures, asserts nothing).
 
-Targets (issue 4): five-bar (27) step <= 60 us including the platform estimate; the 0.8 s
+Targets: five-bar (27) step <= 60 us including the platform estimate; the 0.8 s
 paper experiment for one controller (8000 plant steps) <= 0.4 s of wall time.
 Run: python benchmarks/bench_control.py ("best" is the 5th percentile of the steps, the
 fastest of the 3 experiment runs).

@@ -1,4 +1,4 @@
-"""Median time per call of the dynamic models (issue 3 targets), with a breakdown.
+"""Median time per call of the dynamic models (against their targets), with a breakdown.
 
     python benchmarks/bench_dynamics.py [--repeat 7] [--number 300]
 

@@ -5,7 +5,7 @@ For each built-in robot: the FGM is solved for the actuated coordinates of a clo
 configuration, starting from the solution at a nearby q_a (1e-3 rad or m away), which is
 the situation of a controller or a simulator step; ``analyze`` is timed at that closed
 configuration. Prints the median (and the best) over many repetitions next to the targets
-of issue 2; the median is compared with the target.
+of the geometry kernels; the median is compared with the target.
 A script that prints, never an assertion (run: ``python benchmarks/bench_geometry.py``).
 """
 
@@ -17,7 +17,7 @@ import time
 
 import parallel_ctc as pc
 
-#: targets of issue 2 (microseconds): (FGM, analyze); None where the issue sets none
+#: targets (microseconds): (FGM, analyze); None where none is set
 TARGETS_US = {"fivebar": (40.0, 40.0), "gough_stewart": (400.0, 400.0)}
 
 

@@ -9,7 +9,7 @@ estimate error (m) outside the band and over the whole run, and a resolution-imp
 The run: the DexTAR five-bar going P0 -> Pf -> P0 through its Type-2 point (0, 0.0844926032) m,
 12 cycles in 10 s (24 crossings at about 1.2 m/s), controller ``overconstraint_free``, demo
 plant (``parallel_ctc.experiments.DEMO_PLANT``). ``--before`` adds the estimator as it was
-before issue 9 (constant-velocity predictor from the last two estimates, in the controller's
+before the tracked-pose estimator (constant-velocity predictor from the last two estimates, in the controller's
 band), for comparison; ``--band-scale`` sets the estimator's band of the other runs (default 3).
 
     python scripts/estimator_study.py [--before] [--controller NAME] [--seed 1] [--cycles 12] [--band-scale 3]
@@ -48,7 +48,7 @@ def multi_crossing_plan(robot, cycles=12, duration=10.0):
 
 
 class FiniteDifferenceEstimator(PlatformEstimator):
-    """The estimator before issue 9, for comparison only: Newton from q_k (+) (q_k (-) q_{k-1})."""
+    """The earlier estimator (before the tracked pose), for comparison only: Newton from q_k (+) (q_k (-) q_{k-1})."""
 
     def reset(self, q0, v0=None):
         super().reset(q0, v0)
@@ -91,7 +91,7 @@ def run(robot, js, bits, noise, controller, seed, before, band_scale=3.0):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--before", action="store_true", help="also run the estimator as it was before issue 9")
+    ap.add_argument("--before", action="store_true", help="also run the earlier estimator (before the tracked pose)")
     ap.add_argument("--controller", default="overconstraint_free")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--cycles", type=int, default=12)
