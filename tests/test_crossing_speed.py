@@ -59,6 +59,7 @@ def test_platform_speed_refuses_bad_velocities(xd, what):
     assert "platform velocity" in str(e.value), (what, str(e.value))
 
 
+@pytest.mark.slow  # the 6-UPS reference plan (shared), then the campaign plans the same file again
 def test_six_ups_yaw_crossing_is_reported_in_rad_per_s():
     robot, plan = _gs()
     (c,) = crossing_info(robot, plan)

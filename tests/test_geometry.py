@@ -347,7 +347,8 @@ def test_gough_stewart_modes_at_the_reference_are_closed_under_its_symmetries(go
     assert sum(p[2] > 0 for _, p in poses) == 4
 
 
-@pytest.mark.parametrize("name", ["gough_stewart", "3rrr", "fivebar_nolimits"])
+@pytest.mark.parametrize("name", [pytest.param("gough_stewart", marks=pytest.mark.slow),
+                                  pytest.param("3rrr", marks=pytest.mark.slow), "fivebar_nolimits"])
 def test_default_mode_search_finds_what_a_much_larger_search_finds(name):
     """Away from the reference (where continuation from its modes and seed rounds must do the
     work), the default search finds as many modes as 256 seeds of another random stream,

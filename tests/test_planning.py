@@ -63,6 +63,7 @@ def six_ups_plan():
     return gs, plan_crossing(gs, wps)
 
 
+@pytest.mark.slow  # the 6-UPS plan (six_ups_plan) takes over a minute on 2 cores
 def test_six_ups_yaw_crossing_is_planned_once_inside_its_corridor(six_ups_plan):
     gs, plan = six_ups_plan
     assert plan.criterion_mode == "wrench"  # gravity along t_s: c_x != 0
@@ -81,6 +82,7 @@ def test_six_ups_yaw_crossing_is_planned_once_inside_its_corridor(six_ups_plan):
     assert plan.info["limits"]["effort"]["peak"] < 2000.0
 
 
+@pytest.mark.slow
 def test_limits_are_checked_and_named():
     from parallel_ctc.planning import paper_trajectory
 
@@ -114,6 +116,7 @@ def test_graded_knots_only_add_knots_near_a_crossing():
     assert np.array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_check_limits_names_and_waivers():
     from parallel_ctc.errors import InvalidInputError
     from parallel_ctc.planning import paper_trajectory
@@ -134,6 +137,7 @@ def test_check_limits_names_and_waivers():
     assert "up to x1.25 tried" in str(e.value)
 
 
+@pytest.mark.slow  # six_ups_plan
 def test_exact_effort_is_the_inverse_dynamics_of_the_plan(six_ups_plan):
     """The planner's efforts are those of (6) away from the crossing (identity: J_inv^T tau = J_inv^T w_b +
     w_p, eq. 11) and (13) at it: the minimum-norm exact solution, which meets (11) because the criterion holds."""

@@ -31,7 +31,11 @@ def _closed_loop(name):
     return r, r.summary(r.meta["targets"])
 
 
-@pytest.fixture(params=ROBOTS)
+#: the 6-UPS plan takes tens of seconds (built once per session, conftest.reference_case)
+CASES = [pytest.param("gough_stewart", marks=pytest.mark.slow), "delta"]
+
+
+@pytest.fixture(params=CASES)
 def case(request):
     return reference_case(request.param)
 
@@ -132,6 +136,7 @@ def test_overconstraint_free_control_crosses_and_returns(name):
     # t_s inside it, where the part of (6) the simplified model omits is up to ~0.25 of the limits on this plan
 
 
+@pytest.mark.slow
 def test_six_ups_plan_needs_no_more_than_its_actuators():
     """The exact efforts of the 6-UPS reference plan, recomputed from the 1 ms samples with (6) written as
     w_b - B^T A^-T w_p, stay within the 2000 N limits away from the crossing instant; the least-jerk plan
