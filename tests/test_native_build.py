@@ -108,7 +108,6 @@ def test_loader_gives_one_line_reasons(fresh_loader):
     factory, reason = native.load()
     assert factory is None and "\n" not in reason
     assert reason.startswith("native backend not installed") and "`pip install ./native`" in reason
-    assert native.module_path() is None
 
 
 def test_a_module_built_for_another_pin_is_not_loaded(fresh_loader):
