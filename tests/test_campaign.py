@@ -283,6 +283,7 @@ def test_a_lost_worker_is_retried_once(tmp_path):
     assert i == 0 and err is None and retried and isinstance(pid, int) and os.path.exists(marker)
 
 
+@pytest.mark.slow
 def test_trajectory_file_scaled_to_each_duration(tmp_path):
     traj = tmp_path / "fb.yaml"
     traj.write_text("waypoints:\n"

@@ -80,6 +80,7 @@ def resolution_bound(robot, res, quantum):
     return out
 
 
+@pytest.mark.slow  # three_cycles: a 15 s plan
 @pytest.mark.parametrize("bits, noise, seed", [(12, 5e-5, 1), (16, 2e-5, 1), (16, 5e-5, 2), (20, 5e-5, 3)])
 def test_estimated_mode_is_the_plants_outside_the_band_over_six_crossings(fivebar, three_cycles, bits, noise, seed):
     plan, js = three_cycles
@@ -103,6 +104,7 @@ def test_estimated_mode_is_the_plants_outside_the_band_over_six_crossings(fiveba
     assert err.max() < 5e-3
 
 
+@pytest.mark.slow  # three_cycles: a 15 s plan
 def test_the_finite_difference_predictor_loses_the_branch_and_the_summary_says_so(fivebar, three_cycles):
     """The same closed loop with the estimator as it was before: it follows the wrong branch out of
     the band, and the summary no longer reports a crossing although the plant crossed."""
@@ -114,6 +116,7 @@ def test_the_finite_difference_predictor_loses_the_branch_and_the_summary_says_s
     assert s["plant_crossed"] and not s["crossed"]
 
 
+@pytest.mark.slow  # three_cycles: a 15 s plan
 def test_summary_counts_mismatches_outside_the_band_only(fivebar, three_cycles):
     plan, js = three_cycles
     res = closed_loop(fivebar, js, 20, 0.0, 0)
@@ -131,6 +134,7 @@ def test_summary_counts_mismatches_outside_the_band_only(fivebar, three_cycles):
     assert s["plant_crossed"] and not s["crossed"] and not s["returned"]
 
 
+@pytest.mark.slow  # three_cycles: a 15 s plan
 def test_open_loop_dead_reckoning_through_the_band_with_coarse_encoders(fivebar, three_cycles):
     """Fed the planned q_a quantised at 12 bits and velocities from their differences, the
     estimator keeps the planned side in every period outside the band, including the
@@ -191,6 +195,7 @@ def test_estimator_rejects_bad_time_and_reset_state(fivebar):
         PlatformEstimator(fivebar, q0, bias_time=-1.0)
 
 
+@pytest.mark.slow  # three_cycles: a 15 s plan
 def test_prediction_uses_the_measured_velocity_not_estimate_differences(fivebar, three_cycles):
     """Far from the singularity the next Newton guess is q (+) dt v with v from the measured qd_a:
     after one step at a known velocity, the tracked velocity is exactly J_inv^-1 qd_a."""
@@ -220,6 +225,7 @@ def test_long_run_twelve_crossings(fivebar, six_cycles, bits, noise):
     assert s["estimator_mode_mismatch_steps"] == 0
 
 
+@pytest.mark.slow  # three_cycles: a 15 s plan
 def test_controller_config_unchanged_api(fivebar, three_cycles):
     """Controller.step passes its time to the estimator (dt from consecutive calls)."""
     plan, js = three_cycles

@@ -87,6 +87,7 @@ def test_encoder_model_is_the_plants():
     assert np.array_equal(qr, q1)  # the same noise stream from the same seed at the same state
 
 
+@pytest.mark.slow
 def test_overconstraint_free_crossing_on_mujoco_crosses_and_returns():
     """The paper's crossing with the law (27) against MuJoCo: both crossings, back at P0, logs
     shaped as the Pinocchio plant's (column by column)."""

@@ -195,6 +195,7 @@ def test_pinv_is_bounded_through_the_singularity(gs):
 
 
 # ------------------------------------------------------------------------------ configuration
+@pytest.mark.slow
 def test_drop_is_the_default_bit_for_bit_and_keep_differs_in_the_band():
     """The paper's five-bar run in open loop (the planned measurements) with the default config,
     an explicit "drop" and "keep": default and drop give the same torques bit for bit on both
@@ -259,7 +260,7 @@ def test_reference_file_control_platform_wrench(tmp_path, monkeypatch):
     (root / "gough_stewart").mkdir(parents=True)
     for f in ("reference.yaml", "crossing.yaml"):
         (root / "gough_stewart" / f).write_text((src / f).read_text())
-    monkeypatch.setattr(description, "robots_dir", lambda: root)
+    monkeypatch.setattr(experiments, "robots_dir", lambda: root)  # where load_reference looks it up
     path = root / "gough_stewart" / "reference.yaml"
     text = path.read_text()
     assert "  platform_wrench: keep" in text
@@ -272,6 +273,7 @@ def test_reference_file_control_platform_wrench(tmp_path, monkeypatch):
         experiments.load_reference("gough_stewart")
 
 
+@pytest.mark.slow
 def test_cli_simulate_platform_wrench_reaches_the_controller(tmp_path, capsys):
     from parallel_ctc.cli import main
 
@@ -286,6 +288,7 @@ def test_cli_simulate_platform_wrench_reaches_the_controller(tmp_path, capsys):
     assert "--platform-wrench: invalid choice: 'exact'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_campaign_passes_platform_wrench_to_every_run(monkeypatch):
     """run_campaign(platform_wrench=...) reaches the controllers of its runs (InlineEngine); a bad
     value is refused before anything runs; the CLI's --platform-wrench is the same argument."""
