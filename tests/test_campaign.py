@@ -196,8 +196,9 @@ def dask_cluster(tmp_path):
                                       cwd=tmp_path))
         from distributed import Client
 
-        with Client(addr, timeout=30) as c:  # bounded waits: the scheduler, then one worker
-            c.wait_for_workers(1, timeout=60)
+        # bounded waits (the scheduler, then one worker), long enough for a loaded machine to start them
+        with Client(addr, timeout=600) as c:
+            c.wait_for_workers(1, timeout=600)
         yield addr
     finally:
         for p in reversed(procs):

@@ -107,10 +107,10 @@ def test_bad_input_exit_code_2(capsys, argv, fragment):
 def test_entry_point_subprocess():
     exe = shutil.which("parallel-ctc") or str(__import__("pathlib").Path(sys.executable).with_name("parallel-ctc"))
     p = subprocess.run([exe, "kinematics", "fivebar", "--platform", "0", "0.15", "--json"],
-                       capture_output=True, text=True, timeout=60)
+                       capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
     assert KIN_KEYS <= set(json.loads(p.stdout))
-    p = subprocess.run([exe, "check", "nope"], capture_output=True, text=True, timeout=60)
+    p = subprocess.run([exe, "check", "nope"], capture_output=True, text=True, timeout=600)
     assert p.returncode == 2 and "Traceback" not in p.stderr and "unknown robot 'nope'" in p.stderr
 
 

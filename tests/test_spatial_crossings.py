@@ -217,6 +217,7 @@ def test_reference_file_errors_name_the_file_and_the_key(tmp_path, monkeypatch):
     import shutil
 
     import parallel_ctc.description.load as description
+    import parallel_ctc.experiments as experiments
     from parallel_ctc.errors import DescriptionError, InvalidInputError
 
     with pytest.raises(InvalidInputError, match="robot '3rrr' has no reference crossing; robots with one: delta"):
@@ -225,7 +226,7 @@ def test_reference_file_errors_name_the_file_and_the_key(tmp_path, monkeypatch):
         load_reference("fivebar")
     root = tmp_path / "robots"
     shutil.copytree(description.robots_dir() / "delta", root / "delta")
-    monkeypatch.setattr(description, "robots_dir", lambda: root)
+    monkeypatch.setattr(experiments, "robots_dir", lambda: root)  # where load_reference looks it up
     ref = root / "delta" / "reference.yaml"
     text = ref.read_text()
     ref.write_text(text.replace("  omega: 40", "  omgea: 40"))

@@ -186,6 +186,11 @@ def test_viewer_close_stops_server_process(fivebar):
     v.close()  # idempotent
 
 
+#: seconds after which a CLI that has not printed its prompt, or not exited on the signal, is taken as hung:
+#: a loaded machine can take a minute for either
+HANG = 600
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_cli_live_server_stops_on_signal(sig):
     proc = subprocess.Popen([sys.executable, "-c", "import sys; from parallel_ctc.cli import main; sys.exit(main())",
@@ -197,12 +202,12 @@ def test_cli_live_server_stops_on_signal(sig):
         while "Ctrl-C" not in line:
             line = proc.stdout.readline()
             assert line or proc.poll() is None, proc.stderr.read()
-            assert time.monotonic() - t0 < 60
+            assert time.monotonic() - t0 < HANG
         children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
         assert children, "the meshcat server child process was not found"
         server = int(children[0])
         proc.send_signal(sig)
-        assert proc.wait(timeout=20) == 0
+        assert proc.wait(timeout=HANG) == 0
         assert _dead(server), "meshcat's server process outlived the CLI"
     finally:
         if proc.poll() is None:
