@@ -34,6 +34,7 @@ import os
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -100,7 +101,10 @@ def cases(pkg, robot, name):
         sd = 0.5 * np.pi / T * np.sin(np.pi * tt / T)
         sdd = 0.5 * (np.pi / T) ** 2 * np.cos(np.pi * tt / T)
         X = x0[None, :] + s[:, None] * amp[None, :]
-        Q = pkg.continuation(robot, X, robot.q_ref, kind="igm", data=data)
+        # the data= keyword style: the one both this checkout (deprecated there) and older bases accept
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            Q = pkg.continuation(robot, X, robot.q_ref, kind="igm", data=data)
         Vs, As = zip(*(dyn.state_from_platform(robot, data, Q[k], sd[k] * amp, sdd[k] * amp) for k in range(len(tt))))
         Vs, As = np.array(Vs), np.array(As)
         js = pl.JointTrajectory(time=tt, q=Q, v=Vs, a=As, q_a=Q[:, robot.idx_qa], qd_a=Vs[:, robot.idx_a],

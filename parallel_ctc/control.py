@@ -310,7 +310,8 @@ def _flags_of(kin) -> int:
             | (_codes.LEG if kin.leg else 0))
 
 
-_LAW = {"base": 0, "ctc": 0, "multi_model": 1, "overconstraint_free": 2, "overconstraint_eta": 3}
+#: the kernel law of each controller name (the base class runs the CTC law)
+_LAW = {"base": _codes.LAWS["ctc"], **_codes.LAWS}
 
 
 class Controller:

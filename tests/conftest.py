@@ -170,3 +170,22 @@ def load_generator():
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def synthetic_result(n, prismatic, error, tau_c=None, limit=None):
+    """A SimulationResult of len(error) periods with zero motion: n actuators (prismatic[i] says
+    which are prismatic), the given tracking error, commanded effort tau_c and limit."""
+    from parallel_ctc.simulation import SimulationResult
+
+    N = len(error)
+    z = np.zeros((N, n))
+    tau = np.zeros((N, n)) if tau_c is None else np.asarray(tau_c, dtype=float)
+    lim = None if limit is None else np.asarray(limit, dtype=float)
+    applied = tau if lim is None else np.clip(tau, -lim, lim)
+    return SimulationResult(
+        robot_name="test", controller="ctc", time=np.arange(N) * 1e-3, q=np.zeros((N, n)), q_a=z, qd_a=z,
+        q_a_desired=z, qd_a_desired=z, error=np.asarray(error, dtype=float), platform=z, platform_desired=z,
+        tau_commanded=tau, tau_applied=applied, sigma=np.zeros(N), delta=-np.ones(N), delta_estimated=-np.ones(N),
+        assembly_mode=-np.ones(N, int), assembly_mode_estimated=-np.ones(N, int), closure_force=np.zeros(N),
+        internal_force=np.zeros(N), closure_residual=np.zeros(N), saturated=np.zeros(N, bool),
+        meta={"actuated_is_prismatic": list(prismatic), "torque_limit": None if lim is None else lim.tolist()})

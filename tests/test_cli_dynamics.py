@@ -102,7 +102,7 @@ def test_console_script():
 
 
 def test_type1_rate_fields_are_null_with_the_status(capsys):
-    """Both legs stretched: the actuated rates of a platform motion are unbounded (issue 9 saw
+    """Both legs stretched: the actuated rates of a platform motion are unbounded (an earlier version printed
     qd_a = 7.5e4 rad/s and 1.1e13 N m); every rate-dependent field is null, M_q is the API's."""
     y = math.sqrt(0.18**2 - 0.059**2)
     args = ("fivebar", "--platform", 0.0, repr(y), "--platform-velocity", 0.1, 0.0, "--platform-acceleration", 0.0, 0.0)

@@ -115,7 +115,7 @@ def test_entry_point_subprocess():
 
 
 def test_kinematics_reports_near_type2_at_the_rounded_point(capsys):
-    """issue 11: the documented point typed with 6 digits is near a Type-2 singularity, not regular."""
+    """The documented point typed with 6 digits is near a Type-2 singularity, not regular."""
     from parallel_ctc import analyze, inverse_geometry, load_robot
 
     code, out, _ = run(capsys, "kinematics", "fivebar", "--platform", "0", "0.084493", "--json")

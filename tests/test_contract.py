@@ -149,13 +149,13 @@ def test_continuation_follows_a_path(robot):
     q1 = random_closed_configs(robot, 1, seed=8)[0]
     x1 = robot.platform_coordinates(q1)
     path = np.linspace(x0, x1, 8)
-    qs = pc.continuation(robot, path, robot.q_ref, kind="igm")
+    qs = pc.continuation(robot, None, path, robot.q_ref, kind="igm")
     assert qs.shape == (8, robot.model.nq)
     for x, q in zip(path, qs):
         assert_allclose(robot.platform_coordinates(q), x, atol=1e-9)
     assert pc.working_mode(robot, data, qs[-1]) == pc.working_mode(robot, data, robot.q_ref)
     qa_path = np.array([robot.actuated(q) for q in qs])
-    qs2 = pc.continuation(robot, qa_path, robot.q_ref, kind="fgm")
+    qs2 = pc.continuation(robot, None, qa_path, robot.q_ref, kind="fgm")
     assert_allclose(qs2[-1], qs[-1], atol=1e-8)
 
 

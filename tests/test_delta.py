@@ -286,7 +286,7 @@ def test_type2_locus_on_a_line_matches_det_Jx(delta):
     x_star = bisect(det_jx, 0.33, 0.372)
     data = delta.create_data()
     path = np.linspace([0.0, 0.0, 0.30], [0.33, 0.0, 0.2], 12)
-    q_start = pc.continuation(delta, path, delta.q_ref, kind="igm")[-1]
+    q_start = pc.continuation(delta, None, path, delta.q_ref, kind="igm")[-1]
     cache = {"q": q_start}
 
     def pkg_delta(x):
@@ -323,7 +323,7 @@ def test_type1_locus_on_a_q_a_line_matches_s_dot_dE(delta):
     t_star = bisect(jq2, lo, hi)
     data = delta.create_data()
     path = np.linspace(delta.actuated(delta.q_ref), th_of(lo), 16)
-    cache = {"q": pc.continuation(delta, path, delta.q_ref, kind="fgm")[-1]}
+    cache = {"q": pc.continuation(delta, None, path, delta.q_ref, kind="fgm")[-1]}
     np.testing.assert_allclose(delta.platform_coordinates(cache["q"]), fgm(th_of(lo))[0], atol=1e-9)
 
     def ratio(t2):
@@ -357,7 +357,7 @@ def test_assembly_modes_match_an_independent_search(delta, th_deg):
     found alike by the package and by a Newton search on the six rod lengths written here."""
     th = delta.actuated(delta.q_ref) if th_deg is None else np.radians(th_deg)
     data = delta.create_data()
-    modes = pc.assembly_modes(delta, th)
+    modes = pc.assembly_modes(delta, None, th)
     ref = all_poses(th)
     assert len(ref) == N_MODES
     B, p = rod_ends(th)

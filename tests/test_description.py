@@ -172,7 +172,7 @@ def test_check_false_skips_the_reference():
     assert r.q_ref is None
 
 
-# ------------------------------------------------------------------------ strict YAML (issue 9 item 3)
+# ------------------------------------------------------------------------ strict YAML
 OK = (DATA / "ok_fivebar.yaml").read_text().replace("urdf: fivebar_tree.urdf", f"urdf: {DATA / 'fivebar_tree.urdf'}")
 
 

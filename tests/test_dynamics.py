@@ -1,4 +1,4 @@
-"""Tests of parallel_ctc.dynamics (issue 3): w_b, w_p, (6), (17), (21), (9), (12), (13), G.
+"""Tests of parallel_ctc.dynamics: w_b, w_p, (6), (17), (21), (9), (12), (13), G.
 
 Every check compares against something computed another way: the DexTAR's closed-form
 model (28)/(29) written here from the paper's parameters, Pinocchio's constrained

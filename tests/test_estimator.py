@@ -1,4 +1,4 @@
-"""Platform estimator under quantised and noisy encoders (issue 9, item 1).
+"""Platform estimator under quantised and noisy encoders.
 
 Closed-loop runs over several crossings of the five-bar's Type-2 point: outside the singular
 band the estimated assembly mode must be the plant's in every control period, and the
@@ -56,7 +56,7 @@ def three_cycles(fivebar):
     return multi_crossing(fivebar, 3)
 
 
-# the pre-issue-9 predictor (Newton from q_k (+) (q_k (-) q_{k-1})): the tests must catch it. One
+# the earlier predictor (Newton from q_k (+) (q_k (-) q_{k-1})): the tests must catch it. One
 # implementation, shared with the study script that prints the before/after table.
 FiniteDifferenceEstimator = _estimator_study.FiniteDifferenceEstimator
 
@@ -248,7 +248,7 @@ def test_estimator_follows_a_smooth_motion_on_every_robot(name):
     ts = np.arange(0.0, 0.03, 1e-3)
     xd = np.linspace(0.5, 1.0, robot.n) * 0.2  # m/s or rad/s
     X = x0[None] + ts[:, None] * xd[None]
-    Q = pc.continuation(robot, X, robot.q_ref, kind="igm", data=d)
+    Q = pc.continuation(robot, d, X, robot.q_ref, kind="igm")
     est = PlatformEstimator(robot, Q[0])
     for k, t in enumerate(ts):
         v_true, _ = state_from_platform(robot, d, Q[k], xd, np.zeros(robot.n))

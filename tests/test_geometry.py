@@ -19,7 +19,7 @@ Y_S = math.sqrt(L_5**2 - (L_5 - A_5 / 2) ** 2)
 # ------------------------------------------------------------------------------ five-bar
 def test_fivebar_two_assembly_modes_at_the_reference(fivebar):
     data = fivebar.create_data()
-    modes = pc.assembly_modes(fivebar, fivebar.actuated(fivebar.q_ref))
+    modes = pc.assembly_modes(fivebar, None, fivebar.actuated(fivebar.q_ref))
     assert len(modes) == 2
     xs = [fivebar.platform_coordinates(q) for q in modes]
     assert any(np.allclose(x, [0.0, 0.15], atol=1e-9) for x in xs)
@@ -43,17 +43,17 @@ def test_fivebar_assembly_modes_near_the_type2_point(fivebar):
     data = fivebar.create_data()
     q_s = pc.inverse_geometry(fivebar, data, [0.0, Y_S])
     qa_s = fivebar.actuated(q_s)
-    modes = pc.assembly_modes(fivebar, qa_s + np.array([-0.02, 0.02]))
+    modes = pc.assembly_modes(fivebar, None, qa_s + np.array([-0.02, 0.02]))
     assert len(modes) == 2
     assert {pc.analyze(fivebar, data, q).assembly_mode for q in modes} == {-1, 1}
     ys = sorted(fivebar.platform_coordinates(q)[1] for q in modes)
     assert ys[0] < Y_S < ys[1] + 0.02
-    assert pc.assembly_modes(fivebar, qa_s + np.array([0.02, -0.02])) == []
+    assert pc.assembly_modes(fivebar, None, qa_s + np.array([0.02, -0.02])) == []
 
 
 def test_fivebar_four_working_modes(fivebar):
     data = fivebar.create_data()
-    sols = pc.working_modes(fivebar, [0.0, 0.15])
+    sols = pc.working_modes(fivebar, None, [0.0, 0.15])
     labels = [pc.working_mode(fivebar, data, q) for q in sols]
     assert len(sols) == 4
     assert set(labels) == {(1, 1), (1, -1), (-1, 1), (-1, -1)}
@@ -103,9 +103,9 @@ def test_fivebar_continuation_crosses_the_type2_point_on_its_branch(fivebar):
     data = fivebar.create_data()
     ys = np.linspace(0.15, 0.02, 40)
     path = np.column_stack([np.zeros_like(ys), ys])
-    qs = pc.continuation(fivebar, path, fivebar.q_ref, kind="igm")
+    qs = pc.continuation(fivebar, None, path, fivebar.q_ref, kind="igm")
     assert {pc.working_mode(fivebar, data, q) for q in qs} == {pc.working_mode(fivebar, data, fivebar.q_ref)}
-    qs2 = pc.continuation(fivebar, [fivebar.actuated(q) for q in qs], fivebar.q_ref, kind="fgm")
+    qs2 = pc.continuation(fivebar, None, [fivebar.actuated(q) for q in qs], fivebar.q_ref, kind="fgm")
     assert_allclose([fivebar.platform_coordinates(q) for q in qs2], path, atol=1e-8)
 
 
@@ -141,7 +141,7 @@ def test_geometry_rejects_bad_vectors(fivebar, bad):
 
 def test_continuation_rejects_an_unknown_kind(fivebar):
     with pytest.raises(pc.InvalidInputError, match="'fgm' or 'igm'"):
-        pc.continuation(fivebar, [[0.0, 0.15]], fivebar.q_ref, kind="ik")
+        pc.continuation(fivebar, None, [[0.0, 0.15]], fivebar.q_ref, kind="ik")
 
 
 # ------------------------------------------------------------------------------ 3-RRR
@@ -186,7 +186,7 @@ def test_rrr_assembly_modes_match_an_independent_scan(rrr, q_a):
     data = rrr.create_data()
     q_a = rrr.actuated(rrr.q_ref) if q_a is None else np.array(q_a)
     expected = rrr_modes_independent(q_a)
-    modes = pc.assembly_modes(rrr, q_a)
+    modes = pc.assembly_modes(rrr, None, q_a)
     assert 2 <= len(expected) <= 6
     assert len(modes) == len(expected)
     got = sorted(((rrr.platform_coordinates(q)[2] + math.pi) % (2 * math.pi) - math.pi) for q in modes)
@@ -198,7 +198,7 @@ def test_rrr_assembly_modes_match_an_independent_scan(rrr, q_a):
 
 def test_rrr_eight_working_modes(rrr):
     data = rrr.create_data()
-    sols = pc.working_modes(rrr, [0.0, 0.0, 0.0])
+    sols = pc.working_modes(rrr, None, [0.0, 0.0, 0.0])
     labels = {pc.working_mode(rrr, data, q) for q in sols}
     assert len(sols) == 8 and len(labels) == 8
 
@@ -207,7 +207,7 @@ def test_rrr_eight_working_modes(rrr):
 def test_gough_stewart_assembly_modes_are_distinct_closed_poses(gough):
     data = gough.create_data()
     qa = gough.actuated(gough.q_ref)
-    modes = pc.assembly_modes(gough, qa, n_seeds=32)
+    modes = pc.assembly_modes(gough, None, qa, n_seeds=32)
     assert len(modes) >= 2
     xs = np.array([gough.platform_coordinates(q) for q in modes])
     assert any(np.allclose(x, gough.platform_coordinates(gough.q_ref), atol=1e-8) for x in xs)
@@ -244,7 +244,7 @@ def test_solve_closure_can_leave_the_jacobian_at_the_solution():
     np.testing.assert_allclose(pin.difference(robot.model, q_plain, q), 0.0, atol=1e-12)
 
 
-# ------------------------------------------------------------------------------ assembly-mode search (issue 8 item 5)
+# ------------------------------------------------------------------------------ assembly-mode search
 KIN = DATA / "kin"
 
 
@@ -288,7 +288,7 @@ def test_fivebar_mode_count_equals_the_circle_intersections(name):
         q_a = r.actuated(q)
         B = [base[i] + L_5 * np.array([math.cos(q_a[i]), math.sin(q_a[i])]) for i in range(2)]
         expected = _circle_intersections(B[0], B[1], L_5)
-        modes = pc.assembly_modes(r, q_a)
+        modes = pc.assembly_modes(r, None, q_a)
         assert len(modes) == len(expected) == 2
         for q2 in modes:
             assert min(np.abs(r.platform_coordinates(q2) - C).max() for C in expected) < 1e-9
@@ -299,7 +299,7 @@ def test_exact_type2_actuated_coordinates_give_one_mode(fivebar):
     Newton's sqrt(tol)-accurate solutions used to give."""
     data = fivebar.create_data()
     q_s = pc.inverse_geometry(fivebar, data, [0.0, Y_S])
-    modes = pc.assembly_modes(fivebar, fivebar.actuated(q_s))
+    modes = pc.assembly_modes(fivebar, None, fivebar.actuated(q_s))
     assert len(modes) == 1
     assert_allclose(fivebar.platform_coordinates(modes[0]), [0.0, Y_S], atol=1e-5)
 
@@ -310,7 +310,7 @@ def test_rrr_without_limits_finds_the_modes_of_the_independent_scan(q_a):
     assert np.all(r.model.lowerPositionLimit == 0) and r.workspace_lower is None
     q_a = r.actuated(r.q_ref) if q_a is None else np.array(q_a)
     expected = rrr_modes_independent(q_a)
-    modes = pc.assembly_modes(r, q_a)
+    modes = pc.assembly_modes(r, None, q_a)
     assert len(modes) == len(expected)
     got = sorted(((r.platform_coordinates(q)[2] + math.pi) % (2 * math.pi) - math.pi) for q in modes)
     assert_allclose(got, sorted(t for t, _ in expected), atol=1e-4)
@@ -325,7 +325,7 @@ def test_gough_stewart_modes_at_the_reference_are_closed_under_its_symmetries(go
     (up to 40) real solutions; 1024 seeds find no more."""
     data = gough.create_data()
     q_a = gough.actuated(gough.q_ref)
-    modes = pc.assembly_modes(gough, q_a)
+    modes = pc.assembly_modes(gough, None, q_a)
     assert len(modes) == 8
     poses = []
     for q in modes:
@@ -357,8 +357,8 @@ def test_default_mode_search_finds_what_a_much_larger_search_finds(name):
     data = r.create_data()
     for q in random_closed_configs(r, 2, seed=5):
         q_a = r.actuated(q)
-        modes = pc.assembly_modes(r, q_a)
-        big = pc.assembly_modes(r, q_a, n_seeds=256, seed=1)
+        modes = pc.assembly_modes(r, None, q_a)
+        big = pc.assembly_modes(r, None, q_a, n_seeds=256, seed=1)
         assert len(modes) == len(big) >= 2
         for m in modes:
             assert_allclose(pc.closure_residual(r, data, m), 0.0, atol=1e-10)

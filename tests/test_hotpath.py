@@ -131,7 +131,7 @@ def test_backend_selection_and_its_errors(monkeypatch):
     with pytest.raises(InvalidInputError, match="backend"):
         pc.load_robot("fivebar", backend="fast")
     # no native kernels: auto falls back with the reason, native refuses with it
-    monkeypatch.setattr(hp, "_NATIVE", (None, "native backend not built (test)"))
+    monkeypatch.setattr(hp, "_native_loaded", (None, "native backend not built (test)"))
     auto = pc.load_robot("fivebar")
     assert auto.backend == "python" and auto.backend_reason == "native backend not built (test)"
     with pytest.raises(InvalidInputError, match="not built \\(test\\)"):

@@ -87,7 +87,7 @@ def test_fivebar_type2_point_on_the_y_axis(fivebar):
 def test_fivebar_delta_changes_sign_across_the_type2_point(fivebar):
     data = fivebar.create_data()
     ys = np.linspace(0.15, 0.02, 27)
-    qs = pc.continuation(fivebar, np.column_stack([np.zeros_like(ys), ys]), fivebar.q_ref, kind="igm")
+    qs = pc.continuation(fivebar, None, np.column_stack([np.zeros_like(ys), ys]), fivebar.q_ref, kind="igm")
     deltas = np.array([pc.analyze(fivebar, data, q).delta for q in qs])
     assert np.all(deltas[ys > Y_S + 1e-3] < 0) and np.all(deltas[ys < Y_S - 1e-3] > 0)
     # near the singularity |delta| is proportional to the distance to it
@@ -180,7 +180,7 @@ def test_rrr_delta_changes_sign_across_the_singular_rotation(rrr):
     data = rrr.create_data()
     th = rrr_singular_theta()
     path = np.column_stack([np.zeros(21), np.zeros(21), np.linspace(0.0, th + 0.2, 21)])
-    qs = pc.continuation(rrr, path, rrr.q_ref, kind="igm")
+    qs = pc.continuation(rrr, None, path, rrr.q_ref, kind="igm")
     d = np.array([pc.analyze(rrr, data, q).delta for q in qs])
     before, after = path[:, 2] < th - 1e-3, path[:, 2] > th + 1e-3
     assert np.all(np.sign(d[before]) == np.sign(d[0])) and np.all(np.sign(d[after]) == -np.sign(d[0]))
@@ -222,7 +222,7 @@ def test_gough_stewart_type2_rotation_about_the_vertical(gough):
     data = gough.create_data()
     z = gough.platform_coordinates(gough.q_ref)[2]
     path = [[0, 0, z, 0, 0, y] for y in np.linspace(0.0, 1.8, 19)]
-    qs = pc.continuation(gough, path, gough.q_ref, kind="igm")
+    qs = pc.continuation(gough, None, path, gough.q_ref, kind="igm")
     d = np.array([pc.analyze(gough, data, q).delta for q in qs])
     k = int(np.flatnonzero(np.sign(d[1:]) != np.sign(d[:-1]))[0])
     guess = {"q": qs[k]}
@@ -255,7 +255,7 @@ def test_analyze_rejects_a_wrong_shape(fivebar):
         pc.analyze(fivebar, fivebar.create_data(), np.zeros(3))
 
 
-# ------------------------------------------------------------------------------ closure check (issue 9 item 4)
+# ------------------------------------------------------------------------------ closure check
 KIN_DATA = __import__("pathlib").Path(__file__).parent / "data" / "kin"
 
 
@@ -369,7 +369,7 @@ def test_fast_report_equals_the_dataclass_and_left_null_space_float_path(fivebar
             assert_allclose(N @ U @ U.T, N, atol=1e-13)
 
 
-# ------------------------------------------------------------------------------ near_type2 (issue 11 item 4)
+# ------------------------------------------------------------------------------ near_type2
 def test_rounded_type2_point_is_near_type2_and_the_exact_one_type2(fivebar):
     """(0, 0.084493) m, the documented point rounded to 6 digits (delta ~ -4e-6): near_type2;
     the exact point sqrt(0.09^2 - 0.031^2): type2; the status follows |delta| < eps exactly."""
@@ -393,7 +393,7 @@ def test_rounded_type2_point_is_near_type2_and_the_exact_one_type2(fivebar):
     assert far.singularity == "none" and not far.near_type2 and far.hint == ""
 
 
-# ------------------------------------------------------------------------------ working modes (issue 9 item 5 leftover)
+# ------------------------------------------------------------------------------ working modes
 def test_working_mode_ignores_joints_that_move_both_closure_frames(fivebar):
     """A body hanging from leg 1's proximal link (a CAD export's tree) closes on tip_1: q1 moves both
     frames, so its column of the loop is w x (p1 - p2) ~ 1e-18 at the closed pose and the 2x2 block

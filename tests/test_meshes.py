@@ -28,7 +28,7 @@ def test_unresolved_meshes_are_reported_once_and_the_others_kept():
     assert "missing meshes (2" in r.summary()
 
 
-# (H8, issue 9 item 5) mesh files are read only from the description's folders unless allowed
+# mesh files are read only from the description's folders unless allowed
 ROBOTS = Path(__file__).resolve().parents[1] / "robots" / "urdf"
 STL = "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.01 0 0\nvertex 0 0.01 0\nendloop\nendfacet\nendsolid t\n"
 

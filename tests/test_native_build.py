@@ -48,7 +48,7 @@ def _require_native():
 def fresh_loader(monkeypatch):
     """The loader as in a new process (nothing imported yet)."""
     monkeypatch.delenv("PARALLEL_CTC_NATIVE", raising=False)
-    monkeypatch.setattr(native, "_MOD", None)
+    monkeypatch.setattr(native, "_loaded_module", None)
     return monkeypatch
 
 

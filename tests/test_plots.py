@@ -9,28 +9,13 @@ import pytest
 
 import parallel_ctc as pc
 from parallel_ctc.viz.plots import _clip_locus, effort_axis_limit, plot_run, plot_workspace
-from parallel_ctc.simulation import SimulationResult
+from conftest import synthetic_result
 
 
 @pytest.fixture(scope="module")
 def fivebar():
     return pc.load_robot("fivebar")
 
-
-# ------------------------------------------------------------------ units
-def _result(n, prismatic, error, tau_c=None, limit=None):
-    N = len(error)
-    z = np.zeros((N, n))
-    tau = np.zeros((N, n)) if tau_c is None else np.asarray(tau_c, dtype=float)
-    lim = None if limit is None else np.asarray(limit, dtype=float)
-    applied = tau if lim is None else np.clip(tau, -lim, lim)
-    return SimulationResult(
-        robot_name="test", controller="ctc", time=np.arange(N) * 1e-3, q=np.zeros((N, n)), q_a=z, qd_a=z,
-        q_a_desired=z, qd_a_desired=z, error=np.asarray(error, dtype=float), platform=z, platform_desired=z,
-        tau_commanded=tau, tau_applied=applied, sigma=np.zeros(N), delta=-np.ones(N), delta_estimated=-np.ones(N),
-        assembly_mode=-np.ones(N, int), assembly_mode_estimated=-np.ones(N, int), closure_force=np.zeros(N),
-        internal_force=np.zeros(N), closure_residual=np.zeros(N), saturated=np.zeros(N, bool),
-        meta={"actuated_is_prismatic": list(prismatic), "torque_limit": None if lim is None else lim.tolist()})
 
 
 # ------------------------------------------------------------------ plots
@@ -39,7 +24,7 @@ def test_run_plot_labels_and_clipped_effort_axis():
     tau = np.zeros((N, 2))
     tau[:, 0] = np.sin(np.linspace(0, 6, N)) * 5.0
     tau[100, 1] = 25000.0  # a commanded CTC spike
-    fig = plot_run(_result(2, [False, False], np.full((N, 2), 1e-3), tau, limit=[8.0, 8.0]))
+    fig = plot_run(synthetic_result(2, [False, False], np.full((N, 2), 1e-3), tau, limit=[8.0, 8.0]))
     ax = fig.axes
     assert ax[0].get_ylabel() == "torque [N m]" and ax[1].get_ylabel() == "tracking error [deg]"
     lo, hi = ax[0].get_ylim()
@@ -60,7 +45,7 @@ def test_run_plot_labels_and_clipped_effort_axis():
 
 def test_run_plot_prismatic_units():
     N = 50
-    fig = plot_run(_result(6, [True] * 6, np.full((N, 6), 2e-4), np.full((N, 6), 40.0), limit=[2000.0] * 6))
+    fig = plot_run(synthetic_result(6, [True] * 6, np.full((N, 6), 2e-4), np.full((N, 6), 40.0), limit=[2000.0] * 6))
     ax = fig.axes
     assert ax[0].get_ylabel() == "force [N]" and ax[1].get_ylabel() == "tracking error [mm]"
     line = [ln for ln in ax[1].lines if ln.get_label() == "e_1 [mm]"][0]
@@ -115,7 +100,7 @@ def test_workspace_view_ignores_a_far_locus_piece_and_handles_narrow_paths(fiveb
 def test_run_plot_mixed_actuators_use_a_twin_axis():
     N = 50
     err = np.column_stack([np.full(N, 1e-3), np.full(N, 2e-4)])  # 1 mrad (revolute), 0.2 mm (prismatic)
-    fig = plot_run(_result(2, [False, True], err, np.full((N, 2), 3.0), limit=[8.0, 100.0]))
+    fig = plot_run(synthetic_result(2, [False, True], err, np.full((N, 2), 3.0), limit=[8.0, 100.0]))
     labels = {a.get_ylabel(): a for a in fig.axes}
     assert "torque [N m] / force [N]" in labels
     deg, mm = labels["tracking error [deg]"], labels["tracking error [mm] (dashed)"]

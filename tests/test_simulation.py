@@ -13,7 +13,9 @@ import parallel_ctc as pc
 from parallel_ctc.dynamics import inverse_dynamics, state_from_platform
 from parallel_ctc.errors import InvalidInputError
 from parallel_ctc.experiments import DEMO_PLANT, paper_experiment
-from parallel_ctc.simulation import Plant, PlantConfig, SimulationResult
+from parallel_ctc.simulation import Plant, PlantConfig
+
+from conftest import synthetic_result
 
 
 Y_S = float(np.sqrt(0.09**2 - (0.09 - 0.059) ** 2))
@@ -187,32 +189,18 @@ def test_plant_refuses_a_non_finite_or_open_initial_configuration(fivebar):
 
 
 # ------------------------------------------------------------------ units
-def _result(n, prismatic, error, tau_c=None, limit=None):
-    N = len(error)
-    z = np.zeros((N, n))
-    tau = np.zeros((N, n)) if tau_c is None else np.asarray(tau_c, dtype=float)
-    lim = None if limit is None else np.asarray(limit, dtype=float)
-    applied = tau if lim is None else np.clip(tau, -lim, lim)
-    return SimulationResult(
-        robot_name="test", controller="ctc", time=np.arange(N) * 1e-3, q=np.zeros((N, n)), q_a=z, qd_a=z,
-        q_a_desired=z, qd_a_desired=z, error=np.asarray(error, dtype=float), platform=z, platform_desired=z,
-        tau_commanded=tau, tau_applied=applied, sigma=np.zeros(N), delta=-np.ones(N), delta_estimated=-np.ones(N),
-        assembly_mode=-np.ones(N, int), assembly_mode_estimated=-np.ones(N, int), closure_force=np.zeros(N),
-        internal_force=np.zeros(N), closure_residual=np.zeros(N), saturated=np.zeros(N, bool),
-        meta={"actuated_is_prismatic": list(prismatic), "torque_limit": None if lim is None else lim.tolist()})
-
 
 def test_summary_units_follow_the_actuator_type():
     err = np.array([[0.0, 0.0], [0.002, -0.003], [0.001, 0.0]])
-    pri = _result(2, [True, True], err).summary()
+    pri = synthetic_result(2, [True, True], err).summary()
     assert pri["max_error"] == pytest.approx(0.003) and pri["max_error_unit"] == "m"
     assert pri["max_error_m"] == pytest.approx(0.003) and pri["max_error_rad"] is None
     assert pri["max_error_deg"] is None  # never degrees of metres
     assert pri["effort_unit"] == "N"
-    rev = _result(2, [False, False], err).summary()
+    rev = synthetic_result(2, [False, False], err).summary()
     assert rev["max_error_unit"] == "rad" and rev["max_error_m"] is None and rev["effort_unit"] == "N m"
     assert rev["max_error_deg"] == pytest.approx(math.degrees(0.003))
-    mixed = _result(2, [False, True], err).summary()  # 2 mrad on the revolute joint, 3 mm on the prismatic one
+    mixed = synthetic_result(2, [False, True], err).summary()  # 2 mrad on the revolute joint, 3 mm on the prismatic one
     assert mixed["max_error_rad"] == pytest.approx(0.002) and mixed["max_error_m"] == pytest.approx(0.003)
     assert mixed["max_error_deg"] == pytest.approx(math.degrees(0.002))
     assert mixed["max_error_unit"] == "rad|m" and mixed["effort_unit"] == "N m|N"

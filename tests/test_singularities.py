@@ -1,9 +1,9 @@
 """Type-1 and coordinate singularities: closed-form boundary poses, statuses, models and controllers.
 
-Type 1 (issue 9): the proximity beta = sigma_min(B_n) (kinematics.type1_proximity) is
+Type 1: the proximity beta = sigma_min(B_n) (kinematics.type1_proximity) is
 checked against the closed form of RR legs (sin of the angle at the leg tip between the
 distal link and the line to the motor axis) and of UPS legs (1), and the status at the
-five-bar's and the 3-RRR's stretched and folded legs. Coordinate singularities (issue 8):
+five-bar's and the 3-RRR's stretched and folded legs. Coordinate singularities:
 Euler-angle platform coordinates at gimbal lock are reported as ``coordinates``, never
 ``type2``, while a genuine Type-2 singularity on the same robot stays ``type2``.
 """

@@ -35,15 +35,15 @@ def summary_error(summary: dict):
     return None if deg is None else math.radians(deg)
 
 
-_ROBOTS: dict = {}
+_robot_cache: dict = {}
 
 
 def cached_robot(robot, backend: str = "auto"):
     """The robot named by ``robot`` (a built-in name or a path) on ``backend``, loaded once per process."""
     key = (str(robot), backend)
-    if key not in _ROBOTS:
-        _ROBOTS[key] = load_robot(robot, backend=backend)
-    return _ROBOTS[key]
+    if key not in _robot_cache:
+        _robot_cache[key] = load_robot(robot, backend=backend)
+    return _robot_cache[key]
 
 
 def _bounded(text, limit=300):

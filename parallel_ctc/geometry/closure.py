@@ -40,6 +40,7 @@ import math
 import numpy as np
 
 from ..errors import ClosureError, ConvergenceError, InvalidInputError
+from ..hotpath import codes
 from ..validation import MAX_ENTRY, bounded_repr, check_configuration, check_positive
 
 __all__ = ["closure_residual", "closure_jacobian", "closure_residual_and_jacobian", "solve_closure",
@@ -146,12 +147,11 @@ _FREE = {
     "passive": ("idx_d",),
     "all": ("idx_a", "idx_d", "idx_x"),
 }
-_FREE_CODE = {"passive_platform": 0, "actuated_passive": 1, "passive": 2, "all": 3}  # hotpath.codes.FREE
 
 
 def _free_code(free) -> int:
     try:
-        return _FREE_CODE[free]
+        return codes.FREE[free]
     except (KeyError, TypeError):
         raise InvalidInputError(f"free must be one of {sorted(_FREE)}, got {bounded_repr(free)}") from None
 

@@ -32,25 +32,25 @@ class BackendUnavailable(RuntimeError):
     """``backend="native"`` was asked for and cannot be given (the message is the one-line reason)."""
 
 
-_NATIVE = None  # (factory or None, reason), loaded once
+_native_loaded = None  # (factory or None, reason), loaded once
 
 
 def native_status():
     """(factory, reason): the native kernels' factory ``make_kernels(spec)`` and "" when the
     extension loads, else (None, a one-line reason)."""
-    global _NATIVE
-    if _NATIVE is None:
+    global _native_loaded
+    if _native_loaded is None:
         try:
             from . import native
         except Exception as exc:  # the package itself missing or broken
-            _NATIVE = (None, f"native backend not importable: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
+            _native_loaded = (None, f"native backend not importable: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
         else:
             try:
                 factory, reason = native.load()
             except Exception as exc:
                 factory, reason = None, f"native backend failed to load: {type(exc).__name__}: {exc}"
-            _NATIVE = (factory, str(reason).splitlines()[0] if reason else "")
-    return _NATIVE
+            _native_loaded = (factory, str(reason).splitlines()[0] if reason else "")
+    return _native_loaded
 
 
 def select(robot, backend: str = "auto", spec: RobotSpec | None = None):

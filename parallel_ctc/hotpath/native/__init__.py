@@ -34,7 +34,7 @@ __all__ = ["load", "NativeKernels", "module_path", "source_folder", "source_hash
 #: what to run where the native kernels are not installed (or were built for another pin or other sources)
 INSTALL_HINT = "run `pip install ./native` in the parallel_ctc source folder"
 
-_MOD = None
+_loaded_module = None
 
 
 def _disabled() -> bool:
@@ -68,8 +68,8 @@ def module_path() -> Path | None:
 
 def _module():
     """The installed extension module, imported once (ImportError with the one-line reason otherwise)."""
-    global _MOD
-    if _MOD is None:
+    global _loaded_module
+    if _loaded_module is None:
         try:
             import parallel_ctc_native as built
         except ImportError:
@@ -84,8 +84,8 @@ def _module():
             raise ImportError(f"native backend built from other C++ sources than {folder}: {INSTALL_HINT}")
         from parallel_ctc_native import _pctc_native
 
-        _MOD = _pctc_native
-    return _MOD
+        _loaded_module = _pctc_native
+    return _loaded_module
 
 
 def load():
