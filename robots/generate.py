@@ -461,9 +461,44 @@ def delta_closed_pose(P) -> dict[str, float]:
     return out
 
 
+def _delta_platform(u, p, passive) -> list[str]:
+    """The delta's platform chain and its six ball-joint frames; the YAML closure entries."""
+    r, w = p["r_platform"], p["w_rods"]
+    # Platform: prismatic x, y, z (the platform coordinates, position of its centre), then three
+    # passive revolutes for its orientation, which the three parallelograms keep level.
+    parent = "base"
+    for c, ax in zip("xyz", ((1, 0, 0), (0, 1, 0), (0, 0, 1))):
+        u.joint(f"platform_{c}", "prismatic", parent, f"platform_{c}_link", axis=ax, lower=-1.0, upper=1.0)
+        u.link(f"platform_{c}_link")
+        parent = f"platform_{c}_link"
+    for c, ax in (("rz", (0, 0, 1)), ("ry", (0, 1, 0)), ("rx", (1, 0, 0))):
+        child = "platform" if c == "rx" else f"platform_{c}_link"
+        u.joint(f"platform_{c}", "revolute", parent, child, axis=ax, **passive)
+        if c != "rx":
+            u.link(child)
+        parent = child
+    mp, th, rp = p["m_platform"], p["platform_thickness"], r + 0.02
+    u.link("platform", mass=mp,
+           inertia=(mp * (3 * rp**2 + th**2) / 12, 0, 0, mp * (3 * rp**2 + th**2) / 12, 0, mp * rp**2 / 2),
+           visuals=[(f'<cylinder radius="{_f(rp)}" length="{_f(th)}"/>', (0, 0, 0), (0, 0, 0), "platform")])
+    closures = []
+    for i, phi in enumerate(DELTA_AZIMUTHS, start=1):
+        ui = np.array([math.cos(phi), math.sin(phi), 0.0])
+        vi = np.array([-math.sin(phi), math.cos(phi), 0.0])
+        for k, sgn in (("a", 1.0), ("b", -1.0)):
+            pt = r * ui + sgn * (w / 2) * vi
+            u.joint(f"platform_{i}{k}_joint", "fixed", "platform", f"platform_{i}{k}", xyz=tuple(pt))
+            u.link(f"platform_{i}{k}")
+            closures.append(f"""  - name: S{i}{k}
+    frames: [rod_{i}{k}_tip, platform_{i}{k}]
+    kind: point
+""")
+    return closures
+
+
 def delta() -> tuple[str, str]:
     p = DELTA
-    R, r, L, l, w = p["R_base"], p["r_platform"], p["L_arm"], p["l_rod"], p["w_rods"]
+    R, L, l, w = p["R_base"], p["L_arm"], p["l_rod"], p["w_rods"]
     u = Urdf("delta")
     u.link("base", visuals=[(f'<cylinder radius="{_f(R + 0.03)}" length="0.01"/>', (0, 0, -0.03), (0, 0, 0), "base")])
     ma, ca = p["m_arm"], p["c_arm"]
@@ -497,35 +532,7 @@ def delta() -> tuple[str, str]:
                    visuals=[_bar_z(0.0, l, rr, "distal"), _sphere(0.008, "distal"), _sphere(0.008, "distal", (0, 0, l))])
             u.joint(f"rod_{rod}_tip_joint", "fixed", f"rod_{rod}", f"rod_{rod}_tip", xyz=(0, 0, l))
             u.link(f"rod_{rod}_tip")
-    # Platform: prismatic x, y, z (the platform coordinates, position of its centre), then three
-    # passive revolutes for its orientation, which the three parallelograms keep level.
-    parent = "base"
-    for c, ax in zip("xyz", ((1, 0, 0), (0, 1, 0), (0, 0, 1))):
-        u.joint(f"platform_{c}", "prismatic", parent, f"platform_{c}_link", axis=ax, lower=-1.0, upper=1.0)
-        u.link(f"platform_{c}_link")
-        parent = f"platform_{c}_link"
-    for c, ax in (("rz", (0, 0, 1)), ("ry", (0, 1, 0)), ("rx", (1, 0, 0))):
-        child = "platform" if c == "rx" else f"platform_{c}_link"
-        u.joint(f"platform_{c}", "revolute", parent, child, axis=ax, **passive)
-        if c != "rx":
-            u.link(child)
-        parent = child
-    mp, th, rp = p["m_platform"], p["platform_thickness"], r + 0.02
-    u.link("platform", mass=mp,
-           inertia=(mp * (3 * rp**2 + th**2) / 12, 0, 0, mp * (3 * rp**2 + th**2) / 12, 0, mp * rp**2 / 2),
-           visuals=[(f'<cylinder radius="{_f(rp)}" length="{_f(th)}"/>', (0, 0, 0), (0, 0, 0), "platform")])
-    closures = []
-    for i, phi in enumerate(DELTA_AZIMUTHS, start=1):
-        ui = np.array([math.cos(phi), math.sin(phi), 0.0])
-        vi = np.array([-math.sin(phi), math.cos(phi), 0.0])
-        for k, sgn in (("a", 1.0), ("b", -1.0)):
-            pt = r * ui + sgn * (w / 2) * vi
-            u.joint(f"platform_{i}{k}_joint", "fixed", "platform", f"platform_{i}{k}", xyz=tuple(pt))
-            u.link(f"platform_{i}{k}")
-            closures.append(f"""  - name: S{i}{k}
-    frames: [rod_{i}{k}_tip, platform_{i}{k}]
-    kind: point
-""")
+    closures = _delta_platform(u, p, passive)
     home = p["home"]
     seeds = {k: v for k, v in delta_closed_pose(home).items() if k.startswith(("theta", "ball_top"))}
     seed_txt = ",\n         ".join(
