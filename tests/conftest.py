@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,19 @@ def pytest_report_header(config):
     factory, reason = native.load()
     return f"native backend: {native.module_path()}" if factory is not None else \
         f"native backend not used ({reason}): the pure-Python path is tested"
+
+
+def require_native():
+    """The native kernels' factory; the calling test skips without them, or fails when
+    PARALLEL_CTC_REQUIRE_NATIVE=1 (CI, after ``pip install ./native``)."""
+    from parallel_ctc.hotpath import native
+
+    factory, reason = native.load()
+    if factory is None:
+        if os.environ.get("PARALLEL_CTC_REQUIRE_NATIVE") == "1":
+            pytest.fail(f"PARALLEL_CTC_REQUIRE_NATIVE=1 but {reason}")
+        pytest.skip(reason)
+    return factory
 
 
 ROBOTS = pc.builtin_robots()

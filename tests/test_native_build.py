@@ -26,6 +26,8 @@ import pytest
 
 from parallel_ctc.hotpath import native
 
+from conftest import require_native
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -34,14 +36,6 @@ def _run(args, **env):
     e.update(env)
     return subprocess.run([sys.executable, "-m", "parallel_ctc", *args], capture_output=True, text=True, env=e,
                           timeout=300)
-
-
-def _require_native():
-    factory, reason = native.load()
-    if factory is None:
-        if os.environ.get("PARALLEL_CTC_REQUIRE_NATIVE") == "1":
-            pytest.fail(f"PARALLEL_CTC_REQUIRE_NATIVE=1 but {reason}")
-        pytest.skip(reason)
 
 
 @pytest.fixture
@@ -158,7 +152,7 @@ def test_build_native_without_a_source_folder_says_what_to_run(monkeypatch, caps
 
 # ------------------------------------------------------------------ the installed native kernels
 def test_installed_module_matches_the_runtime_pin_and_the_sources():
-    _require_native()
+    require_native()
     import parallel_ctc_native as built
 
     assert built.PIN_VERSION == pinocchio.__version__ == version("pin")
@@ -177,7 +171,7 @@ def _requires(dist):
 def test_installed_module_finds_the_pin_libraries_through_its_rpath():
     """Imported first in a fresh interpreter (pinocchio not imported, no LD_LIBRARY_PATH), the module loads
     libpinocchio_default from the cmeel prefix of the environment it is installed in."""
-    _require_native()
+    require_native()
     code = ("import sys, parallel_ctc_native._pctc_native as m\n"
             "assert 'pinocchio' not in sys.modules\n"
             "print(m.__file__)\n"
@@ -191,7 +185,7 @@ def test_installed_module_finds_the_pin_libraries_through_its_rpath():
 
 
 def test_cli_check_names_the_native_backend_when_installed():
-    _require_native()
+    require_native()
     r = _run(["check", "fivebar", "--backend", "native"])
     assert r.returncode == 0 and "hot-path backend: native" in r.stdout, r.stderr
     r = _run(["build-native", "--print-path"])

@@ -38,7 +38,7 @@ from parallel_ctc.hotpath import codes
 from parallel_ctc.hotpath.python import PythonKernels
 from parallel_ctc.hotpath.spec import build_spec
 
-from conftest import DATA, get_robot, random_closed_configs
+from conftest import DATA, get_robot, random_closed_configs, require_native
 
 RTOL = 1e-12
 
@@ -47,16 +47,6 @@ FIXTURES = ["ok_fivebar.yaml", "gepetto_fivebar.yaml", "virtual_platform_fivebar
             "kin/3rrr_nolimits.yaml", "kin/foot5.yaml", "kin/gs_euler.yaml"]
 ROBOT_IDS = pc.builtin_robots() + FIXTURES
 
-
-def _native_factory():
-    from parallel_ctc.hotpath import native
-
-    factory, reason = native.load()
-    if factory is None:
-        if os.environ.get("PARALLEL_CTC_REQUIRE_NATIVE") == "1":
-            pytest.fail(f"PARALLEL_CTC_REQUIRE_NATIVE=1 but {reason}")
-        pytest.skip(reason)
-    return factory
 
 
 _ROBOTS: dict = {}
@@ -71,7 +61,7 @@ def _robot(name):
 @pytest.fixture(scope="module", params=ROBOT_IDS)
 def pair(request):
     """(robot, python kernels, native kernels) of one robot."""
-    factory = _native_factory()
+    factory = require_native()
     robot = _robot(request.param)
     spec = build_spec(robot)
     return robot, PythonKernels(spec), factory(spec)
@@ -237,7 +227,7 @@ X_T2 = 0.0844926032  # the five-bar's Type-2 point (0, X_T2) m (robots/fivebar/r
 def test_analyze_near_type2_fivebar(offset):
     """Approaching the Type-2 point: flags (none / near_type2) and delta agree; J_inv ~ 1/delta
     agrees relative to its size; delta absolutely to 1e-13 (both use the same closed form)."""
-    factory = _native_factory()
+    factory = require_native()
     robot = get_robot("fivebar")
     spec = build_spec(robot)
     P, Nk = PythonKernels(spec), factory(spec)
@@ -251,7 +241,7 @@ def test_analyze_near_type2_fivebar(offset):
 def test_analyze_near_type1_fivebar():
     """Approaching the workspace boundary (a stretched leg, beta ~ sqrt(distance)): beta, the
     type1 status and the quantities that grow like 1/beta agree (relative to their size)."""
-    factory = _native_factory()
+    factory = require_native()
     robot = get_robot("fivebar")
     spec = build_spec(robot)
     P, Nk = PythonKernels(spec), factory(spec)
@@ -326,7 +316,7 @@ def test_models_tau_and_G(pair):
         for name in ("f", "lam", "w_b", "w_p", "tau"):
             close(getattr(wn, name), getattr(wp, name), RTOL, name)
         # G at the robot's delta and in the attenuation band (section 3.3)
-        for d in (op[1], 0.5 * robot.eps, 2.0 * robot.eps, 1e-9):
+        for d in (op.delta, 0.5 * robot.eps, 2.0 * robot.eps, 1e-9):
             gp = P.projector_G(wp, d, robot.eps, robot.alpha)
             gn = Nk.projector_G(wn, d, robot.eps, robot.alpha)
             assert gn == gp
@@ -343,7 +333,8 @@ def test_models_platform_wrench(pair):
     for q in _states(robot, k=2):
         v = _closed_velocity(robot, P, wp, q, rng)
         xdd = rng.standard_normal(robot.n)
-        op, on = P.analyze(wp, q, 0.0, False), Nk.analyze(wn, q, 0.0, False)
+        op = P.analyze(wp, q, 0.0, False)
+        Nk.analyze(wn, q, 0.0, False)
         P.tree_terms(wp, q, v)
         Nk.tree_terms(wn, q, v)
         P.simplified_model(wp, xdd, True)
@@ -351,7 +342,7 @@ def test_models_platform_wrench(pair):
         for name in ("Mq", "cq", "Mp", "cp"):
             close(getattr(wn, name), getattr(wp, name), RTOL, name)
         y = wp.Mp @ rng.standard_normal(robot.n) + wp.cp
-        for d in (op[1], 0.5 * robot.eps, 2.0 * robot.eps, 1e-9):
+        for d in (op.delta, 0.5 * robot.eps, 2.0 * robot.eps, 1e-9):
             for reuse in (False, True):
                 assert P.projector_G(wp, d, robot.eps, robot.alpha) == Nk.projector_G(wn, d, robot.eps, robot.alpha)
                 jp = P.platform_pinv(wp, y, d, robot.eps, robot.alpha, reuse)
@@ -361,7 +352,7 @@ def test_models_platform_wrench(pair):
 
 def test_models_near_type2_fivebar():
     """The simplified model and G through the Type-2 band of the five-bar (finite there)."""
-    factory = _native_factory()
+    factory = require_native()
     robot = get_robot("fivebar")
     spec = build_spec(robot)
     P, Nk = PythonKernels(spec), factory(spec)
@@ -377,7 +368,7 @@ def test_models_near_type2_fivebar():
         Nk.simplified_model(wn, np.zeros(2))
         close(wn.Mq, wp.Mq, RTOL, "M_q")
         close(wn.cq, wp.cq, RTOL, "c_q")
-        assert P.projector_G(wp, op[1], robot.eps, robot.alpha) == Nk.projector_G(wn, on[1], robot.eps, robot.alpha)
+        assert P.projector_G(wp, op.delta, robot.eps, robot.alpha) == Nk.projector_G(wn, on.delta, robot.eps, robot.alpha)
         close(wn.G, wp.G, 1e-11, "G")
         assert Nk.general_model(wn, v) == P.general_model(wp, v)
         close(wn.M, wp.M, 1e-10, "M (grows like 1/delta^2)")
@@ -410,7 +401,7 @@ def test_controller_step_open_loop_through_crossing(law, keep):
     """The controller step with its estimator fed the planned measurements along the crossing
     (the estimator's dead reckoning, the band, both models and G; platform_wrench drop and keep):
     torques and estimates agree."""
-    factory = _native_factory()
+    factory = require_native()
     robot, js, cfg, _, _ = _paper()
     spec = build_spec(robot)
     cp, cn = (_controller(PythonKernels(spec), law, js, cfg, robot, keep),
@@ -437,7 +428,7 @@ def test_controller_keep_parity_builtin(name):
     configurations near the reference, with a wide switching band (eps = 0.45, alpha = 2: sigma > 0
     and some g_i < 1 there) so that (24)/(27) + J^{T+}_g w_p and G are exercised away from the
     robots' own crossings; a constant reference with a nonzero planned platform acceleration."""
-    factory = _native_factory()
+    factory = require_native()
     robot = get_robot(name)
     spec = build_spec(robot)
     n = robot.n
@@ -470,7 +461,7 @@ def test_controller_keep_parity_builtin(name):
 
 def test_estimator_parity_gough_stewart():
     """The estimator on the 6-DoF robot along a random closed motion."""
-    factory = _native_factory()
+    factory = require_native()
     robot = get_robot("gough_stewart")
     spec = build_spec(robot)
     P, Nk = PythonKernels(spec), factory(spec)
@@ -511,7 +502,7 @@ def test_plant_periods(name, variant):
     """Ten control periods under constant torques: states and closure forces agree."""
     from parallel_ctc.simulation import PlantConfig
 
-    factory = _native_factory()
+    factory = require_native()
     robot = get_robot(name)
     spec = build_spec(robot)
     P, Nk = PythonKernels(spec), factory(spec)
@@ -579,7 +570,7 @@ def test_closed_loop_paper_experiment(law):
     multi-model laws, 1e-7 relative for the CTC (20), whose commanded torque grows like
     1/delta to 5e4 N m at the singularity and amplifies the rounding differences of the
     estimate there (the plant saturates it at 8 N m either way)."""
-    factory = _native_factory()
+    factory = require_native()
     robot, js, cfg, plant_cfg, _ = _paper()
     spec = build_spec(robot)
     Qp, Tp, Sp, sp = _closed_loop(PythonKernels(spec), robot, js, cfg, plant_cfg, law)
@@ -599,7 +590,7 @@ def test_closed_loop_paper_experiment(law):
 def test_run_periods_is_the_loop_in_cpp(law, keep):
     """kern.run_periods (the whole loop in C++) gives exactly the native step-by-step loop (same
     operations: bit for bit) and the Python loop within the closed-loop tolerances above."""
-    factory = _native_factory()
+    factory = require_native()
     robot, js, cfg, plant_cfg, _ = _paper()
     spec = build_spec(robot)
     Nk = factory(spec)
@@ -675,7 +666,7 @@ def test_no_memory_growth_over_many_periods():
     """The C++ controller step and plant period allocate nothing that outlives a call: the resident
     memory does not grow over 6000 periods after a warm-up (a leak of 400 bytes per period would
     show as 2.4 MB)."""
-    factory = _native_factory()
+    factory = require_native()
     robot, js, cfg, plant_cfg, _ = _paper()
     Nk = factory(build_spec(robot))
     pl = _kernel_plant(Nk, robot, js, plant_cfg)
