@@ -285,3 +285,16 @@ def test_cross_waypoint_that_only_touches_is_refused(fivebar):
     wps = [(0.0, [0, 0.15], "rest"), (0.3, [0, 0.0845], "cross"), (0.6, [0, 0.1499], "rest")]
     with pytest.raises(InvalidInputError, match=r"waypoint #2 .*(touches the Type-2 locus|not between)"):
         plan_crossing(fivebar, wps)
+
+
+def test_unreachable_rest_waypoint_is_named_before_any_crossing_logic(fivebar):
+    # (0, 0.5) m is beyond the DexTAR's reach (links 0.09 m, tip at most 0.18 m from a motor axis): the
+    # problem is the rest point, not the snapped crossing point (which lies before #1 on this line)
+    for wps, k in (([(0.0, [0, 0.15], "rest"), (0.3, [0, 0.084], "cross"), (0.6, [0, 0.5], "rest")], 3),
+                   ([(0.0, [0, 0.5], "rest"), (0.3, [0, 0.084], "cross"), (0.6, [0, 0.02], "rest")], 1)):
+        with pytest.raises(PlanningError) as e:
+            plan_crossing(fivebar, wps)
+        msg = str(e.value)
+        assert f"waypoint #{k} (rest" in msg and "[0, 0.5] (m, m)" in msg and "out of reach" in msg, msg
+        assert "outside the robot's workspace" in msg and "not between" not in msg, msg
+        assert e.value.limit == "workspace"

@@ -5,8 +5,10 @@ See :mod:`parallel_ctc.planning` for the programme and the conditions at a cross
 
 from __future__ import annotations
 
-from ..errors import InvalidInputError
-from ..geometry import inverse_geometry
+import math
+
+from ..errors import ClosureError, InvalidInputError, PlanningError, SingularityError
+from ..geometry import inverse_geometry, working_modes
 from ..validation import bounded_repr, check_in_range, check_number, check_vector
 from .locus import _snap
 from .programme import OBJECTIVES, _Programme
@@ -47,6 +49,9 @@ def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, sna
     :class:`~parallel_ctc.errors.PlanningError` (its subclass: conditions that cannot be met),
     each naming the waypoint, segment or limit:
 
+    - a ``"rest"`` waypoint out of reach (no closed configuration: the inverse geometry has no
+      solution from the reference nor from the seeds of :func:`~parallel_ctc.geometry.working_modes`),
+      checked before any crossing logic;
     - a ``"cross"`` waypoint with no Type-2 point near it, or whose snapped point is not
       strictly between its two neighbours (projection on the line joining them);
     - a ``"rest"`` waypoint on the Type-2 locus, |delta| < ``robot.eps`` (a robot cannot be
@@ -67,7 +72,7 @@ def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, sna
     corridor = _check_options(objective, criterion, corridor, check_limits)
     data = data or robot.create_data()
     wps = _parse_waypoints(robot, waypoints)
-    q_start = inverse_geometry(robot, data, wps[0].x, q0)
+    q_start = _check_rest_reachable(robot, data, wps, q0)  # before any crossing logic
     if snap_to_singularity:
         wps = _snap(robot, data, wps, q_start)
     prog = _Programme(robot, wps, objective, corridor)
@@ -88,6 +93,37 @@ def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, sna
         plan, search = _crossing_speed_search(robot, data, prog, plan, C, lo, hi, mode)
         plan.info = {"crossing_speed_search": search} if search else {}
     return _verify(plan, prog, data, allow_unplanned_crossings, check_limits, mode)
+
+
+def _check_rest_reachable(robot, data, wps, q0):
+    """The closed start configuration; PlanningError (``limit="workspace"``) naming the first rest
+    waypoint that no closed configuration reaches (the IGM fails from ``q0`` / the reference and
+    from every seed of :func:`~parallel_ctc.geometry.working_modes`: outside the workspace)."""
+    q_start = None
+    for k, w in enumerate(wps, 1):
+        if w.kind != "rest":
+            continue
+        try:
+            q = inverse_geometry(robot, data, w.x, q0 if k == 1 else None)
+        except (ClosureError, SingularityError) as exc:
+            sols = working_modes(robot, data, w.x)
+            if not sols:
+                units = ", ".join("rad" if r else "m" for r in robot.platform_is_rotation)
+                res = getattr(exc, "residual", math.nan)
+                rows = "m" if all(c.kind == "point" for c in robot.closures) else "m and rad rows"
+                why = (f"the closure equations keep a residual of {res:.2e} (norm over the closure rows, {rows}) "
+                       if math.isfinite(res) else f"{' '.join(str(exc).split())[:120]}; ")
+                raise PlanningError(
+                    f"waypoint #{k} (rest, t = {w.t:g} s, x = [{', '.join(f'{v:.6g}' for v in w.x)}] ({units})) is out "
+                    f"of reach: the inverse geometry has no solution there ({why}from the reference configuration "
+                    "and from every seed of working_modes); the point is outside the robot's workspace: move it "
+                    "inside", limit="workspace") from None
+            if k == 1:
+                raise  # reachable, but not from this guess: the IGM's own error, as before
+            q = None
+        if k == 1:
+            q_start = q
+    return q_start
 
 
 def _check_options(objective, criterion, corridor, check_limits):
