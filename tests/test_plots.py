@@ -106,3 +106,67 @@ def test_run_plot_mixed_actuators_use_a_twin_axis():
     deg, mm = labels["tracking error [deg]"], labels["tracking error [mm] (dashed)"]
     assert np.allclose(deg.lines[0].get_ydata(), math.degrees(1e-3)) and deg.lines[0].get_label() == "e_1 [deg]"
     assert np.allclose(mm.lines[0].get_ydata(), 0.2) and mm.lines[0].get_label() == "e_2 [mm]"
+
+
+# ------------------------------------------------------------------ workspace plot: legend, default locus, styles
+def _legend_matches_drawn(ax):
+    """Every legend entry is a drawn artist of the axes with that label and data (no proxy for nothing)."""
+    leg = ax.get_legend()
+    labels = [t.get_text() for t in leg.get_texts()] if leg else []
+    drawn = {ln.get_label() for ln in ax.lines if len(ln.get_xdata())}
+    return labels, [lab for lab in labels if lab not in drawn]
+
+
+def _run(x, y, controller="ctc"):
+    class Run:
+        pass
+
+    run = Run()
+    run.controller = controller
+    run.time = np.arange(len(x))
+    run.platform = np.column_stack([x, y])
+    run.platform_desired = run.platform
+    return run
+
+
+def test_workspace_legend_lists_no_locus_it_does_not_draw(fivebar):
+    run = _run(np.zeros(50), np.linspace(0.02, 0.15, 50))
+    far = np.column_stack([np.linspace(0.5, 0.6, 10), np.full(10, 0.5)])  # outside the 0.4 m box: cut away
+    for locus in ([], [far], None):
+        labels, missing = _legend_matches_drawn(plot_workspace(fivebar, [run], locus=locus).axes[0])
+        assert "Type-2 locus" not in labels and not missing, (locus, labels, missing)
+    ring = np.column_stack([0.07 * np.cos(np.linspace(0, 6.3, 50)), 0.03 + 0.055 * np.sin(np.linspace(0, 6.3, 50))])
+    labels, missing = _legend_matches_drawn(plot_workspace(fivebar, [run], locus=[ring]).axes[0])
+    assert "Type-2 locus" in labels and "start" in labels and not missing
+
+
+def test_workspace_default_draws_the_locus_over_the_box(fivebar):
+    """plot_workspace(robot, []) shows the workspace box (m) with the computed Type-2 locus through the
+    five-bar's singular point (0, Y_S), Y_S = sqrt(l^2 - (l - a)^2)."""
+    ax = plot_workspace(fivebar, []).axes[0]
+    assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "y [m]"
+    lo, hi = fivebar.workspace_lower, fivebar.workspace_upper
+    assert ax.get_xlim()[0] <= lo[0] and ax.get_xlim()[1] >= hi[0] and ax.get_ylim()[0] <= lo[1] <= hi[1] <= ax.get_ylim()[1]
+    pts = np.vstack([np.column_stack([ln.get_xdata(), ln.get_ydata()]) for ln in ax.lines if ln.get_color() == "k"])
+    y_s = math.sqrt(0.09**2 - (0.09 - 0.059) ** 2)
+    assert np.min(np.linalg.norm(pts - [0.0, y_s], axis=1)) < 0.4 / 60  # within one grid step of the 61-point grid
+    labels, missing = _legend_matches_drawn(ax)
+    assert labels == ["Type-2 locus"] and not missing
+    # a spatial robot: no locus, no legend entry, the box as view
+    gs = pc.load_robot("gough_stewart")
+    ax = plot_workspace(gs, []).axes[0]
+    assert ax.get_legend() is None and not ax.lines and ax.get_xlim()[0] <= gs.workspace_lower[0]
+
+
+def test_workspace_paths_do_not_hide_each_other(fivebar):
+    y = np.linspace(0.02, 0.15, 50)
+    runs = [_run(np.zeros(50), y, c) for c in ("ctc", "ctc_switching", "pd", "overconstraint_free")]
+    ax = plot_workspace(fivebar, runs, locus=None).axes[0]
+    paths = [ln for ln in ax.lines if ln.get_label() in {r.controller for r in runs}]
+    styles = {(str(ln.get_linestyle()), ln.get_linewidth()) for ln in paths}
+    assert len(paths) == 4 and len(styles) == 4  # identical paths drawn with distinct styles
+    assert all(ln.get_alpha() is not None and ln.get_alpha() < 1 for ln in paths)
+    widths = [ln.get_linewidth() for ln in paths]
+    assert widths[0] == max(widths)  # the first (bottom) path is the widest: it shows around the others
+    labels, missing = _legend_matches_drawn(ax)
+    assert "start" in labels and not missing

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["LIMIT_MARGIN", "SPIKE_RATIO", "MIN_VIEW", "MAX_ASPECT", "effort_label", "effort_axis_limit", "plot_run",
-           "inside_box", "plot_workspace"]
+           "inside_box", "plot_workspace",
+           "PATH_STYLES", "PATH_ALPHA"]
 
 #: effort axis: the limit range times this margin
 LIMIT_MARGIN = 1.15
@@ -206,42 +207,87 @@ def _near(seg, path_pts, reach):
     return bool(d.min() <= reach)
 
 
-def plot_workspace(robot, results, path=None, locus=None, title=None):
+#: workspace plot: line styles and widths of successive paths (drawn widest first, so none hides another)
+PATH_STYLES = (("-", 2.6), ("--", 2.0), ("-.", 1.6), (":", 1.8), ((0, (5, 1, 1, 1, 1, 1)), 1.3))
+#: workspace plot: opacity of the paths (a path under another stays visible)
+PATH_ALPHA = 0.8
+
+
+def _default_locus(robot, results):
+    """The Type-2 locus for :func:`plot_workspace`'s default ``locus="auto"``: the slice through the first
+    run's start pose (else the reference pose) of a planar robot with a workspace box; None otherwise
+    (a spatial robot, no box, or no locus found)."""
+    from ..errors import ParallelCtcError
+    from .locus import _cached_locus, _is_planar
+
+    if not _is_planar(robot) or robot.workspace_lower is None or robot.workspace_upper is None:
+        return None
+    x = None
+    for res in results:
+        if len(res.time) and getattr(res, "q", None) is not None:
+            x = robot.platform_coordinates(res.q[0])
+            break
+    try:
+        return [seg[:, :2] for seg in _cached_locus(robot, x, 61)]
+    except ParallelCtcError:
+        return None
+
+
+def plot_workspace(robot, results, path=None, locus="auto", title=None):
     """Platform paths (actual and desired) over the workspace with the Type-2 locus (planar robots).
+
+    ``results``: simulation results (``time`` (N,) s, ``platform`` and ``platform_desired`` (N, n) m and
+    rad, ``controller``), possibly none. ``locus``: ``"auto"`` (default) computes the Type-2 locus of a
+    planar robot (:func:`~parallel_ctc.viz.type2_locus`, the slice through the first run's start pose,
+    else the reference pose; nothing for a spatial robot); a list of polylines (k, >=2) of world
+    x, y (m) draws those; None draws no locus. The legend lists "Type-2 locus" only when a piece of
+    it is drawn. Each path has its own line style and width (widest first, partly transparent), so
+    paths that coincide stay visible; a circle marks each path's start ("start" in the legend).
 
     The locus is cut to the robot's workspace box (YAML ``workspace``, platform x y in m).
     The view spans the paths and the locus pieces within a quarter of the paths' extent (at
     least a tenth of the box) of them, and at least MIN_VIEW of the box (a path that barely
     translates); a separate locus piece elsewhere in the box is still drawn where it falls
-    in the view but does not widen it. Equal axes unless that region is more than MAX_ASPECT times
-    longer one way than the other (a narrow workspace), where each axis is scaled on its
-    own (said in the title).
+    in the view but does not widen it. Without paths the view is the workspace box. Equal axes
+    unless that region is more than MAX_ASPECT times longer one way than the other (a narrow
+    workspace), where each axis is scaled on its own (said in the title).
     """
     plt = _plt()
+    if isinstance(locus, str):
+        if locus != "auto":
+            from ..errors import InvalidInputError
+
+            raise InvalidInputError(f"plot_workspace: locus={locus!r}; give 'auto', None or a list of polylines")
+        locus = _default_locus(robot, results)
     fig, ax = plt.subplots(figsize=(7.5, 6))
     lo = None if robot.workspace_lower is None else np.asarray(robot.workspace_lower, dtype=float)[:2]
     hi = None if robot.workspace_upper is None else np.asarray(robot.workspace_upper, dtype=float)[:2]
     box_size = float(np.max(hi - lo)) if lo is not None and hi is not None else 0.0
     paths = []
-    for res in results:
-        if len(res.time):
-            (line,) = ax.plot(res.platform[:, 0], res.platform[:, 1], lw=1.2, label=res.controller)
-            ax.plot(res.platform[0, 0], res.platform[0, 1], "o", ms=4, color=line.get_color())  # start
-            paths.append(res.platform[:, :2])
-    if results and len(results[0].time):
-        ax.plot(results[0].platform_desired[:, 0], results[0].platform_desired[:, 1], "k--", lw=0.8, label="desired")
-        paths.append(results[0].platform_desired[:, :2])
+    drawn = [res for res in results if len(res.time)]
+    for k, res in enumerate(drawn):
+        ls, lw = PATH_STYLES[k % len(PATH_STYLES)]
+        (line,) = ax.plot(res.platform[:, 0], res.platform[:, 1], ls=ls, lw=lw, alpha=PATH_ALPHA,
+                          label=res.controller, zorder=3 + 0.01 * k)
+        ax.plot(res.platform[0, 0], res.platform[0, 1], "o", ms=7, mfc=line.get_color(), mec="k", mew=0.8,
+                ls="none", zorder=5, label="start" if k == 0 else "_nolegend_")
+        paths.append(res.platform[:, :2])
+    if drawn:
+        ax.plot(drawn[0].platform_desired[:, 0], drawn[0].platform_desired[:, 1], color="0.2", ls=(0, (2, 2)),
+                lw=0.9, label="desired", zorder=4)
+        paths.append(drawn[0].platform_desired[:, :2])
     path_pts = np.vstack(paths) if paths else np.zeros((0, 2))
     path_pts = path_pts[np.all(np.isfinite(path_pts), axis=1)]
     view = [path_pts]
+    if not len(path_pts) and lo is not None and hi is not None:
+        view.append(np.array([lo, hi]))  # nothing drawn yet: the view is the workspace box
     if locus is not None:
         segs = _clip_locus(locus, lo, hi) if lo is not None and hi is not None else [np.asarray(s)[:, :2] for s in locus]
         reach = max(0.25 * float(np.max(np.ptp(path_pts, axis=0))), 0.1 * box_size) if len(path_pts) else np.inf
-        for seg in segs:
-            ax.plot(seg[:, 0], seg[:, 1], "k-", lw=1.0)
+        for k, seg in enumerate(segs):
+            ax.plot(seg[:, 0], seg[:, 1], "k-", lw=1.0, label="Type-2 locus" if k == 0 else "_nolegend_", zorder=2)
             if not len(path_pts) or _near(seg, path_pts, max(reach, 1e-3)):
                 view.append(seg)
-        ax.plot([], [], "k-", lw=1.0, label="Type-2 locus")
     note = ""
     allp = np.vstack(view) if view else np.zeros((0, 2))
     if len(allp):
@@ -260,8 +306,9 @@ def plot_workspace(robot, results, path=None, locus=None, title=None):
             note = " (axes not to scale)"
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
-    ax.set_title((title or f"{robot.name}: platform paths") + note)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    ax.set_title((title or f"{robot.name}: platform paths" + ("" if drawn else " (none): workspace box")) + note)
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=110)
