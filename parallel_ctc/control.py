@@ -69,7 +69,7 @@ from .dynamics import _check_regular, _kernel_state, transition
 from .errors import ClosureError, InvalidInputError, SingularityError
 from .hotpath import codes as _codes
 from .kinematics import _COORD_HINT, COORDINATE_WEAKNESS_TOL, coordinate_weakness, has_angle_chain, report_from_workspace
-from .validation import bounded_repr, check_in_range, check_int, check_vector
+from .validation import bounded_repr, check_in_range, check_int, check_number, check_vector
 
 __all__ = ["ControllerConfig", "PLATFORM_WRENCH", "PlatformEstimator", "Controller", "CTC", "MultiModel",
            "OverconstraintFree", "OverconstraintEta", "make_controller", "CONTROLLERS", "Reference"]
@@ -168,7 +168,10 @@ class Reference:
         return Reference(js.time, js.q_a, js.qd_a, js.qdd_a, js.x, js.xd, js.xdd)
 
     def at(self, t: float):
-        """(q_a, qd_a, qdd_a, xd, xdd) at t: linear interpolation, held at the ends."""
+        """(q_a, qd_a, qdd_a, xd, xdd) at t (s, finite: InvalidInputError otherwise): linear
+        interpolation, held at the ends."""
+        if not (type(t) is float and math.isfinite(t)):
+            t = check_number("t", t, fix="the time in s")
         T = self.time
         if t <= T[0]:
             k, w = 0, 0.0
@@ -292,11 +295,12 @@ class PlatformEstimator:
         pulls the estimate back to the starting branch (docs/control.md, elastic closures).
         """
         if t is not None:
-            t = float(t)
-            if not math.isfinite(t):
-                raise InvalidInputError(f"estimator: the time t must be finite, got {t}")
-        q_a = np.asarray(q_a, dtype=float)
-        status, _, _ = self._k.estimate(q_a, np.asarray(qd_a, dtype=float), np.asarray(xd_des, dtype=float), t)
+            t = check_number("estimator: the time t", t, fix="the time in s")
+        n = self.robot.n
+        q_a = check_vector("q_a", q_a, n, fix="the measured actuated positions (rad or m)")
+        qd_a = check_vector("qd_a", qd_a, n, fix="the measured actuated velocities (rad/s or m/s)")
+        xd_des = check_vector("xd_des", xd_des, n, fix="the planned platform velocity (m/s, rad/s)")
+        status, _, _ = self._k.estimate(q_a, qd_a, xd_des, t)
         if status:
             self._raise(status, q_a)
         k = self._k
@@ -370,7 +374,10 @@ class Controller:
         self.estimator.reset(q0)
 
     def sigma(self, delta: float) -> float:
-        """Switching value at the proximity delta (0 for CTC, which never switches)."""
+        """Switching value at the proximity delta (0 for CTC, which never switches); NaN is an
+        InvalidInputError."""
+        if delta != delta:
+            raise InvalidInputError(f"{self.name}: sigma(delta) with delta = nan; expected the proximity |delta| in [0, 1]")
         if not self.uses_simplified:
             return 0.0
         fn = self.config.sigma
@@ -466,7 +473,8 @@ class Controller:
         """Motor torques (n,) at time t from the measured q_a, qd_a (n,).
 
         Raises SingularityError at a Type-1 or a coordinate singularity (see
-        :meth:`_stop_at_singularity`), never commanding the unbounded torques of (17) there.
+        :meth:`_stop_at_singularity`), never commanding the unbounded torques of (17) there, and
+        InvalidInputError naming the argument for a non-finite ``t`` (s), ``q_a`` or ``qd_a``.
         """
         robot = self.robot
         n = robot.n
@@ -478,7 +486,8 @@ class Controller:
             raise InvalidInputError(f"measurements need {n} positions and {n} velocities")
         if not all(map(math.isfinite, q_a.tolist() + qd_a.tolist())):
             raise InvalidInputError(f"non-finite measurement: q_a={q_a.tolist()}, qd_a={qd_a.tolist()}")
-        t = float(t)
+        if not (type(t) is float and math.isfinite(t)):
+            t = check_number("t", t, fix="the time of the step in s")
         k = self._k
         est = self.estimator
         if type(est) is PlatformEstimator and est._k is k.estimator and self.reference is self._ref:

@@ -64,17 +64,40 @@ __all__ = [
 
 
 # ------------------------------------------------------------------------------ tree level
+def _tree_vec(robot, x, name):
+    """x as nq (``name`` "configuration ...") or nv finite float entries: InvalidInputError naming
+    ``name``, the expected size and the size given (checked before Pinocchio sees it: its own
+    ValueError names neither)."""
+    if name.startswith("configuration"):
+        return check_configuration(robot, x, name)
+    n = robot.model.nv
+    if not (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,)):
+        try:
+            shape = np.shape(x)
+        except ValueError:  # ragged: check_configuration says so
+            shape = None
+        if shape is not None and len(shape) == 1 and shape[0] != n:
+            raise InvalidInputError(f"{name} must have nv={n} entries (one per velocity coordinate of the tree "
+                                    f"'{robot.name}'), got {shape[0]}")
+    return check_configuration(robot, x, name, n)
+
+
 def friction_forces(robot, v) -> np.ndarray:
     """Joint friction (nv,) from the URDF ``<dynamics friction= damping=>``: fs sign(v) + fv v.
 
-    ``sign(0) = 0`` as in the paper's eq. (28).
+    ``sign(0) = 0`` as in the paper's eq. (28). v (nv,) finite, rad/s or m/s (InvalidInputError otherwise).
     """
+    v = _tree_vec(robot, v, "velocity v")
     m = robot.model
     return m.friction * np.sign(v) + m.damping * v
 
 
 def tree_forces(robot, data, q, v, a) -> np.ndarray:
-    """Tree inverse dynamics f = M_t(q) a + h_t(q, v) + friction(v) (nv,), gravity from the model."""
+    """Tree inverse dynamics f = M_t(q) a + h_t(q, v) + friction(v) (nv,), gravity from the model.
+
+    q (nq,), v (nv,), a (nv,) finite: InvalidInputError naming the argument otherwise."""
+    q, v, a = (_tree_vec(robot, x, name) for x, name in ((q, "configuration q"), (v, "velocity v"),
+                                                            (a, "acceleration a")))
     f = pin.rnea(robot.model, data.pin_data, q, v, a).copy()
     f += friction_forces(robot, v)
     return f
@@ -89,8 +112,9 @@ def closure_drift(robot, data, q, v) -> np.ndarray:
     so their drift is ``Jlog3(R) R1^T (alpha1 - alpha2 - w1 x (w1 - w2)) + dJlog3[delta] delta``
     with ``delta = R1^T (w1 - w2)``; the last term (zero when R = I, i.e. at a closed full
     weld) is a central difference of Jlog3 along ``R exp(t delta)`` (hot-path kernel
-    ``closure_drift``, hotpath/python/models.py).
+    ``closure_drift``, hotpath/python/models.py). q (nq,), v (nv,) finite (InvalidInputError otherwise).
     """
+    q, v = _tree_vec(robot, q, "configuration q"), _tree_vec(robot, v, "velocity v")
     ws = robot.python_workspace(data)
     return robot.python_kernels.closure_drift(ws, q, v).copy()
 
@@ -117,6 +141,7 @@ def _kernel_state(robot, data, q, kin, closure_tol):
         if out.flags & _codes.OPEN:
             _closed_or_raise(robot, out.closure_error, closure_tol, "configuration q")
         return kern, ws, report_from_workspace(robot, ws, q, out)
+    check_configuration(robot, q, "configuration q")  # the report vouches for closure, not for q's entries
     kern, ws = robot.python_kernels, robot.python_workspace(data)
     n, m = robot.n, robot.m
     ws.Kp[:, :n], ws.Kp[:, n:n + m], ws.Kp[:, n + m:] = kin.K_a, kin.K_d, kin.K_x
@@ -249,8 +274,9 @@ def wrenches(robot, data, q, v, a, *, kin: KinematicsReport | None = None, closu
     :func:`~parallel_ctc.kinematics.analyze` for ``closure_tol`` (ClosureError otherwise;
     None for a configuration open on purpose). The same holds for every model below.
     """
+    v, a = _tree_vec(robot, v, "velocity v"), _tree_vec(robot, a, "acceleration a")
     kern, ws, kin = _kernel_state(robot, data, q, kin, closure_tol)
-    kern.wrenches(ws, np.asarray(q, dtype=float), np.asarray(v, dtype=float), np.asarray(a, dtype=float))
+    kern.wrenches(ws, np.asarray(q, dtype=float), v, a)
     return Wrenches(w_b=np.array(ws.w_b), w_p=np.array(ws.w_p), f=np.array(ws.f), lambda_d=np.array(ws.lam), kin=kin)
 
 
@@ -261,10 +287,11 @@ def inverse_dynamics(robot, data, q, v, a, *, kin=None, closure_tol=CLOSURE_TOL)
     """Inverse dynamic model (6): tau = w_b + J_inv^-T w_p = w_b - B^T A^-T w_p (n,).
 
     Raises :class:`~parallel_ctc.errors.SingularityError` at a Type-2 singularity, where
-    (6) is undefined (use :func:`minimum_norm_torque`, eq. 13).
+    (6) is undefined (use :func:`minimum_norm_torque`, eq. 13). q (nq,), v (nv,), a (nv,) must be
+    finite and of these sizes (InvalidInputError naming the argument, before any singularity test).
     """
-    v = np.asarray(v, dtype=float)
-    a = np.asarray(a, dtype=float)
+    v = _tree_vec(robot, v, "velocity v")
+    a = _tree_vec(robot, a, "acceleration a")
     if kin is None:
         # the hot path: the kernels' analyze and (6) on the workspace, no report unless irregular
         q = check_configuration(robot, q, "configuration q")
@@ -325,9 +352,11 @@ class TreeTerms:
 def tree_terms(robot, data, q, v) -> TreeTerms:
     """Compute :class:`TreeTerms` once, to pass to :func:`general_model` and :func:`simplified_model`.
 
-    M_t from ``crba`` (its upper triangle, mirrored), gamma from :func:`closure_drift`."""
+    M_t from ``crba`` (its upper triangle, mirrored), gamma from :func:`closure_drift`. q (nq,), v (nv,)
+    finite (InvalidInputError otherwise)."""
+    q, v = _tree_vec(robot, q, "configuration q"), _tree_vec(robot, v, "velocity v")
     ws = robot.python_workspace(data)
-    robot.python_kernels.tree_terms(ws, np.asarray(q, dtype=float), np.asarray(v, dtype=float))
+    robot.python_kernels.tree_terms(ws, q, v)
     return TreeTerms(gamma=np.array(ws.gamma), Mt=np.array(ws.Mt), h=np.array(ws.h))
 
 
@@ -350,7 +379,7 @@ def general_model(robot, data, q, qd_a=None, *, v=None, kin=None, terms: TreeTer
     kern, ws, kin = _kernel_state(robot, data, q, kin, closure_tol)
     _check_regular(kin, "the general model (17)")
     if v is not None:
-        v = check_configuration(robot, v, "v", robot.model.nv)
+        v = _tree_vec(robot, v, "velocity v")
     if terms is not None and v is None:
         raise InvalidInputError("general_model: 'terms' are evaluated at a velocity, so pass that v too")
     q = np.asarray(q, dtype=float)
@@ -400,8 +429,8 @@ def simplified_model(robot, data, q, v, xdd_plan=None, *, kin=None, terms: TreeT
     ``terms``: :func:`tree_terms` at the same (q, v), to share them with :func:`general_model`.
     ``closure_tol``: see :func:`wrenches` (used only without ``kin``).
     """
+    v = _tree_vec(robot, v, "velocity v")
     kern, ws, kin = _kernel_state(robot, data, q, kin, closure_tol)
-    v = check_configuration(robot, v, "v", robot.model.nv)
     n = robot.n
     xdd = np.zeros(n) if xdd_plan is None else _vec(xdd_plan, n, "planned platform acceleration")
     _tree_terms_into(robot, kern, ws, np.asarray(q, dtype=float), v, terms)
@@ -430,7 +459,11 @@ def criterion_along(robot, data, Q, V, A) -> np.ndarray:
 
 # ------------------------------------------------------------------------------ section 3.3
 def smooth_step(t: float) -> float:
-    """C-infinity monotonic step: 0 for t <= 0, 1 for t >= 1, exp(-1/t) / (exp(-1/t) + exp(-1/(1-t)))."""
+    """C-infinity monotonic step: 0 for t <= 0, 1 for t >= 1, exp(-1/t) / (exp(-1/t) + exp(-1/(1-t))).
+
+    t NaN: InvalidInputError (the step of an undefined argument is undefined)."""
+    if t != t:
+        raise InvalidInputError("smooth_step: t is NaN; expected a real number (inf counts as beyond 1)")
     if t <= 0.0:
         return 0.0
     if t >= 1.0:

@@ -519,7 +519,7 @@ MODEL_CASES = [
     ("modes seed text", lambda r: pc.working_modes(r, P, seed="x"), InvalidInputError, ["seed = 'x'"]),
     ("unreachable", lambda r: pc.inverse_geometry(r, r.create_data(), [5.0, 5.0]), ClosureError, ["did not converge"]),
     ("general v short", lambda r: general_model(r, r.create_data(), r.q_ref, v=np.zeros(2)), InvalidInputError,
-     ["v must have size=6"]),
+     ["velocity v must have nv=6"]),
     ("G eps nan", lambda r: projector_G(r, pc.analyze(r, r.create_data(), r.q_ref), math.nan, 4.0), InvalidInputError,
      ["need eps > 0 and alpha > 1"]),
     ("controller name", lambda r: make_controller("pid", r, None, None), InvalidInputError, ["unknown controller 'pid'"]),

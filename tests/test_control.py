@@ -117,3 +117,28 @@ def test_general_model_is_not_evaluated_where_sigma_is_one(fivebar, paper, monke
     ctrl.estimator.t_last = float(js.time[99])
     ctrl.step(js.time[100], js.q_a[100], js.qd_a[100])  # far from the singularity
     assert ctrl.last["sigma"] == 0.0 and calls == [1]
+
+
+@pytest.mark.parametrize("name", ["ctc", "overconstraint_free"])
+def test_non_finite_time_or_input_is_an_invalid_input_naming_it(fivebar, paper, name):
+    """A non-finite t (s) is bad input, not a singularity: every public entry of the controller,
+    its estimator and its reference says which argument is wrong."""
+    import math
+
+    _, js = paper
+    ctrl = make_controller(name, fivebar, Reference.from_joint_trajectory(js), ControllerConfig.critically_damped(2),
+                           q0=js.q[0])
+    qa, qda = js.q_a[0], js.qd_a[0]
+    cases = [(lambda: ctrl.step(math.nan, qa, qda), "t = nan"), (lambda: ctrl.step(math.inf, qa, qda), "t = inf"),
+             (lambda: ctrl.step("0.1", qa, qda), "t = '0.1'"),
+             (lambda: ctrl.reference.at(math.nan), "t = nan"),
+             (lambda: ctrl.estimator.estimate(qa, [math.nan, 0.0], js.xd[0], 0.0), "qd_a"),
+             (lambda: ctrl.estimator.estimate(qa, qda, js.xd[0][:1], 0.0), "xd_des"),
+             (lambda: ctrl.estimator.estimate(qa, qda, js.xd[0], math.nan), "the time t = nan"),
+             (lambda: ctrl.sigma(math.nan), "delta = nan")]
+    for call, needle in cases:
+        with pytest.raises(InvalidInputError) as e:
+            call()
+        assert needle in str(e.value) and not isinstance(e.value, SingularityError), (needle, str(e.value))
+    tau = ctrl.step(0.0, qa, qda)  # the controller is still usable
+    assert np.all(np.isfinite(tau))

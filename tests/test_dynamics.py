@@ -723,3 +723,54 @@ def test_type1_is_reported_by_the_torque_solutions(robots):
             fn(r, d, q1, v, v, kin=kin)
     with pytest.raises(SingularityError, match="Type-1"):
         dy.projector_G(r, kin)
+
+
+# ---------------------------------------------------------------- bad state input
+def _dyn_calls(r, d, q, nv, bad_v, bad_a):
+    """Every public dynamics entry taking a tree state, with the velocity or acceleration replaced."""
+    z = np.zeros(nv)
+    return {
+        "inverse_dynamics": lambda: dy.inverse_dynamics(r, d, q, bad_v, z),
+        "wrenches": lambda: dy.wrenches(r, d, q, bad_v, z),
+        "wrenches a": lambda: dy.wrenches(r, d, q, z, bad_a),
+        "tree_forces": lambda: dy.tree_forces(r, d, q, bad_v, z),
+        "tree_terms": lambda: dy.tree_terms(r, d, q, bad_v),
+        "closure_drift": lambda: dy.closure_drift(r, d, q, bad_v),
+        "friction_forces": lambda: dy.friction_forces(r, bad_v),
+        "criterion": lambda: dy.criterion(r, d, q, z, bad_a),
+        "minimum_norm_torque": lambda: dy.minimum_norm_torque(r, d, q, bad_v, z),
+        "torque_family": lambda: dy.torque_family(r, d, q, z, bad_a, np.zeros(r.n)),
+        "simplified_model": lambda: dy.simplified_model(r, d, q, bad_v),
+        "general_model": lambda: dy.general_model(r, d, q, v=bad_v),
+    }
+
+
+@pytest.mark.parametrize("kind", ["nan", "inf", "short", "long"])
+def test_bad_velocity_or_acceleration_is_an_invalid_input_naming_it(kind):
+    """A non-finite state is not a singularity, and a wrong length is not Pinocchio's business: each
+    public entry raises InvalidInputError naming the argument (and nv = 6 against the size given)."""
+    r = load_robot("fivebar")
+    d, q, nv = r.create_data(), r.q_ref, r.model.nv
+    bad = {"nan": np.full(nv, np.nan), "inf": np.r_[np.inf, np.zeros(nv - 1)], "short": np.zeros(nv - 1),
+           "long": np.zeros(nv + 2)}[kind]
+    for name, call in _dyn_calls(r, d, q, nv, bad, bad).items():
+        with pytest.raises(InvalidInputError) as e:
+            call()
+        msg = str(e.value)
+        assert not isinstance(e.value, SingularityError)
+        assert "velocity v" in msg or "acceleration a" in msg, (name, msg)
+        if kind in ("short", "long"):
+            assert "nv=6" in msg and f"got {len(bad)}" in msg, (name, msg)
+        else:
+            assert "finite" in msg, (name, msg)
+
+
+def test_bad_configuration_with_a_report_and_nan_step_are_invalid_input():
+    r = load_robot("fivebar")
+    d = r.create_data()
+    kin = analyze(r, d, r.q_ref)
+    with pytest.raises(InvalidInputError, match="configuration q"):
+        dy.simplified_model(r, d, np.full(r.model.nq, np.nan), np.zeros(r.model.nv), kin=kin)
+    with pytest.raises(InvalidInputError, match="t is NaN"):
+        dy.smooth_step(math.nan)
+    assert dy.smooth_step(math.inf) == 1.0 and dy.smooth_step(-math.inf) == 0.0
