@@ -563,6 +563,9 @@ MODEL_CASES = [
     ("load none", lambda r: pc.load_robot(None), InvalidInputError, ["got NoneType"]),
     ("load long", lambda r: pc.load_robot("y" * 10000), RobotNotFoundError, ["cannot be used", "(10000 chars)"]),
     ("load unknown", lambda r: pc.load_robot("fivebars"), RobotNotFoundError, ["unknown robot 'fivebars'"]),
+    ("load empty", lambda r: pc.load_robot(""), InvalidInputError, ["robot name is empty", "fivebar, gough_stewart",
+                                                                   "path of a closure .yaml"]),
+    ("load blank", lambda r: pc.load_robot("  \t"), InvalidInputError, ["robot name is empty", "3rrr"]),
 ]
 
 

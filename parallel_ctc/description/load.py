@@ -86,6 +86,9 @@ def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_m
                platform: Sequence[str] | None = None, backend: str = "auto") -> ParallelRobot:
     """Load a parallel robot by built-in name (``"fivebar"``) or by path to its YAML/URDF.
 
+    An empty or blank name is an :class:`~parallel_ctc.errors.InvalidInputError` listing the
+    built-in robots (give ``"."`` or a Path for the current folder).
+
     The closure YAML (``docs/robot-format.md``) names the URDF, the actuated joints, the
     platform and the loop closures. Gepetto's ``joint_name``/``joint_type`` conversions
     are applied to the URDF model. Idle internal motions (a rod spinning between two ball
@@ -124,6 +127,11 @@ def _load(name_or_path, check, allow_external_meshes, platform) -> ParallelRobot
     if not isinstance(name_or_path, (str, Path)):
         raise InvalidInputError(f"load_robot: name_or_path must be a robot name or a path (str or Path), got "
                                 f"{type(name_or_path).__name__} {bounded_repr(name_or_path)}")
+    if isinstance(name_or_path, str) and not name_or_path.strip():  # Path('') would be the current folder
+        raise InvalidInputError(f"load_robot: the robot name is empty ({bounded_repr(name_or_path)}); give a built-in "
+                                f"robot ({', '.join(builtin_robots())}) or the path of a closure .yaml, a .urdf with "
+                                "its .yaml beside it, a MuJoCo .xml or a folder holding one closure .yaml "
+                                "(docs/robot-format.md)")
     try:
         ypath = _resolve(name_or_path)
     except RobotNotFoundError:
