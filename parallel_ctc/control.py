@@ -314,6 +314,22 @@ def _flags_of(kin) -> int:
             | (_codes.LEG if kin.leg else 0))
 
 
+def _check_reference(reference, n) -> None:
+    """InvalidInputError unless the reference has at least two samples at finite, strictly increasing
+    times (s) and n actuated entries per sample (the controller interpolates between samples)."""
+    T = np.asarray(reference.time, dtype=float)
+    if T.ndim != 1 or len(T) < 2:
+        raise InvalidInputError(f"reference: {T.size} time sample(s); a reference needs at least two (sample the plan "
+                                "on the control grid: plan.sample(np.arange(0.0, T + dt / 2, dt)), dt in s)")
+    if not (np.all(np.isfinite(T)) and np.all(np.diff(T) > 0)):
+        raise InvalidInputError("reference: the sample times must be finite and strictly increasing (s)")
+    for name in ("q_a", "qd_a", "qdd_a"):
+        shape = np.shape(getattr(reference, name))
+        if shape != (len(T), n):
+            raise InvalidInputError(f"reference: {name} has shape {shape}, expected ({len(T)}, {n}) (one row per "
+                                    "time sample, one entry per actuator)")
+
+
 #: the kernel law of each controller name (the base class runs the CTC law)
 _LAW = {"base": _codes.LAWS["ctc"], **_codes.LAWS}
 
@@ -329,6 +345,7 @@ class Controller:
 
     def __init__(self, robot, reference: Reference, config: ControllerConfig, q0=None):
         n = robot.n
+        _check_reference(reference, n)
         self.robot = robot
         self.reference = reference
         self.config = config

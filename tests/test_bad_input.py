@@ -532,6 +532,11 @@ MODEL_CASES = [
     ("simulate reference", lambda r: simulate(r, _ctrl(r), "plan"), InvalidInputError,
      ["plan_or_reference must be a JointTrajectory"]),
     ("simulate controller", lambda r: simulate(r, "ctc", _js(r)), InvalidInputError, ["controller must be a Controller"]),
+    ("simulate one sample", lambda r: simulate(r, _ctrl(r), paper_plan()[0].sample(np.array([0.0]))), InvalidInputError,
+     ["1 time sample(s)", "at least two"]),  # was an IndexError
+    ("controller one sample", lambda r: make_controller("ctc", r, Reference.from_joint_trajectory(
+        paper_plan()[0].sample(np.array([0.1]))), ControllerConfig.critically_damped(2)), InvalidInputError,
+     ["reference: 1 time sample(s)", "at least two"]),
     ("controller reference", lambda r: make_controller("ctc", r, None, ControllerConfig.critically_damped(2)),
      InvalidInputError, ["reference must be a Reference"]),
     ("controller config", lambda r: make_controller("ctc", r, Reference.from_joint_trajectory(_js(r)), None),
