@@ -168,6 +168,10 @@ def _check_arguments(controller, plan_or_reference, plant, config, duration, pro
     if not isinstance(plan_or_reference, JointTrajectory):
         raise InvalidInputError(f"simulate: plan_or_reference must be a JointTrajectory (plan.sample(times)), "
                                 f"got {type(plan_or_reference).__name__}")
+    n_samples = len(np.atleast_1d(plan_or_reference.time))
+    if n_samples < 2:
+        raise InvalidInputError(f"simulate: the reference has {n_samples} time sample(s); it needs at least two "
+                                "(plan.sample(np.arange(0.0, T + dt / 2, dt)) with the control period dt, s)")
     if not isinstance(config, PlantConfig) or (plant is not None and not isinstance(plant, Plant)):
         raise InvalidInputError("simulate: config must be a PlantConfig and plant a Plant (or None)")
     if not isinstance(controller, Controller):
@@ -185,9 +189,9 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
     """Run ``controller`` on the plant from the plan's start at rest; returns the log.
 
     ``plan_or_reference`` is a :class:`~parallel_ctc.planning.JointTrajectory` (desired
-    states on the control grid). A controller or plant error (e.g. CTC undefined at the
-    singularity) ends the run early with ``failure`` set. ``duration`` (s): the simulated time
-    (default: the plan's); ``targets``: list of (time s, platform x) for the summary.
+    states on the control grid, at least two samples: InvalidInputError otherwise). A controller
+    or plant error (e.g. CTC undefined at the singularity) ends the run early with ``failure``
+    set. ``duration`` (s): the simulated time (default: the plan's); ``targets``: list of (time s, platform x) for the summary.
     ``progress``: an object with ``update(n)`` (e.g. :class:`parallel_ctc.progress.Progress`)
     told every 100 control periods, and of the periods not run when the run ends early.
     """
