@@ -391,3 +391,29 @@ def test_mode_searches_and_continuation_take_data_second(fivebar):
     assert kinematics.assembly_mode is pc.geometry.assembly_mode
     assert pc.assembly_mode(fivebar, d, modes[0]) == pc.analyze(fivebar, d, modes[0]).assembly_mode
     assert {pc.assembly_mode(fivebar, d, q) for q in modes} == {-1, 1}
+
+
+def test_assembly_modes_are_counted_by_platform_pose_not_by_coordinates():
+    """Euler-angle coordinates give a rotation many coordinate triples ((a, b, c) and
+    (a + pi, pi - b, c + pi), angles off by 2 pi): the modes of the 6-UPS with Euler platform
+    coordinates are the poses of the built-in 6-UPS (a free-flyer platform, the same mechanism),
+    one mode per pose. Poses from plain Pinocchio: the world placement of the `platform` frame."""
+    def poses(robot, modes):
+        d = robot.model.createData()
+        fid = robot.model.getFrameId("platform")
+        out = []
+        for q in modes:
+            pin.framesForwardKinematics(robot.model, d, q)
+            M = d.oMf[fid]
+            out.append(np.concatenate([M.translation, 0.3 * M.rotation.ravel()]))
+        return out
+
+    gough = pc.load_robot("gough_stewart")
+    euler = pc.load_robot(DATA / "kin" / "gs_euler.yaml")
+    qa = gough.actuated(gough.q_ref)
+    pe = poses(euler, pc.assembly_modes(euler, None, qa))
+    pg = poses(gough, pc.assembly_modes(gough, None, qa))
+    for ps in (pe, pg):
+        assert all(np.abs(ps[i] - ps[j]).max() > 1e-4 for i in range(len(ps)) for j in range(i))
+    assert len(pe) == len(pg) == 8
+    assert all(min(np.abs(p - g).max() for g in pg) < 1e-7 for p in pe)

@@ -134,56 +134,47 @@ def _dedupe(robot, sols, key, tol=1e-7):
     return [sols[min(g)] for g in sorted(groups.values(), key=min)]
 
 
-def _wrap_angle(a):
-    """Angles wrapped to [-pi, pi)."""
-    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
+def _pose_joint(robot) -> int | None:
+    """The platform joint whose placement gives the platform pose: the deepest joint of the
+    platform chain (the others support it); None when every platform coordinate is a translation
+    of its own prismatic joint, where the coordinates are the pose (cached)."""
+    jid = robot.__dict__.get("_pose_jid", -1)
+    if jid == -1:
+        jid = None
+        if robot.free_flyer or np.any(robot.platform_is_rotation):
+            model = robot.model
+            jid = max(robot.platform_joint_ids, key=lambda i: len(model.supports[i]))
+        robot._pose_jid = jid
+    return jid
 
 
 def _platform_key(robot, q):
     """A key identifying the platform pose of q, for deduplication.
 
-    Revolute platform coordinates are wrapped to [-pi, pi) (theta and theta + 2 pi are
-    the same pose); a free-flyer contributes its position and rotation matrix (a
-    quaternion and its opposite are the same rotation).
+    Where the platform has rotation coordinates (Euler angles, a planar angle, a free-flyer),
+    the key is the pose of the platform chain's last joint: position (m) and the 9 entries of
+    its rotation matrix, computed by forward kinematics, so that every coordinate triple of one
+    rotation (theta and theta + 2 pi; (a, b, c) and (a + pi, pi - b, c + pi) of an Euler chain;
+    a quaternion and its opposite) gives one key. A platform of translations only: its
+    coordinates.
     """
     q = np.asarray(q, dtype=float)
-    if robot.free_flyer:
-        out = []
-        for i in robot.platform_joint_ids:
-            j = robot.model.joints[i]
-            qq = q[j.idx_q : j.idx_q + j.nq]
-            if j.nq == 7:
-                R = pin.Quaternion(qq[6], qq[3], qq[4], qq[5]).normalized().matrix()
-                out.extend(qq[:3].tolist() + R.ravel().tolist())
-            else:
-                out.extend(qq.tolist())
-        return np.array(out)
-    k = q[robot.idx_qx].copy()
-    rot = robot.platform_is_rotation
-    k[rot] = _wrap_angle(k[rot])
-    return k
+    jid = _pose_joint(robot)
+    if jid is None:
+        return q[robot.idx_qx].copy()
+    pdata = robot.__dict__.get("_key_pin_data")
+    if pdata is None:
+        pdata = robot._key_pin_data = robot.model.createData()
+    pin.forwardKinematics(robot.model, pdata, q)
+    M = pdata.oMi[jid]
+    return np.concatenate([M.translation, M.rotation.ravel()])
 
 
 def _key_distance(robot, k1, k2):
-    """Max-norm distance of two platform keys, angles (and rotation-matrix entries) times L (m)."""
+    """Max-norm distance of two platform keys (m): positions, and rotation-matrix entries times L."""
     d = np.abs(k1 - k2)
-    L = robot.characteristic_length
-    if not robot.free_flyer:
-        rot = robot.platform_is_rotation
-        d[rot] = L * np.abs(_wrap_angle(k1[rot] - k2[rot]))
-    else:
-        d = d * _key_weights(robot, len(d))
+    if _pose_joint(robot) is not None:
+        d[3:] *= robot.characteristic_length
     return float(np.max(d)) if d.size else 0.0
 
 
-def _key_weights(robot, size):
-    """Weights of a free-flyer platform key: 1 on positions, L on rotation-matrix entries (cached)."""
-    w = robot.__dict__.get("_key_w")
-    if w is None or len(w) != size:
-        w = []
-        for i in robot.platform_joint_ids:
-            j = robot.model.joints[i]
-            w += [1.0] * 3 + [robot.characteristic_length] * 9 if j.nq == 7 else [1.0] * j.nq
-        w = np.array(w)
-        robot._key_w = w
-    return w
