@@ -22,7 +22,7 @@ from .common import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, E
 # ------------------------------------------------------------------------------ main
 def build_parser() -> argparse.ArgumentParser:
     # importing the command modules registers their commands (in this order in --help)
-    from . import campaign, export, native, queries, runs, viewer  # noqa: F401
+    from . import campaign, export, native, queries, runs, viewer, workspace  # noqa: F401
 
     parser = CliParser(
         prog="parallel-ctc",

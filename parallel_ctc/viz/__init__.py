@@ -35,7 +35,9 @@ Modules: :mod:`~parallel_ctc.viz.viewer` (:class:`RobotViewer`), :mod:`~parallel
 :mod:`~parallel_ctc.viz.shapes` (placements and meshes of the overlays),
 :mod:`~parallel_ctc.viz.mesh_paths` (which mesh files a page may embed),
 :mod:`~parallel_ctc.viz.offline` (meshcat without a server), :mod:`~parallel_ctc.viz.browser`
-(headless Chromium screenshots), :mod:`~parallel_ctc.viz.plots` (matplotlib figures).
+(headless Chromium screenshots), :mod:`~parallel_ctc.viz.plots` (matplotlib figures),
+:mod:`~parallel_ctc.viz.workspace` (workspace maps: reach, Type-1 / Type-2 loci, assembly modes;
+:func:`workspace_map`, :func:`plot_workspace_map`, :func:`write_workspace_html`).
 """
 
 from .animation import TrajectoryLog, animate, kinematic_crossing
@@ -47,6 +49,7 @@ from .offline import INSTALL_HINT
 from .pages import write_animation_html, write_demo_page, write_html
 from .plots import plot_run, plot_workspace
 from .viewer import RobotViewer
+from .workspace import WorkspaceMap, plot_workspace_map, workspace_map, write_workspace_html
 
 __all__ = [
     "INSTALL_HINT",
@@ -67,4 +70,8 @@ __all__ = [
     "BACKGROUND",
     "plot_run",
     "plot_workspace",
+    "WorkspaceMap",
+    "workspace_map",
+    "plot_workspace_map",
+    "write_workspace_html",
 ]

@@ -81,9 +81,10 @@ def type2_locus(robot, x_shown=None, *, resolution: int = 61, data=None) -> list
     return [p for p in out if np.all(np.isfinite(p))]
 
 
-def _slice_grid(robot, data, x0, shown, coords, axes):
+def _slice_grid(robot, data, x0, shown, coords, axes, beta=None):
     """delta and the world platform point on the grid ``axes`` (g0, g1) of platform coordinates ``coords``
     (i0, i1), the others at ``x0``: NaN where the IGM fails or leaves the reference working mode.
+    ``beta``: an array (len(g1), len(g0)) that receives the Type-1 proximity of each solved point.
 
     Grown outward (breadth first) from the grid point nearest to the reference pose, every point
     warm-started from an already solved neighbour; a point that fails from one neighbour is
@@ -91,6 +92,8 @@ def _slice_grid(robot, data, x0, shown, coords, axes):
     """
     (i0, i1), (g0, g1) = coords, axes
     resolution = len(g0)
+    if len(g1) != resolution:
+        raise InvalidInputError(f"the slice grid must be square, got {len(g0)} x {len(g1)} points")
     q_ref = robot.q_ref
     mode_ref = working_mode(robot, data, q_ref)
     delta = np.full((resolution, resolution), np.nan)
@@ -108,7 +111,10 @@ def _slice_grid(robot, data, x0, shown, coords, axes):
         if working_mode(robot, data, q) != mode_ref:
             return False
         sols[(j, i)] = q
-        delta[j, i] = analyze(robot, data, q).delta
+        rep = analyze(robot, data, q)
+        delta[j, i] = rep.delta
+        if beta is not None:
+            beta[j, i] = rep.beta
         pin.forwardKinematics(robot.model, data.pin_data, q)
         world[j, i] = data.pin_data.oMi[plat_jid].translation
         return True
