@@ -44,7 +44,7 @@ def _setup_campaign(p):
     p.add_argument("--encoder-resolution", type=arg_number("--encoder-resolution", 0.0, 1.0, lo_open=True), default=None,
                    help="encoder quantum (rad, m for a prismatic motor); default ideal encoders")
     p.add_argument("--encoder-noise", type=arg_number("--encoder-noise", 0.0, 1.0), default=0.0,
-                   help="standard deviation of the encoder noise (rad)")
+                   help="standard deviation of the encoder noise, added to q_a (rad on a revolute motor, m on a prismatic one)")
     p.add_argument("--closure-stiffness", nargs=2, type=arg_number("--closure-stiffness", 0.0, 1e12, lo_open=True),
                    default=None, metavar=("LO", "HI"), help="elastic closures, k (N/m) log-uniform in [LO, HI]; default rigid")
     p.add_argument("--closure-damping", type=arg_number("--closure-damping", 0.0, 1e9), default=0.0,

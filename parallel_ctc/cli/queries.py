@@ -8,6 +8,79 @@ from .common import _coordinate, _fmt, _print_json, add_pose_args, add_working_m
 from .native import backend_line
 
 
+# ------------------------------------------------------------------------------ units
+#: units of the configuration coordinates of each Pinocchio joint (a quaternion's or a (cos, sin)
+#: pair's components are dimensionless, "1")
+_JOINT_UNITS = {"RX": ["rad"], "RY": ["rad"], "RZ": ["rad"], "RevoluteUnaligned": ["rad"],
+                "PX": ["m"], "PY": ["m"], "PZ": ["m"], "PrismaticUnaligned": ["m"],
+                "RUBX": ["1", "1"], "RUBY": ["1", "1"], "RUBZ": ["1", "1"], "RevoluteUnboundedUnaligned": ["1", "1"],
+                "FreeFlyer": ["m"] * 3 + ["1"] * 4, "Spherical": ["1"] * 4, "SphericalZYX": ["rad"] * 3,
+                "Translation": ["m"] * 3, "Planar": ["m", "m", "1", "1"]}
+
+
+def configuration_units(robot) -> list:
+    """The unit of each tree configuration coordinate q (nq,): rad, m, or "1" (dimensionless) for the components of a
+    quaternion or (cos, sin) pair; "?" for a joint type this table does not know."""
+    out = []
+    m = robot.model
+    for j in range(1, m.njoints):
+        kind = m.joints[j].shortname().removeprefix("JointModel")
+        units = _JOINT_UNITS.get(kind, ["?"] * m.joints[j].nq)
+        out += units if len(units) == m.joints[j].nq else ["?"] * m.joints[j].nq
+    return out
+
+
+def coordinate_units(robot) -> dict:
+    """Per coordinate: ``platform`` (m or rad, ``robot.platform_is_rotation``), ``actuated`` (rad or m,
+    ``robot.actuated_is_prismatic``), ``effort`` (N m or N) and ``platform_effort`` (the wrench w_p on the
+    platform coordinates: N along a length, N m along an angle)."""
+    rot = [bool(r) for r in robot.platform_is_rotation]
+    pri = [bool(p) for p in robot.actuated_is_prismatic]
+    return {"platform": ["rad" if r else "m" for r in rot], "actuated": ["m" if p else "rad" for p in pri],
+            "effort": ["N" if p else "N m" for p in pri], "platform_effort": ["N m" if r else "N" for r in rot]}
+
+
+def _per(num, den):
+    """Entry units of a matrix mapping den-unit vectors to num-unit ones: [[num_i/den_j]]."""
+    return [[a if b == "1" else (f"{a}/{b}" if " " not in b and "/" not in b else f"{a}/({b})") for b in den] for a in num]
+
+
+def _rate(units, order):
+    return [u + ("/s" if order == 1 else "/s^2") for u in units]
+
+
+def _unit_text(unit) -> str:
+    """The units of a printed field: "(m, m, rad)" for a vector, one unit for a matrix whose entries share it,
+    else one row of units per matrix row."""
+    if isinstance(unit, str):
+        return f"({unit})"
+    if unit and isinstance(unit[0], list):
+        flat = {u for row in unit for u in row}
+        if len(flat) == 1:
+            return f"(every entry in {flat.pop()})"
+        return "(units, entry by entry: " + "; ".join(", ".join(row) for row in unit) + ")"
+    if len(set(unit)) == 1 and len(unit) > 3:
+        return f"(all in {unit[0]})"
+    return "(" + ", ".join(unit) + ")"
+
+
+def _print_fields(out, units, skip=()):
+    """``key: value (units)`` for every field of ``out`` (a matrix's rows indented under its key)."""
+    for k, v in out.items():
+        if k in skip or k == "units" or (k == "hint" and not v):
+            continue
+        u = units.get(k)
+        tail = "" if u is None else " " + _unit_text(u)
+        if isinstance(v, (np.ndarray, list)) or v is None:
+            txt = _fmt(v)
+            if "\n" in txt:
+                print(f"{k}:{tail}\n" + "\n".join("  " + ln for ln in txt.splitlines()))
+            else:
+                print(f"{k}: {txt}" + ("" if v is None else tail))
+        else:
+            print(f"{k}: {v}" + tail)
+
+
 # ------------------------------------------------------------------------------ check
 def _setup_check(p):
     p.add_argument("robot", help="built-in robot name (fivebar, 3rrr, gough_stewart, delta) or path to a closure "
@@ -67,6 +140,18 @@ def kinematics_dict(robot, data, q) -> dict:
     from ..geometry import working_mode
 
     rep = analyze(robot, data, q)
+    cu = coordinate_units(robot)
+    dimensionless = "dimensionless"
+    gap = "m"  # the closure rows of A and B: point rows (m); frame orientation rows in rad
+    if any(r >= 3 for c in robot.closures for r in c.rows):
+        gap = "m|rad"
+    n = robot.n
+    units = {"q": configuration_units(robot), "actuated": cu["actuated"], "platform": cu["platform"],
+             "A": _per([gap] * n, cu["platform"]), "B": _per([gap] * n, cu["actuated"]),
+             "J_inv": _per(cu["actuated"], cu["platform"]), "delta": dimensionless,
+             "t_s": "dimensionless unit vector of the scaled platform velocities", "beta": dimensionless,
+             "t_1": "dimensionless unit vector of the scaled actuated velocities", "cond_A": dimensionless,
+             "cond_B": dimensionless, "cond_J_inv": dimensionless, "eps": dimensionless}
     return {
         "q": q, "actuated": robot.actuated(q), "platform": robot.platform_coordinates(q),
         "A": rep.A, "B": rep.B, "J_inv": rep.J_inv, "delta": rep.delta, "t_s": rep.t_s,
@@ -77,6 +162,8 @@ def kinematics_dict(robot, data, q) -> dict:
         # (|delta| < eps, see KinematicsReport) and what to do at a singularity ("" elsewhere)
         "beta": rep.beta, "t_1": rep.t_1, "type1": rep.type1, "coordinates": rep.coordinates,
         "near_type2": rep.near_type2, "eps": robot.eps, "hint": rep.hint,
+        # the unit of each field: a string, one per vector entry, or one per matrix entry
+        "units": units,
     }
 
 
@@ -91,21 +178,15 @@ def _kinematics(args) -> int:
     if args.json:
         _print_json(out)
         return 0
-    for k, v in out.items():
-        if k == "hint" and not v:
-            continue
-        if isinstance(v, (np.ndarray, list)) or v is None:
-            txt = _fmt(v)
-            print(f"{k}:" + ("\n" + "\n".join("  " + ln for ln in txt.splitlines()) if "\n" in txt else f" {txt}"))
-        else:
-            print(f"{k}: {v}")
+    _print_fields(out, out["units"])
     return 0
 
 
 # ------------------------------------------------------------------------------ modes
 def _setup_modes(p):
     p.add_argument("robot", help="robot name or path")
-    p.add_argument("--actuated", nargs="+", type=_coordinate("--actuated"), required=True, metavar="Q", help="actuated coordinates q_a (rad or m)")
+    p.add_argument("--actuated", nargs="+", type=_coordinate("--actuated"), required=True, metavar="Q",
+                   help="actuated coordinates q_a: rad on a revolute actuator, m on a prismatic one")
     p.add_argument("--seeds", type=arg_number("--seeds", 1, 100000, integer=True), default=64, help="number of random seeds of the search")
     p.add_argument("--json", action="store_true", help="print JSON")
 
@@ -122,10 +203,14 @@ def _modes(args) -> int:
         rep = analyze(robot, data, q)
         items.append({"q": q, "actuated": robot.actuated(q), "platform": robot.platform_coordinates(q),
                       "assembly_mode": rep.assembly_mode, "delta": rep.delta, "singularity": rep.singularity})
+    cu = coordinate_units(robot)
     if args.json:
-        _print_json({"actuated": np.asarray(args.actuated), "assembly_modes": items})
+        _print_json({"actuated": np.asarray(args.actuated), "assembly_modes": items,
+                     "units": {"q": configuration_units(robot), "actuated": cu["actuated"], "platform": cu["platform"],
+                               "delta": "dimensionless"}})
         return 0
-    print(f"{len(items)} assembly mode(s) of {robot.name} at q_a = {_fmt(args.actuated)}:")
+    print(f"{len(items)} assembly mode(s) of {robot.name} at q_a = {_fmt(args.actuated)} {_unit_text(cu['actuated'])}; "
+          f"platform in {_unit_text(cu['platform'])}, delta dimensionless:")
     for k, it in enumerate(items, 1):
         print(f"  {k}: platform = {_fmt(it['platform'])}  sign(det J_inv) = {it['assembly_mode']:+d}  delta = {it['delta']:.4f}")
     return 0
@@ -191,8 +276,28 @@ def dynamics_dict(robot, data, q, xd, xdd, *, eps=None, alpha=None) -> dict:
         "actuated": robot.actuated(q), "actuated_velocity": qd_a, "actuated_acceleration": qdd_a,
         "tau": tau, "w_b": w_b, "w_p": w_p, "M": M, "c": c, "M_q": M_q, "c_q": c_q, "G": G,
         "criterion": crit, "singularity": kin.singularity, "delta": kin.delta, "beta": kin.beta,
-        "hint": kin.hint,
+        "hint": kin.hint, "units": dynamics_units(robot, kin.t_s),
     }
+
+
+def dynamics_units(robot, t_s=None) -> dict:
+    """The units of the ``dynamics`` fields: the actuated coordinates and their rates (rad or m), the efforts
+    tau, w_b, c, c_q (N m or N per actuator), w_p (N or N m per platform coordinate), M and M_q (effort per
+    actuated acceleration, entry by entry), G (effort per effort), the criterion t_s^T w_p (N where t_s has
+    translational components only, N m for rotational ones only, "N|N m" when it has both)."""
+    cu = coordinate_units(robot)
+    rot = np.asarray(robot.platform_is_rotation, dtype=bool)
+    crit = "N"
+    if t_s is not None:
+        on = np.abs(np.asarray(t_s, dtype=float)) > 1e-12
+        kinds = set(rot[on].tolist())
+        crit = "N m" if kinds == {True} else ("N|N m" if kinds == {True, False} else "N")
+    eff = cu["effort"]
+    return {"actuated": cu["actuated"], "actuated_velocity": _rate(cu["actuated"], 1),
+            "actuated_acceleration": _rate(cu["actuated"], 2), "tau": eff, "w_b": eff, "w_p": cu["platform_effort"],
+            "M": _per(eff, _rate(cu["actuated"], 2)), "c": eff, "M_q": _per(eff, _rate(cu["actuated"], 2)), "c_q": eff,
+            "G": [["dimensionless" if a == b else f"{a}/{b}" for b in eff] for a in eff], "criterion": crit,
+            "delta": "dimensionless", "beta": "dimensionless"}
 
 
 @command("dynamics", "inverse dynamics (6), w_b, w_p, general (17) and simplified (21) models and G at a platform state")(_setup_dynamics)
@@ -218,8 +323,9 @@ def _dynamics(args) -> int:
               "the rates, wrenches, tau, M, c, c_q, G and the criterion are not reported")
     elif out["tau"] is None:
         print("  the general model (6)/(17) is undefined here: tau, M and c are not reported")
-    for k in ("actuated", "actuated_velocity", "actuated_acceleration", "tau", "w_b", "w_p", "M", "c", "M_q", "c_q", "G"):
-        txt = _fmt(out[k])
-        print(f"{k}:" + ("\n" + "\n".join("  " + ln for ln in txt.splitlines()) if "\n" in txt else f" {txt}"))
-    print("criterion t_s^T w_p (9): " + ("undefined" if out["criterion"] is None else f"{out['criterion']:.6g}"))
+    units = out["units"]
+    _print_fields({k: out[k] for k in ("actuated", "actuated_velocity", "actuated_acceleration", "tau", "w_b", "w_p",
+                                       "M", "c", "M_q", "c_q", "G")}, units)
+    print("criterion t_s^T w_p (9): " + ("undefined" if out["criterion"] is None
+                                         else f"{out['criterion']:.6g} {units['criterion']}"))
     return 0

@@ -186,8 +186,7 @@ def _demo(args) -> int:
         c0 = crossing_info(robot, plan)[0]
         _print_json({"robot": robot.name, "crossing_point": plan.info["crossing_points"][0],
                      "crossing_velocity": c0["velocity"], "crossing_speed_m_s": c0["speed_m_s"],
-                     "peak_acceleration": plan.info["peak_acceleration"],
-                     "runs": runs, "files": [str(f) for f in files]})
+                     **peak_keys(plan.info), "runs": runs, "files": [str(f) for f in files]})
         return 0
     from .. import analyze, inverse_geometry
 
@@ -217,7 +216,7 @@ REFERENCE_LEGEND = (
     "followed_plan: the plant went through the planned assembly-mode sequence {planned} and the run did not stop;\n"
     "crossed: followed_plan and the controller's estimated assembly mode agreed with the plant's outside the\n"
     "  singular band (mode_mismatch: control periods where they disagreed there); returned: crossed and every\n"
-    "  rest waypoint reached within 2 mm (norm over m and rad);\n"
+    "  rest waypoint reached within 2 mm and 2 mrad (positions and angles tested apart);\n"
     "saturated_time: time at the {limit} actuator limits; peak_internal_force: largest overconstraint force\n"
     "  in the closures while |delta| < eps.")
 
@@ -272,14 +271,14 @@ def _demo_reference(args) -> int:
     if progress is not None:
         progress.close()
     runs = _demo_rows(results, lambda s: {
-        "reached_targets": s["reached_targets"], "final_error": s["final_error_m"],
+        "reached_targets": s["reached_targets"], "final_error_m": s["final_error_m"],
+        "final_error_rad": s["final_error_rad"],
         "mode_mismatch_steps": s["estimator_mode_mismatch_steps"], "failure": s["failure"]})
     files = _write_outputs(robot, results, plan, out) if out is not None else []
     info = plan.info
     if args.json:
         _print_json({"robot": robot.name, "duration": float(plan.trajectory.times[-1]),
-                     "crossings": crossing_info(robot, plan), "peak_speed": info.get("peak_speed"),
-                     "peak_acceleration": info.get("peak_acceleration"),
+                     "crossings": crossing_info(robot, plan), **peak_keys(info),
                      "criterion_at_crossings": info.get("criterion_at_crossings"),
                      "locus_crossings": info.get("locus_crossings"), "runs": runs, "files": [str(f) for f in files]})
         return 0
@@ -293,8 +292,7 @@ def _demo_reference(args) -> int:
               f"t_s = {np.round(rep.t_s, 6).tolist()}, rank loss {rep.rank_loss}")
     for line in crossing_lines(robot, plan):
         print(line)
-    print(f"planned: {info.get('locus_crossings')} locus crossing(s), peak speed {info['peak_speed']:.3g}, peak "
-          f"acceleration {info['peak_acceleration']:.3g} (norms over the coordinates, m and rad)"
+    print(f"planned: {info.get('locus_crossings')} locus crossing(s), {peak_text(info)}"
           + "".join(f"; waived {v['limit']}: {v['value']:.4g} {v['unit']} at '{v['joint']}' against {v['bound']:.4g}"
                     for v in info.get("waived_limits", {}).values() if v["excess"] > 0))
     err_unit = runs[0]["max_error_unit"] if runs else "rad"
@@ -314,6 +312,29 @@ def _demo_reference(args) -> int:
 # ------------------------------------------------------------------------------ simulate
 def _coords(x, digits=10) -> str:
     return "[" + ", ".join(f"{float(v):.{digits}g}" for v in np.asarray(x).ravel()) + "]"
+
+
+#: the planner's peak figures in the JSON of demo (their units in the keys, or a ``*_unit`` key beside them)
+PEAK_KEYS = ("peak_speed_m_s", "peak_acceleration_m_s2", "peak_angular_rate_rad_s", "peak_angular_acceleration_rad_s2",
+             "peak_speed", "peak_speed_unit", "peak_acceleration", "peak_acceleration_unit")
+
+
+def peak_keys(info) -> dict:
+    """The PEAK_KEYS of a plan's ``info`` (``peak_speed``/``peak_acceleration`` only where the planner
+    gave them: a platform whose coordinates are all lengths or all angles)."""
+    return {k: info[k] for k in PEAK_KEYS if k in info}
+
+
+def peak_text(info) -> str:
+    """The planner's peaks with their units: translational (m/s, m/s^2) and rotational (rad/s, rad/s^2)
+    apart, the ones the platform has."""
+    parts = []
+    for key, what, unit in (("peak_speed_m_s", "peak speed", "m/s"), ("peak_acceleration_m_s2", "peak acceleration", "m/s^2"),
+                            ("peak_angular_rate_rad_s", "peak angular rate", "rad/s"),
+                            ("peak_angular_acceleration_rad_s2", "peak angular acceleration", "rad/s^2")):
+        if info.get(key) is not None:
+            parts.append(f"{what} {info[key]:.3g} {unit}")
+    return ", ".join(parts)
 
 
 def _demo_rows(results, extra):
@@ -368,8 +389,8 @@ def _setup_sim(p):
     g.add_argument("--paper", action="store_true", help="the paper's trajectory (five-bar)")
     p.add_argument("--duration", type=DURATION, default=0.8, help="duration of the paper's trajectory (s)")
     p.add_argument("--eta", nargs="+", type=arg_number("--eta", -1e6, 1e6), default=None,
-                   help="overconstraint eta (N m), one per actuator, for overconstraint_eta (default: [-2, 2] on a "
-                        "two-actuator robot, zeros otherwise)")
+                   help="overconstraint eta, one per actuator, for overconstraint_eta: N m on a revolute actuator, "
+                        "N on a prismatic one (default: [-2, 2] on a two-actuator robot, zeros otherwise)")
     p.add_argument("--omega", type=arg_number("--omega", 0.0, 1e4, lo_open=True), default=40.0,
                    help="PD bandwidth: kp = omega^2, kv = 2 omega (rad/s)")
     add_platform_wrench_arg(p)

@@ -232,13 +232,38 @@ def _figures(plan, info):
     info["crossing_velocity"] = [plan.trajectory.evaluate(t, 1)[1].tolist() for t in plan.crossing_times]
     tt = np.linspace(plan.trajectory.times[0], plan.trajectory.times[-1], 4001)
     X = plan.trajectory.evaluate(tt, order=2)
-    info["peak_acceleration"] = float(np.max(np.linalg.norm(X[:, 2], axis=1)))
-    info["peak_speed"] = float(np.max(np.linalg.norm(X[:, 1], axis=1)))
+    info.update(peak_figures(plan.robot, X[:, 1], X[:, 2]))
+    # the ratios compare like with like: the same norm over all the coordinates as straight_line_bound
+    speed, acc = float(np.max(np.linalg.norm(X[:, 1], axis=1))), float(np.max(np.linalg.norm(X[:, 2], axis=1)))
     bound = straight_line_bound(plan.waypoints)
     info["straight_line_bound"] = bound
-    info["speed_ratio"] = info["peak_speed"] / bound["speed"] if bound["speed"] > 0 else math.nan
-    info["acceleration_ratio"] = info["peak_acceleration"] / bound["acceleration"] if bound["acceleration"] > 0 else math.nan
+    info["speed_ratio"] = speed / bound["speed"] if bound["speed"] > 0 else math.nan
+    info["acceleration_ratio"] = acc / bound["acceleration"] if bound["acceleration"] > 0 else math.nan
     return info
+
+
+def peak_figures(robot, XD, XDD) -> dict:
+    """The peaks of the platform velocity XD (N, n) and acceleration XDD (N, n) split by unit
+    (``robot.platform_is_rotation``): ``peak_speed_m_s`` and ``peak_acceleration_m_s2``, the
+    largest norm over the translational coordinates (m/s, m/s^2); ``peak_angular_rate_rad_s``
+    and ``peak_angular_acceleration_rad_s2`` over the rotational ones (rad/s, rad/s^2); None
+    for a type the platform does not have. ``peak_speed`` and ``peak_acceleration`` (with
+    ``peak_speed_unit`` / ``peak_acceleration_unit``) only for a platform whose coordinates
+    are all of one type (the five-bar: m/s and m/s^2), never a norm over m and rad together."""
+    rot = np.asarray(robot.platform_is_rotation, dtype=bool)
+
+    def peak(A, mask):
+        return float(np.max(np.linalg.norm(np.asarray(A)[:, mask], axis=1))) if np.any(mask) else None
+
+    out = {"peak_speed_m_s": peak(XD, ~rot), "peak_acceleration_m_s2": peak(XDD, ~rot),
+           "peak_angular_rate_rad_s": peak(XD, rot), "peak_angular_acceleration_rad_s2": peak(XDD, rot)}
+    if rot.size and not np.any(rot):
+        out.update(peak_speed=out["peak_speed_m_s"], peak_speed_unit="m/s",
+                   peak_acceleration=out["peak_acceleration_m_s2"], peak_acceleration_unit="m/s^2")
+    elif rot.size and np.all(rot):
+        out.update(peak_speed=out["peak_angular_rate_rad_s"], peak_speed_unit="rad/s",
+                   peak_acceleration=out["peak_angular_acceleration_rad_s2"], peak_acceleration_unit="rad/s^2")
+    return out
 
 
 def _wrench_scale(plan, data, per=20):

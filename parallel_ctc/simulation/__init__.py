@@ -27,8 +27,8 @@ Physical options that matter for the overconstraint:
   ``lambda = -(k Phi + c dPhi/dt)``, integrated linearly implicitly (stable at any k);
   the deflection Phi is then physical, reported as ``max_closure_residual``, and not
   projected away;
-- encoder quantisation (``encoder_resolution``, rad) and Gaussian noise
-  (``encoder_noise``, rad; velocities by finite differences of the measured positions
+- encoder quantisation (``encoder_resolution``, rad; m on a prismatic motor) and Gaussian noise
+  (``encoder_noise``, rad; m on a prismatic motor; velocities by finite differences of the measured positions
   when noise or quantisation is on).
 """
 

@@ -23,7 +23,14 @@ __all__ = ["PlantConfig", "Plant", "body_names", "perturbed_model"]
 
 @dataclass(frozen=True)
 class PlantConfig:
-    """Settings of the simulated true robot (see the module docstring; SI units)."""
+    """Settings of the simulated true robot (see the module docstring; SI units).
+
+    The encoder options act on the measured actuated coordinates q_a, so their unit is each
+    actuator's: ``encoder_resolution`` (the quantum) and ``encoder_noise`` (the standard deviation
+    of a Gaussian reading noise) are in rad on a revolute actuator and in m on a prismatic one
+    (``robot.actuated_is_prismatic``); one value serves every actuator. ``torque_limit`` is in
+    N m (revolute) or N (prismatic) per actuator.
+    """
 
     dt: float = 1e-4
     control_period: float = 1e-3
@@ -82,9 +89,9 @@ class PlantConfig:
         put("closure_damping", check_nonnegative("closure_damping", self.closure_damping, fix="a damping in N s/m >= 0"))
         if self.encoder_resolution is not None:
             put("encoder_resolution", check_in_range("encoder_resolution", self.encoder_resolution, 0.0, 1.0, lo_open=True,
-                                                     fix="a quantum in rad (2 pi / 2^16 for 16 bits), or None"))
+                                                     fix="a quantum in rad (m on a prismatic motor; 2 pi / 2^16 rad for 16 bits), or None"))
         put("encoder_noise", check_in_range("encoder_noise", self.encoder_noise, 0.0, 1.0,
-                                            fix="a standard deviation in rad >= 0"))
+                                            fix="a standard deviation >= 0 in rad (m on a prismatic motor)"))
         put("seed", check_int("seed", self.seed, 0, 2**63 - 1, fix="a non-negative integer"))
         for name, lo_open in (("mass_scales", True), ("inertia_scales", True), ("motor_friction_scales", False)):
             value = getattr(self, name)

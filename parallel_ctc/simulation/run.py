@@ -125,7 +125,8 @@ def _last_step(controller, log) -> dict:
     return {"sigma": float(log["sigma"][-1]), "delta": float(log["delta_est"][-1]), "q": np.array(log["q_est"][-1]),
             "v": np.array(ck.estimator.v), "u": np.array(ck.u), "error": log["q_a"][-1] - log["q_a_d"][-1],
             "q_a_desired": log["q_a_d"][-1], "qd_a_desired": log["qd_a_d"][-1],
-            "assembly_mode": int(log["mode_est"][-1]), "estimate_residual": float(log["est_res"][-1])}
+            "assembly_mode": int(log["mode_est"][-1]), "estimate_residual": float(log["est_res"][-1]),
+            "degenerate_model": controller.is_degenerate(float(log["sigma"][-1]), float(log["delta_est"][-1]))}
 
 
 def _platform_rows(robot, Q):
@@ -191,9 +192,10 @@ def simulate(robot, controller: Controller, plan_or_reference, *, plant: Plant |
     ``plan_or_reference`` is a :class:`~parallel_ctc.planning.JointTrajectory` (desired
     states on the control grid, at least two samples: InvalidInputError otherwise). A controller
     or plant error (e.g. CTC undefined at the singularity) ends the run early with ``failure``
-    set. ``duration`` (s): the simulated time (default: the plan's); ``targets``: list of (time s, platform x) for the summary.
-    ``progress``: an object with ``update(n)`` (e.g. :class:`parallel_ctc.progress.Progress`)
-    told every 100 control periods, and of the periods not run when the run ends early.
+    set. ``duration`` (s): the simulated time (default: the plan's); ``targets``: list of
+    (time s, platform x) for the summary. ``progress``: an object with ``update(n)`` (e.g.
+    :class:`parallel_ctc.progress.Progress`) told every 100 control periods, and of the periods
+    not run when the run ends early.
     """
     duration = _check_arguments(controller, plan_or_reference, plant, config, duration, progress)
     ref = plan_or_reference
@@ -244,5 +246,7 @@ def _result(robot, controller, plant, ref, log, failure, targets, closure_tol) -
               "estimator_band": controller.alpha * controller.eps,
               "platform_is_rotation": np.asarray(robot.platform_is_rotation, dtype=bool).tolist(),
               "actuated_is_prismatic": np.asarray(robot.actuated_is_prismatic, dtype=bool).tolist(),
+              # the unit of each kept closure row: False a point row (N, m), True a frame orientation row (N m, rad)
+              "closure_row_is_rotation": [r >= 3 for c in robot.closures for r in c.rows],
               "torque_limit": None if plant.torque_limit is None else plant.torque_limit.tolist()},
     )
