@@ -32,7 +32,10 @@ with natural frequency sqrt(K_p) and damping ratio K_v / (2 sqrt(K_p)).
 
 Switching. ``sigma = 1 - transition(|delta|, eps, alpha)`` (C-infinity, see
 :func:`parallel_ctc.dynamics.transition`): 0 for |delta| >= alpha eps, 1 for |delta| < eps.
-Where sigma = 1 the general model is not evaluated at all.
+Where sigma = 1 the general model is not evaluated at all. A step that evaluates it (sigma < 1)
+with |delta| < eps (CTC, or a custom sigma) returns the general model's finite torque, unbounded
+as delta -> 0, and is flagged: ``controller.last["degenerate_model"]``
+(:meth:`Controller.is_degenerate`), counted by a run's summary as ``degenerate_model_steps``.
 
 Platform estimation (:class:`PlatformEstimator`). The platform pose comes from the
 FGM (closure residual below ``tol`` = 1e-9 m, three orders below what a 16-bit encoder
@@ -483,6 +486,21 @@ class Controller:
         if status:
             self._raise(status, t, self._k.delta, None, q_a)
 
+    def is_degenerate(self, sigma: float, delta: float) -> bool:
+        """Whether a step with switching value ``sigma`` at the estimated proximity ``delta`` used the
+        general model (6)/(17) (sigma < 1) inside the band |delta| < eps where the paper's multi-model
+        laws switch it off: there (17)'s M and c are unbounded as delta -> 0 (they contain J_inv^-1; CTC
+        at rest 1e-9 m from the DexTAR's Type-2 point commands about 2.6e15 N m) and the torque is the
+        law's expected degeneracy, not a usable command. Never true for the multi-model laws with the
+        default sigma (1 below eps); CTC is degenerate at every |delta| < eps. :meth:`step` records it
+        as ``last["degenerate_model"]``; a run's summary counts it (``degenerate_model_steps``)."""
+        return bool(sigma < 1.0 and abs(delta) < self.eps)
+
+    @property
+    def degenerate_model(self) -> bool:
+        """The last step's ``last["degenerate_model"]`` (see :meth:`is_degenerate`); False before any step."""
+        return bool(self.last.get("degenerate_model", False))
+
     def _kernel_for_law(self):
         return self._law_k if self._law_k is not None else self._k
 
@@ -490,7 +508,9 @@ class Controller:
         """Motor torques (n,) at time t from the measured q_a, qd_a (n,).
 
         Raises SingularityError at a Type-1 or a coordinate singularity (see
-        :meth:`_stop_at_singularity`), never commanding the unbounded torques of (17) there, and
+        :meth:`_stop_at_singularity`), never commanding the unbounded torques of (17) there (near a
+        Type-2 singularity they are finite and flagged: ``last["degenerate_model"]``, see
+        :meth:`is_degenerate`), and
         InvalidInputError naming the argument for a non-finite ``t`` (s), ``q_a`` or ``qd_a``.
         """
         robot = self.robot
@@ -534,7 +554,8 @@ class Controller:
         native = self._kern.backend != "python" and law is k
         self.last = {"sigma": law.sigma, "delta": law.delta, "q": q, "v": np.array(v) if native else v,
                      "u": law.u, "error": law.e, "q_a_desired": law.q_d, "qd_a_desired": law.qd_d,
-                     "assembly_mode": state.assembly_mode, "estimate_residual": state.residual}
+                     "assembly_mode": state.assembly_mode, "estimate_residual": state.residual,
+                     "degenerate_model": self.is_degenerate(law.sigma, law.delta)}
         return np.array(law.tau) if native else law.tau
 
 

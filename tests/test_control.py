@@ -142,3 +142,38 @@ def test_non_finite_time_or_input_is_an_invalid_input_naming_it(fivebar, paper, 
         assert needle in str(e.value) and not isinstance(e.value, SingularityError), (needle, str(e.value))
     tau = ctrl.step(0.0, qa, qda)  # the controller is still usable
     assert np.all(np.isfinite(tau))
+
+
+def test_general_model_inside_the_band_is_flagged_and_counted(fivebar, paper):
+    """CTC 1e-9 m from the Type-2 point returns the finite but unbounded torque of (17): the step flags
+    it (last["degenerate_model"]: the general model used with |delta| < eps) and a run's summary counts
+    such periods; the multi-model law at the same state uses (21) only and is not flagged."""
+    from dataclasses import replace
+
+    from conftest import synthetic_result
+
+    _, js = paper
+    d = fivebar.create_data()
+    q = pc.inverse_geometry(fivebar, d, [0.0, Y_S + 1e-9])
+    far = pc.inverse_geometry(fivebar, d, [0.0, 0.13])
+    out = {}
+    for name in ("ctc", "multi_model"):
+        ctrl = make_controller(name, fivebar, Reference.from_joint_trajectory(js), ControllerConfig.critically_damped(2),
+                               q0=js.q[0])
+        assert ctrl.degenerate_model is False  # before any step
+        for label, qq in (("near", q), ("far", far)):
+            ctrl.estimator.reset(qq)
+            tau = ctrl.step(0.3, qq[fivebar.idx_qa], np.zeros(2))
+            last = ctrl.last
+            assert np.all(np.isfinite(tau))
+            assert last["degenerate_model"] == ctrl.degenerate_model == ctrl.is_degenerate(last["sigma"], last["delta"])
+            assert last["degenerate_model"] == (last["sigma"] < 1.0 and abs(last["delta"]) < ctrl.eps)
+            out[name, label] = (last["degenerate_model"], float(np.max(np.abs(tau))), abs(last["delta"]))
+    assert out["ctc", "near"][0] and out["ctc", "near"][2] < fivebar.eps
+    assert out["ctc", "near"][1] > 1e3 * 8.0  # far beyond the DexTAR's 8 N m: not a usable command
+    assert not out["ctc", "far"][0] and not out["multi_model", "near"][0] and not out["multi_model", "far"][0]
+    # the summary counts the periods with sigma < 1 and |delta_estimated| < eps (here 3 of 6)
+    res = synthetic_result(2, [False, False], np.zeros((6, 2)))
+    res = replace(res, sigma=np.array([0.0, 0.0, 0.5, 1.0, 1.0, 0.2]),
+                  delta_estimated=np.array([0.5, 0.01, -0.01, 0.01, 0.001, -0.029]), meta=res.meta | {"eps": 0.03})
+    assert res.summary()["degenerate_model_steps"] == res.degenerate_model_steps() == 3
