@@ -278,6 +278,29 @@ def test_degenerate_joint_limits_are_treated_as_absent():
     assert lo == pytest.approx(-2 * math.pi) and hi == pytest.approx(0.0)
 
 
+def test_position_limits_are_the_urdf_s_or_absent(capsys):
+    """robot.position_limits: the URDF's lower/upper (read here from the XML itself) where given;
+    (-inf, inf) where a <limit> has no lower/upper (Pinocchio's 0, 0); `check` says "none"."""
+    import xml.etree.ElementTree as ET
+
+    from parallel_ctc.cli import main
+
+    f = pc.load_robot("fivebar")
+    root = ET.parse(f.urdf_path).getroot()
+    checked = 0
+    for j in root.iter("joint"):
+        lim = j.find("limit")
+        if j.get("type") in ("revolute", "prismatic") and lim is not None and lim.get("lower") is not None:
+            assert f.position_limits(j.get("name")) == (float(lim.get("lower")), float(lim.get("upper")))
+            checked += 1
+    assert checked >= 4  # q1, q2, d1, d2 at least
+    r = pc.load_robot(KIN / "fivebar_nolimits.yaml")
+    for name in ("q1", "q2", "d1", "x"):
+        assert r.position_limits(name) == (-math.inf, math.inf)
+    assert main(["check", str(KIN / "fivebar_nolimits.yaml")]) == 0
+    assert "actuated position limits: q1 none, q2 none" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("name", ["fivebar", "fivebar_nolimits"])
 def test_fivebar_mode_count_equals_the_circle_intersections(name):
     """Both modes found with or without joint limits: C is an intersection of the circles of

@@ -14,6 +14,7 @@ gives another robot rather than changing this one.
 from __future__ import annotations
 
 import copy
+import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -426,6 +427,23 @@ class ParallelRobot:
         q[self.idx_qa] = q_a
         return q
 
+    def position_limits(self, joint) -> tuple[float, float]:
+        """The URDF position limits (lo, hi) of a 1-DoF joint (its name or Pinocchio joint id), in
+        its units (rad or m); (-inf, inf) where the description gives none.
+
+        Pinocchio reads a ``<limit effort=... velocity=.../>`` without ``lower``/``upper`` (and a
+        ``continuous`` joint) as lower = upper = 0, and some exporters write +-1.8e308: a range that
+        is empty (hi <= lo + 1e-9), not finite, or beyond +-1e300 is no limit, here and in the
+        planner's limit report (:func:`~parallel_ctc.planning.plan_crossing`).
+        """
+        jid = self.joint_id(joint) if isinstance(joint, str) else int(joint)
+        j = self.model.joints[jid]
+        lo = float(self.model.lowerPositionLimit[j.idx_q])
+        hi = float(self.model.upperPositionLimit[j.idx_q])
+        if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo + 1e-9 or max(abs(lo), abs(hi)) > 1e300:
+            return -math.inf, math.inf
+        return lo, hi
+
     def summary(self) -> str:
         """A human-readable summary of the robot's structure."""
         lines = [
@@ -439,6 +457,17 @@ class ParallelRobot:
         for c in self.closures:
             names = FRAME_ROWS if c.kind == "frame" else POINT_ROWS
             lines.append(f"    {c.name}: {c.frame1} <-> {c.frame2}, {c.kind}, rows [{' '.join(names[r] for r in c.rows)}]")
+        units = ["m" if p else "rad" for p in self.actuated_is_prismatic]
+        lims = [self.position_limits(j) for j in self.actuated_joints]
+        lines.append("  actuated position limits: " + ", ".join(
+            f"{j} [{lo:.6g}, {hi:.6g}] {u}" if math.isfinite(lo) else f"{j} none"
+            for j, (lo, hi), u in zip(self.actuated_joints, lims, units)))
+        passive = [jid for jid in range(1, self.model.njoints) if self.model.joints[jid].nq == 1
+                   and self.model.names[jid] not in self.actuated_joints]
+        absent = sum(1 for jid in passive if not math.isfinite(self.position_limits(jid)[0]))
+        if absent:
+            lines.append(f"  1-DoF passive joints without position limits: {absent} of {len(passive)} "
+                         "(the mode searches seed them over a full turn or the mechanism's size)")
         if self.joint_conversions:
             lines.append("  joint conversions: " + ", ".join(f"{j} -> {t}" for j, t in self.joint_conversions))
         if self.idle_motions:

@@ -36,16 +36,17 @@ def joint_range(robot, jid) -> tuple[float, float]:
     """Seeding range (lo, hi) of the 1-DoF joint ``jid``, with degenerate limits treated as absent.
 
     Descriptions often give no limits: Pinocchio then reads lower = upper = 0 (or +-inf,
-    or +-1.8e308). A revolute joint with no usable limits ranges over [-pi, pi] (its
+    or +-1.8e308; :meth:`ParallelRobot.position_limits` says (-inf, inf) for all of these). A
+    revolute joint with no usable limits ranges over [-pi, pi] (its
     coordinate is periodic, so a range wider than 2 pi is cut to 2 pi); a prismatic one
     over +-:func:`_geometric_scale`.
     """
     m = robot.model
     j = m.joints[jid]
-    lo, hi = float(m.lowerPositionLimit[j.idx_q]), float(m.upperPositionLimit[j.idx_q])
+    lo, hi = robot.position_limits(jid)
     prismatic = "JointModelP" in j.shortname() and "Planar" not in j.shortname()
     scale = _geometric_scale(robot)
-    usable = math.isfinite(lo) and math.isfinite(hi) and hi > lo + 1e-9
+    usable = math.isfinite(lo)
     if prismatic:
         if not usable or hi - lo > 1e3 * scale:
             return -scale, scale
