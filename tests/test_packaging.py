@@ -24,9 +24,33 @@ def test_readme_python_snippet_prints_what_it_promises(tmp_path, monkeypatch):
     with contextlib.redirect_stdout(buf):
         exec(compile(block, "README.md", "exec"), {})
     lines = buf.getvalue().splitlines()
-    assert lines[0] == "type2 [0. 1.]", lines[0]  # the comment in the README
-    assert lines[1].startswith("True [-1, 1, -1] ") and lines[1].endswith(" rad")
+    # every print's comment is what it prints ("..." stands for the further digits of a number)
+    promised = [ln.split("#", 1)[1].strip() for ln in block.splitlines() if ln.startswith("print(") and "#" in ln]
+    assert len(lines) == len(promised) == 2, (lines, promised)
+    for got, want in zip(lines, promised):
+        assert re.fullmatch(re.escape(want).replace(re.escape("..."), r"\d*"), got), (got, want)
     assert (tmp_path / "run.png").is_file()
+    # what it imports, it uses
+    for name in re.findall(r"^(?:from \S+ )?import (\w+)(?: as (\w+))?", block, re.M):
+        alias = name[1] or name[0]
+        assert re.search(rf"\b{alias}\.", block), f"the README snippet imports {alias} and never uses it"
+
+
+def test_readme_command_table_lists_every_command():
+    from parallel_ctc.cli import build_parser
+
+    text = (ROOT / "README.md").read_text()
+    table = text.split("## Command line", 1)[1].split("\n## ", 1)[0]
+    listed = set(re.findall(r"^\| `([a-z][a-z-]*)", table, re.M))
+    sub = next(a for a in build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
+    assert set(sub.choices) <= listed, f"commands missing from the README table: {sorted(set(sub.choices) - listed)}"
+
+
+def test_top_level_help_points_to_docs_a_pip_user_can_find():
+    from parallel_ctc.cli import build_parser
+
+    desc = build_parser().description
+    assert "(see docs/)" not in desc and "source repository" in desc
 
 
 def test_readme_names_the_viz_extra_and_no_outside_files():

@@ -26,7 +26,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = CliParser(
         prog="parallel-ctc",
-        description="Model and control parallel robots through Type-2 singularities (see docs/).",
+        description="Model and control parallel robots through Type-2 singularities. Each command's options: "
+                    "parallel-ctc COMMAND --help; the guides: README.md and docs/ in the source repository.",
         epilog="exit status: 0 ok, 1 internal error, 2 bad input, 3 simulate: run failed or plan not followed, "
                "130 interrupted (docs/cli.md)",
     )
