@@ -170,3 +170,70 @@ def test_workspace_paths_do_not_hide_each_other(fivebar):
     assert widths[0] == max(widths)  # the first (bottom) path is the widest: it shows around the others
     labels, missing = _legend_matches_drawn(ax)
     assert "start" in labels and not missing
+
+
+# ------------------------------------------------------------------ run plot: switching panel, overlay
+def _crossing_run(controller="ctc", n=2, prismatic=(False, False), shift=0.0):
+    import dataclasses
+
+    N = 401
+    res = synthetic_result(n, list(prismatic), np.full((N, n), 1e-3), np.full((N, n), 2.0))
+    delta = np.linspace(-2.0, 2.0, N) + shift  # crosses 0 at t = (0.2 - shift / 10) s (t = N periods of 1 ms)
+    meta = dict(res.meta, eps=0.03, alpha=4.0)
+    return dataclasses.replace(res, controller=controller, delta=delta, sigma=(np.abs(delta) < 0.12).astype(float),
+                               meta=meta)
+
+
+def _legend_is_drawn(ax):
+    """Each legend label names a drawn artist of the axes (a line with data, or a patch such as a band)."""
+    leg = ax.get_legend()
+    drawn = {a.get_label() for a in list(ax.lines) + list(ax.patches)
+             if not hasattr(a, "get_xdata") or len(a.get_xdata())}
+    return [t.get_text() for t in leg.get_texts() if t.get_text() not in drawn] if leg else []
+
+
+def test_switching_panel_has_units_the_band_the_crossing_and_no_silent_clip():
+    res = _crossing_run()
+    ax = plot_run(res).axes
+    sw = ax[2]
+    assert "dimensionless" in sw.get_ylabel()
+    line = [ln for ln in sw.lines if ln.get_label() == "delta (true)"][0]
+    assert np.allclose(line.get_ydata(), res.delta)  # the data is not clipped...
+    assert sw.get_ylim() == (-1.5, 1.5)  # ...the axis is, and the plot says so with delta's range
+    assert any("delta spans [-2, 2]" in t.get_text() for t in sw.texts)
+    band = [p for p in sw.patches if p.get_label().startswith("|delta| < eps")]
+    assert len(band) == 1 and "0.03" in band[0].get_label()
+    t_cross = 0.2  # delta = -2 + 4 t / 0.4 s vanishes at t = 0.2 s
+    for a in ax[:3]:
+        vlines = [ln for ln in a.lines if ln.get_linestyle() == "-." and np.ptp(ln.get_xdata()) == 0]
+        assert len(vlines) == 1 and vlines[0].get_xdata()[0] == pytest.approx(t_cross), a.get_ylabel()
+    assert not _legend_is_drawn(sw)
+    from parallel_ctc.viz.plots import crossing_times
+
+    assert np.allclose(crossing_times(res.time, res.delta), [t_cross])
+
+
+def test_overlay_compares_the_controllers_with_units_per_actuator_type():
+    from parallel_ctc.viz.plots import plot_overlay
+
+    names = ["ctc", "multi_model", "overconstraint_free", "overconstraint_eta"]
+    runs = [_crossing_run(c, shift=0.1 * k) for k, c in enumerate(names)]
+    fig = plot_overlay(runs)
+    ax = fig.axes
+    assert [a.get_ylabel().split("\n")[0] for a in ax] == ["max |error| [deg]", "max |effort| [N m]", "delta (true)"]
+    for a in ax:
+        lines = [ln for ln in a.lines if ln.get_label() in names]
+        assert [ln.get_label() for ln in lines] == names
+        assert len({(str(ln.get_linestyle()), ln.get_linewidth()) for ln in lines}) == 4
+        assert not _legend_is_drawn(a)
+    err = [ln for ln in ax[0].lines if ln.get_label() == "ctc"][0]
+    assert np.allclose(err.get_ydata(), math.degrees(1e-3))
+    # one crossing per run, at its own instant
+    crossings = sorted(ln.get_xdata()[0] for ln in ax[2].lines if ln.get_linestyle() == "-." and np.ptp(ln.get_xdata()) == 0)
+    assert np.allclose(crossings, [0.2 - 0.01 * k for k in range(4)][::-1])
+    # mixed actuators: separate panels in deg and mm, never one norm over both
+    mixed = plot_overlay([_crossing_run("ctc", prismatic=(False, True))])
+    labels = [a.get_ylabel().split("\n")[0] for a in mixed.axes]
+    assert labels == ["max |error| [deg]", "max |effort| [N m]", "max |error| [mm]", "max |effort| [N]", "delta (true)"]
+    mm = mixed.axes[2].lines[0]
+    assert np.allclose(mm.get_ydata(), 1.0)  # 1e-3 m on the prismatic actuator

@@ -65,7 +65,7 @@ def _write_outputs(robot, results, plan, out: Path, html=True, allow_external_me
 
 
 def _produce_outputs(robot, results, out: Path, html=True, allow_external_meshes=False):
-    from ..viz.plots import plot_workspace
+    from ..viz.plots import plot_overlay, plot_workspace
 
     for name, res in results.items():
         res.plot(out / f"{name}.png", title=f"{robot.name}, {name}: torques and tracking errors")
@@ -79,6 +79,8 @@ def _produce_outputs(robot, results, out: Path, html=True, allow_external_meshes
         except ParallelCtcError:  # no workspace box in the closure file: no locus drawn
             locus = None
         plot_workspace(robot, list(results.values()), out / "workspace.png", locus=locus)
+    if len(results) > 1:  # the controllers on one figure, to compare them
+        plot_overlay(list(results.values()), out / "overlay.png")
     if html:
         try:
             from ..viz import write_demo_page

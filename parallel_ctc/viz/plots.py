@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["LIMIT_MARGIN", "SPIKE_RATIO", "MIN_VIEW", "MAX_ASPECT", "effort_label", "effort_axis_limit", "plot_run",
-           "inside_box", "plot_workspace",
+           "inside_box", "plot_workspace", "crossing_times", "DELTA_VIEW", "plot_overlay",
            "PATH_STYLES", "PATH_ALPHA"]
 
 #: effort axis: the limit range times this margin
@@ -71,7 +71,11 @@ def plot_run(res, path=None, title=None):
     Top: applied (solid) and commanded (dotted) effort per actuator, one colour each,
     the axis clipped to the actuator limits (dashed grey lines) with the off-scale
     commanded peak noted; middle: tracking errors q_a - q_a_desired in deg (revolute) or
-    mm (prismatic; a twin axis when a robot has both); bottom: sigma and the true delta.
+    mm (prismatic; a twin axis when a robot has both); bottom: sigma (in [0, 1]) and the true
+    delta (dimensionless, not clipped; the axis is clipped to +-DELTA_VIEW only when delta
+    leaves it, and the plot says so with delta's range), the band |delta| < eps (shaded) and
+    +-alpha eps (dotted) when ``res.meta`` has ``eps`` and ``alpha``. Vertical dash-dotted lines
+    mark the Type-2 crossings (sign changes of the true delta, :func:`crossing_times`) on every panel.
     Legends sit right of the axes, outside the curves.
     """
     plt = _plt()
@@ -84,9 +88,10 @@ def plot_run(res, path=None, title=None):
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     _draw_efforts(ax[0], res, n, pri, colors)
     rev_ax, pri_ax = _draw_errors(ax[1], res, n, pri, colors)
-    ax[2].plot(t, res.sigma, label="sigma")
-    ax[2].plot(t, np.clip(res.delta, -1, 1), label="delta (true)")
-    ax[2].set_ylabel("switching")
+    _draw_switching(ax[2], res)
+    for tc in crossing_times(t, res.delta):
+        for a in ax[:2]:
+            a.axvline(tc, color="m", ls="-.", lw=0.8, zorder=0)
     ax[2].set_xlabel("time [s]")
     _place_legends(ax, rev_ax, pri_ax)
     fig.suptitle(title or f"{res.robot_name}: {res.controller}" + (f" (stopped: {res.failure[:60]})" if res.failure else ""))
@@ -96,6 +101,50 @@ def plot_run(res, path=None, title=None):
         fig.savefig(path, dpi=110)
         plt.close(fig)
     return fig
+
+
+#: switching panel: above this |delta| the axis is clipped to +-DELTA_VIEW (said on the plot)
+DELTA_VIEW = 1.5
+
+
+def crossing_times(t, delta) -> np.ndarray:
+    """Instants (s) where the true ``delta`` (N,) changes sign (a Type-2 crossing), by linear
+    interpolation between the two nonzero samples around each change (samples exactly 0 are
+    skipped: a touch without a sign change is no crossing); (k,)."""
+    t, d = np.asarray(t, dtype=float), np.asarray(delta, dtype=float)
+    ok = np.isfinite(d) & (d != 0)
+    t, d = t[ok], d[ok]
+    if len(d) < 2:
+        return np.zeros(0)
+    k = np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0)
+    return t[k] + (t[k + 1] - t[k]) * d[k] / (d[k] - d[k + 1])
+
+
+def _draw_switching(ax, res) -> None:
+    """The bottom axes of :func:`plot_run`: sigma (in [0, 1]) and the true delta (dimensionless), the singular
+    band |delta| < eps and alpha eps when the run's meta has them, the crossing instants; an axis clipped to
+    +-DELTA_VIEW says so with delta's range."""
+    t = res.time
+    meta = getattr(res, "meta", {}) or {}
+    eps, alpha = meta.get("eps"), meta.get("alpha")
+    if eps is not None:
+        ax.axhspan(-eps, eps, color="r", alpha=0.12, lw=0, label=f"|delta| < eps = {eps:.3g}")
+        if alpha is not None:
+            for sgn in (1, -1):
+                ax.axhline(sgn * alpha * eps, color="r", ls=":", lw=0.8,
+                           label=f"|delta| = alpha eps = {alpha * eps:.3g}" if sgn > 0 else "_nolegend_")
+    ax.plot(t, res.sigma, label="sigma (0: general model, 1: simplified)")
+    ax.plot(t, res.delta, label="delta (true)")
+    times = crossing_times(t, res.delta)
+    for k, tc in enumerate(times):
+        ax.axvline(tc, color="m", ls="-.", lw=0.8, label="Type-2 crossing" if k == 0 else "_nolegend_")
+    d = np.asarray(res.delta, dtype=float)
+    d = d[np.isfinite(d)]
+    if d.size and np.max(np.abs(d)) > DELTA_VIEW:
+        ax.set_ylim(-DELTA_VIEW, DELTA_VIEW)
+        ax.text(0.01, 0.97, f"axis clipped at +-{DELTA_VIEW:g}: delta spans [{d.min():.3g}, {d.max():.3g}]",
+                transform=ax.transAxes, va="top", fontsize=7, bbox=dict(facecolor="white", edgecolor="0.7", alpha=0.9))
+    ax.set_ylabel("sigma, delta [dimensionless]")
 
 
 def _draw_efforts(ax, res, n, pri, colors) -> None:
@@ -311,6 +360,82 @@ def plot_workspace(robot, results, path=None, locus="auto", title=None):
     ax.set_title((title or f"{robot.name}: platform paths" + ("" if drawn else " (none): workspace box")) + note)
     fig.tight_layout()
     if path is not None:
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return fig
+
+
+def _per_type(res):
+    """(revolute mask, prismatic mask) of the run's actuators (n,) bool each."""
+    n = res.tau_applied.shape[1] if len(res.time) else 0
+    pri = np.asarray(getattr(res, "actuated_is_prismatic", np.zeros(n, bool)), dtype=bool)
+    if pri.shape != (n,):
+        pri = np.zeros(n, bool)
+    return ~pri, pri
+
+
+def plot_overlay(results, path=None, title=None):
+    """The runs of several controllers on one figure, to compare them (``demo``'s ``overlay.png``).
+
+    ``results``: simulation results of the same robot and trajectory. Panels, one line per
+    controller (its own style, as in :func:`plot_workspace`): the largest tracking error over the
+    actuators, per actuator type (deg for revolute, mm for prismatic: never one norm over both),
+    the largest |applied effort| per type (N m, N), and the true delta (dimensionless) with the
+    band |delta| < eps when the runs' meta has eps. Crossing instants of each run are marked on the
+    delta panel with its colour. Returns the figure (PNG at ``path``).
+    """
+    plt = _plt()
+    drawn = [r for r in results if len(r.time)]
+    rev_any = any(_per_type(r)[0].any() for r in drawn)
+    pri_any = any(_per_type(r)[1].any() for r in drawn)
+    kinds = [(k, u, f, lab) for k, u, f, lab, on in (
+        ("rev", "deg", np.degrees, "revolute", rev_any), ("pri", "mm", lambda e: 1e3 * e, "prismatic", pri_any)) if on]
+    rows = 2 * max(len(kinds), 1) + 1
+    fig, ax = plt.subplots(rows, 1, figsize=(9.5, 2.2 * rows + 0.6), sharex=True)
+    ax = np.atleast_1d(ax)
+    crossed = False
+    for k, r in enumerate(drawn):
+        ls, lw = PATH_STYLES[k % len(PATH_STYLES)]
+        style = dict(ls=ls, lw=lw * 0.6, alpha=PATH_ALPHA)
+        masks = dict(zip(("rev", "pri"), _per_type(r)))
+        color = None
+        for row, (kind, unit, conv, lab) in enumerate(kinds):
+            mask = masks[kind]
+            if not mask.any():
+                continue
+            (line,) = ax[2 * row].plot(r.time, conv(np.max(np.abs(r.error[:, mask]), axis=1)), label=r.controller,
+                                       color=color, **style)
+            color = line.get_color()
+            ax[2 * row + 1].plot(r.time, np.max(np.abs(r.tau_applied[:, mask]), axis=1), label=r.controller,
+                                 color=color, **style)
+        (line,) = ax[-1].plot(r.time, r.delta, label=r.controller, color=color, **style)
+        for tc in crossing_times(r.time, r.delta):
+            ax[-1].axvline(tc, color=line.get_color(), ls="-.", lw=0.7, alpha=0.8,
+                           label="_nolegend_" if crossed else "Type-2 crossing (run's colour)")
+            crossed = True
+    for row, (kind, unit, conv, lab) in enumerate(kinds):
+        ax[2 * row].set_ylabel(f"max |error| [{unit}]\n({lab})")
+        ax[2 * row + 1].set_ylabel(f"max |effort| [{'N m' if kind == 'rev' else 'N'}]\n({lab})")
+    eps = next((r.meta.get("eps") for r in drawn if (getattr(r, "meta", None) or {}).get("eps") is not None), None)
+    if eps is not None:
+        ax[-1].axhspan(-eps, eps, color="r", alpha=0.12, lw=0, label=f"|delta| < eps = {eps:.3g}")
+    d = np.concatenate([np.asarray(r.delta, float) for r in drawn]) if drawn else np.zeros(0)
+    d = d[np.isfinite(d)]
+    if d.size and np.max(np.abs(d)) > DELTA_VIEW:
+        ax[-1].set_ylim(-DELTA_VIEW, DELTA_VIEW)
+        ax[-1].text(0.01, 0.97, f"axis clipped at +-{DELTA_VIEW:g}: delta spans [{d.min():.3g}, {d.max():.3g}]",
+                    transform=ax[-1].transAxes, va="top", fontsize=7,
+                    bbox=dict(facecolor="white", edgecolor="0.7", alpha=0.9))
+    ax[-1].set_ylabel("delta (true)\n[dimensionless]")
+    ax[-1].set_xlabel("time [s]")
+    for a in ax:
+        if a.get_legend_handles_labels()[0]:
+            a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    name = drawn[0].robot_name if drawn else ""
+    fig.suptitle(title or f"{name}: {len(drawn)} controllers compared")
+    fig.tight_layout()
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=110)
         plt.close(fig)
     return fig
