@@ -368,7 +368,8 @@ TABLES = {t.name: t for t in [
     Table("rrr", "pytest tests/test_experiments.py::test_3rrr_crossing_with_overconstraint_free_control",
           [col("controller", "name", "key", str), col("criterion", "criterion", "exact", str),
            col("crossing theta (rad)", "crossing_theta", fmt=lambda v: f"{v:.4f}"), col("crossed", "crossed", "exact", str),
-           col("assembly modes", "assembly_modes", "exact", str), col("final error (m)", "final_error_m"),
+           col("assembly modes", "assembly_modes", "exact", str), col("final error (m)", "final_error_m", atol=1e-9),
+           col("final error (rad)", "final_error_rad"),
            col("max torque (N m)", "max_torque"), col("peak internal force (N)", "peak_internal_force")],
           lambda subset: rrr_rows(), note="the same run as that test"),
 ]}

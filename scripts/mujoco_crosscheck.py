@@ -78,12 +78,12 @@ def rrr_rows():
                                ControllerConfig.critically_damped(3, 40.0))
         res = simulate(robot, ctrl, js, config=cfg, targets=[(1.2, [0, 0, 0.95])])
         s = res.summary(res.meta["targets"])
-        rows.append([name, s["crossed"], s["returned"], s["assembly_modes"], f"{s['final_error_m']:.3g}",
+        rows.append([name, s["crossed"], s["returned"], s["assembly_modes"], f"{s['final_error_m']:.3g}", f"{s['final_error_rad']:.3g}",
                      f"{s['max_torque']:.3g}", f"{s['peak_internal_force']:.3g}", f"{s['max_closure_residual']:.1e}"])
     return rows
 
 
-RRR_HEAD = ["plant", "crossed", "returned", "assembly modes", "final error (m)", "max torque (N m)",
+RRR_HEAD = ["plant", "crossed", "returned", "assembly modes", "final error (m)", "final error (rad)", "max torque (N m)",
             "peak internal force (N)", "closure gap (m)"]
 
 

@@ -135,7 +135,7 @@ def test_check_mode_exits_1_with_a_diff_summary_on_a_drifted_page(tmp_path):
     # the rrr table is the cheapest run; change its final error by a factor 10 on a copy of the page
     block = et.read_block(PAGE, "rrr")
     head, rows = et.parse_table(block)
-    i = head.index("final error (m)")
+    i = head.index("final error (rad)")
     bad_row = "| " + " | ".join(c if k != i else et.fmt_num(10 * float(c)) for k, c in enumerate(rows[0])) + " |"
     good_row = "| " + " | ".join(rows[0]) + " |"
     assert good_row in PAGE
@@ -144,7 +144,7 @@ def test_check_mode_exits_1_with_a_diff_summary_on_a_drifted_page(tmp_path):
     run = subprocess.run([sys.executable, str(SCRIPT), "--check", "--tables", "rrr", "--page", str(page)],
                          capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert run.returncode == 1, run.stderr[-2000:]
-    assert "rrr [overconstraint_free (27)] final error (m)" in run.stdout and "Traceback" not in run.stderr
+    assert "rrr [overconstraint_free (27)] final error (rad)" in run.stdout and "Traceback" not in run.stderr
     assert "1 difference(s) beyond tolerance" in run.stderr
 
 
