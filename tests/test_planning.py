@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -298,3 +299,19 @@ def test_unreachable_rest_waypoint_is_named_before_any_crossing_logic(fivebar):
         assert f"waypoint #{k} (rest" in msg and "[0, 0.5] (m, m)" in msg and "out of reach" in msg, msg
         assert "outside the robot's workspace" in msg and "not between" not in msg, msg
         assert e.value.limit == "workspace"
+
+
+def test_absent_position_limits_are_not_planned_against():
+    """A <limit effort velocity/> without lower/upper reads as [0, 0] in Pinocchio: no limit, so
+    a rest-to-rest plan of the limit-free five-bar is accepted (it was refused against 0 rad with
+    an excess of ~1e300 %). A real limit at 0 is still checked, its excess a share of the range."""
+    wps = [(0.0, [0.0, 0.15], "rest"), (0.5, [0.02, 0.12], "rest")]
+    free = pc.load_robot(Path(__file__).resolve().parent / "data" / "kin" / "fivebar_nolimits.yaml")
+    lim = pc.plan_crossing(free, wps).info["limits"]["position"]
+    assert lim["bound"] is None and lim["excess"] == 0.0 and lim["peak"] > 1.6  # q1 reaches 1.67 rad
+    f = pc.load_robot("fivebar")
+    m = pin.Model(f.model)
+    i = f.model.joints[f.joint_id("q1")].idx_q
+    m.lowerPositionLimit[i], m.upperPositionLimit[i] = 0.0, 1.6
+    with pytest.raises(pc.PlanningError, match=r"against 1\.6 rad \(over by 0\.0[0-9]+ rad, [0-9] % of the joint's range\)"):
+        pc.plan_crossing(f.with_model(m), wps)

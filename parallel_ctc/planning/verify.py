@@ -141,14 +141,14 @@ def _check_limits(plan, data, allow_unplanned, check_limits, info):
     info["waived_limits"] = {k: limits[k] for k in LIMITS if k in waived and k in limits}
     violated = [v for key, v in limits.items() if v["excess"] > 0 and key not in waived]
     if violated:
-        v = max(violated, key=lambda v: v["excess"] / max(abs(v["bound"]), 1e-300))  # violated: bound is a number
+        v = max(violated, key=lambda v: v["excess"] / v["scale"])  # violated: bound and scale are numbers
         search = info.get("crossing_speed_search")
         tried = ("" if v["limit"] != "actuator limit" or not search else
                  f" (crossing velocities up to x{max(e['factor'] for e in search['tried']):g} tried; the smallest "
                  f"effort ratio was {search['effort_ratio']:.3g} at x{search['factor']:g})")
         raise PlanningError(f"the planned motion exceeds the {v['limit']} of '{v['joint']}': {v['value']:.4g} {v['unit']} "
                             f"at t = {v['time']:.4g} s against {v['bound']:.4g} {v['unit']} (over by {v['excess']:.3g} "
-                            f"{v['unit']}, {100 * v['excess'] / max(abs(v['bound']), 1e-300):.0f} %){tried}; give the motion more "
+                            f"{v['unit']}, {100 * v['excess'] / v['scale']:.0f} % of {v['scale_name']}){tried}; give the motion more "
                             "time (speeds scale as 1/T, efforts about as 1/T^2) or move the waypoints "
                             "(check_limits=False to plan it anyway)", limit=v["limit"], value=v["value"],
                             bound=v["bound"], time=v["time"])
@@ -175,37 +175,48 @@ def _corridor_excess(prog, plan):
 
 def _limit_report(robot, js, tau):
     """Worst value of each limit along the sampled plan: actuated positions and velocities (URDF)
-    and the planned efforts (robot.actuator_limits)."""
+    and the planned efforts (robot.actuator_limits).
+
+    A limit the description does not give is absent (bound None, never violated): position limits
+    by :meth:`~parallel_ctc.description.ParallelRobot.position_limits` (a ``<limit>`` without
+    lower/upper reads as 0, 0 in Pinocchio), a revolute range of a full turn or more, and a velocity
+    limit that is not a positive finite number. ``scale`` is what an excess is a share of: the
+    position range hi - lo, the velocity or effort bound."""
     m = robot.model
     names = list(robot.actuated_joints)
     units = ["m" if p else "rad" for p in robot.actuated_is_prismatic]
     out = {}
 
-    def put(key, label, values, bound_lo, bound_hi, unit):
+    def put(key, label, values, bound_lo, bound_hi, unit, scale, scale_name):
         ex = np.maximum(bound_lo[None, :] - values, values - bound_hi[None, :])
+        ex[:, ~np.isfinite(scale)] = -math.inf  # no limit on that joint
         k, j = np.unravel_index(int(np.argmax(ex)), ex.shape)
         val = float(values[k, j])
         bound = float(bound_hi[j] if abs(val - bound_hi[j]) <= abs(val - bound_lo[j]) else bound_lo[j])
-        bound = bound if math.isfinite(bound) else None  # no limit on that joint
-        out[key] = {"limit": label, "joint": names[j], "value": val, "bound": bound, "excess": float(max(ex[k, j], 0.0)),
-                    "time": float(js.time[k]), "unit": unit[j], "peak": float(np.max(np.abs(values)))}
+        limited = bool(math.isfinite(bound) and math.isfinite(scale[j]))
+        out[key] = {"limit": label, "joint": names[j], "value": val, "bound": bound if limited else None,
+                    "excess": float(max(ex[k, j], 0.0)) if limited else 0.0, "time": float(js.time[k]), "unit": unit[j],
+                    "peak": float(np.max(np.abs(values))), "scale": float(scale[j]) if limited else None,
+                    "scale_name": scale_name}
 
-    lo = np.asarray(m.lowerPositionLimit)[robot.idx_qa].copy()
-    hi = np.asarray(m.upperPositionLimit)[robot.idx_qa].copy()
+    lim = np.array([robot.position_limits(j) for j in robot.actuated_joints], dtype=float).reshape(-1, 2)
+    lo, hi = lim[:, 0].copy(), lim[:, 1].copy()
     # a revolute joint whose range spans a full turn or more has no effective position limit (its angle is
     # defined modulo 2 pi: the IGM may give it outside the written range)
     free = ~np.asarray(robot.actuated_is_prismatic, dtype=bool) & (hi - lo >= 2 * math.pi - 1e-9)
     lo[free], hi[free] = -math.inf, math.inf
-    put("position", "joint position limit", js.q_a, lo, hi, units)
-    vl = np.asarray(m.velocityLimit)[robot.idx_a]
-    put("velocity", "joint velocity limit", js.qd_a, -vl, vl, [u + "/s" for u in units])
+    put("position", "joint position limit", js.q_a, lo, hi, units, hi - lo, "the joint's range")
+    vl = np.asarray(m.velocityLimit, dtype=float)[robot.idx_a].copy()
+    vl[~(np.isfinite(vl) & (vl > 0))] = math.inf
+    put("velocity", "joint velocity limit", js.qd_a, -vl, vl, [u + "/s" for u in units], vl, "the limit")
     if robot.actuator_limits is not None:
         el = np.asarray(robot.actuator_limits, dtype=float)
-        put("effort", "actuator limit", tau, -el, el, ["N" if p else "N m" for p in robot.actuated_is_prismatic])
+        put("effort", "actuator limit", tau, -el, el, ["N" if p else "N m" for p in robot.actuated_is_prismatic],
+            el, "the limit")
     else:
         out["effort"] = {"limit": "actuator limit", "joint": "", "value": float(np.max(np.abs(tau))), "bound": None,
                          "excess": 0.0, "time": float(js.time[int(np.argmax(np.abs(tau).max(axis=1)))]),
-                         "unit": "", "peak": float(np.max(np.abs(tau)))}
+                         "unit": "", "peak": float(np.max(np.abs(tau))), "scale": None, "scale_name": "the limit"}
     return out
 
 
