@@ -4,7 +4,9 @@ The unknowns z are the control points of the platform trajectory (a clamped B-sp
 degree 7, :mod:`parallel_ctc.planning.splines`), coordinate by coordinate; the cost is the
 integral of the squared jerk or snap (:data:`OBJECTIVES`) of every coordinate, rotations
 weighted by the robot's characteristic length L (a rad counts as L metres). The rows are
-built here and solved by :func:`parallel_ctc.planning.qp.solve_qp`.
+built here, as sparse matrices (``scipy.sparse``: every row involves the 8 control points of each
+coordinate whose support holds its instant, the cost is banded), and solved by
+:func:`parallel_ctc.planning.qp.solve_qp`.
 """
 
 from __future__ import annotations
@@ -12,8 +14,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.sparse as sp
 
-from .splines import DEGREE, SplineTrajectory, basis, cost_matrix, knot_vector
+from .qp import stack_rows
+from .splines import DEGREE, SplineTrajectory, basis_sparse, cost_matrix_sparse, knot_vector
 
 __all__ = ["OBJECTIVES", "BAND_SPEED"]
 
@@ -63,9 +67,9 @@ class _Programme:
         self.knots = knot_vector(self.times, per, centred=crossings,
                                  fine=[(i, FINE_HALF_WIDTH, KNOT_SPACING_NEAR_CROSSING) for i in crossings])
         self.nb = nb = len(self.knots) - DEGREE - 1
-        Q = cost_matrix(self.knots, OBJECTIVES[objective])
-        self.H = np.kron(np.diag(self.scale**2), Q)
-        self.H /= max(float(np.abs(self.H).max()), 1e-300)
+        Q = cost_matrix_sparse(self.knots, OBJECTIVES[objective])
+        self.H = sp.csc_matrix(sp.kron(sp.diags(self.scale**2), Q))  # (nz, nz), banded per coordinate
+        self.H /= max(float(np.abs(self.H.data).max()), 1e-300)
         self.nz = n * nb
         self.blocks = [np.arange(j * nb, (j + 1) * nb) for j in range(n)]  # z: the control points coordinate by coordinate
         self.corridor = corridor
@@ -74,41 +78,41 @@ class _Programme:
         self._dwells = [k for k in range(n_int) if np.all(self.X[k] == self.X[k + 1])]
 
     # rows -----------------------------------------------------------------
-    def jet_rows(self, t, orders):
-        """Rows (len(orders) * n, nz) giving the derivatives ``orders`` of every coordinate at t."""
-        rows = np.zeros((len(orders) * self.n, self.nz))
-        for i, d in enumerate(orders):
-            b = basis(self.knots, [t], d)[0]
-            for j in range(self.n):
-                rows[i * self.n + j, j * self.nb:(j + 1) * self.nb] = b
-        return rows
+    def jet_rows(self, t, orders, sparse=False):
+        """Rows (len(orders) * n, nz) giving the derivatives ``orders`` of every coordinate at t (a dense array,
+        or with ``sparse`` a csr matrix)."""
+        blocks = []
+        for d in orders:
+            b = basis_sparse(self.knots, [t], d)
+            blocks.append(sp.block_diag([b] * self.n, format="csr"))  # row j: coordinate j
+        rows = stack_rows(blocks, self.nz)
+        return rows if sparse else rows.toarray()
 
     def equalities(self, crossing_rows=True):
         """Positions at the waypoints, rest conditions, given crossing velocities and (with
-        ``crossing_rows``) the acceleration form of the crossing conditions."""
+        ``crossing_rows``) the acceleration form of the crossing conditions: (A sparse (m, nz), b (m,))."""
         A, b = [], []
         for w in self.wps:
-            A.append(self.jet_rows(w.t, [0]))
+            A.append(self.jet_rows(w.t, [0], sparse=True))
             b.append(np.asarray(w.x, dtype=float))
             if w.kind == "rest":
-                A.append(self.jet_rows(w.t, [1, 2, 3, 4]))
+                A.append(self.jet_rows(w.t, [1, 2, 3, 4], sparse=True))
                 b.append(np.zeros(4 * self.n))
             else:
                 if w.velocity is not None:
-                    A.append(self.jet_rows(w.t, [1]))
+                    A.append(self.jet_rows(w.t, [1], sparse=True))
                     b.append(np.asarray(w.velocity, dtype=float))
                 if crossing_rows:
-                    A.append(self.jet_rows(w.t, [2, 3, 4]))
+                    A.append(self.jet_rows(w.t, [2, 3, 4], sparse=True))
                     b.append(np.zeros(3 * self.n))
         for k in self._dwells:  # a rest between two rest waypoints at one point: every control point there at it
-            for i in range(self.nb):
-                if self.knots[i] < self.times[k + 1] and self.knots[i + DEGREE + 1] > self.times[k]:
-                    for j in range(self.n):
-                        row = np.zeros(self.nz)
-                        row[j * self.nb + i] = 1.0
-                        A.append(row[None, :])
-                        b.append(self.X[k, j:j + 1])
-        return np.vstack(A), np.concatenate(b)
+            idx = [i for i in range(self.nb)
+                   if self.knots[i] < self.times[k + 1] and self.knots[i + DEGREE + 1] > self.times[k]]
+            for i in idx:
+                cols = np.arange(self.n) * self.nb + i
+                A.append(sp.csr_matrix((np.ones(self.n), (np.arange(self.n), cols)), shape=(self.n, self.nz)))
+                b.append(self.X[k].astype(float))
+        return stack_rows(A, self.nz), np.concatenate(b)
 
     def _polytope(self, k):
         """Corridor of segment k as rows (vec (n,), lo, hi) on the scaled coordinates S x."""
@@ -128,15 +132,19 @@ class _Programme:
         return float(np.linalg.norm(d, axis=1).sum())
 
     def _rows_for(self, B0, poly):
+        """Rows of the polytope ``poly`` ((vec, lo, hi) on S x) at the basis rows B0 (m, nb) (sparse): lists of
+        sparse row blocks C (m, nz), lo, hi."""
+        B0 = sp.coo_matrix(B0)
+        m = B0.shape[0]
         C, lo, hi = [], [], []
         for vec, l, h in poly:
-            M = np.zeros((len(B0), self.nz))
-            for j in range(self.n):
-                if vec[j] != 0.0:
-                    M[:, j * self.nb:(j + 1) * self.nb] = (vec[j] * self.scale[j]) * B0
-            C.append(M)
-            lo.append(np.full(len(B0), l))
-            hi.append(np.full(len(B0), h))
+            js = [j for j in range(self.n) if vec[j] != 0.0]
+            data = np.concatenate([(vec[j] * self.scale[j]) * B0.data for j in js] + [np.zeros(0)])
+            rows = np.concatenate([B0.row for _ in js] + [np.zeros(0, int)])
+            cols = np.concatenate([B0.col + j * self.nb for j in js] + [np.zeros(0, int)])
+            C.append(sp.csr_matrix((data, (rows, cols)), shape=(m, self.nz)))
+            lo.append(np.full(m, l))
+            hi.append(np.full(m, h))
         return C, lo, hi
 
     def inequalities(self):
@@ -147,8 +155,8 @@ class _Programme:
         c, l, h = self._control_point_rows()
         C, lo, hi = C + c, lo + l, hi + h
         if not C:
-            return np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
-        return np.vstack(C), np.concatenate(lo), np.concatenate(hi)
+            return sp.csr_matrix((0, self.nz)), np.zeros(0), np.zeros(0)
+        return stack_rows(C, self.nz), np.concatenate(lo), np.concatenate(hi)
 
     def _sampled_corridor_rows(self):
         """The corridor rows at samples of every interval (lists of row blocks C, lo, hi)."""
@@ -169,7 +177,7 @@ class _Programme:
                     if b > a:
                         ts = np.concatenate([ts, np.linspace(a, b, 16 * (DEGREE + 1) + 1)[1:-1]])
             ts = np.unique(ts)
-            c, l, h = self._rows_for(basis(self.knots, ts, 0), self._polys[k])
+            c, l, h = self._rows_for(basis_sparse(self.knots, ts, 0), self._polys[k])
             C += c
             lo += l
             hi += h
@@ -178,27 +186,29 @@ class _Programme:
     def _control_point_rows(self):
         """The corridor rows on the control points (lists of row blocks C, lo, hi): each control point in the
         corridor of every segment its support overlaps (across rows only where it straddles a crossing)."""
-        C, lo, hi = [], [], []
         T = self.times
+        groups = {}  # (segment, across rows only) -> the control points in that corridor
         for i in range(self.nb):
             s0, s1 = self.knots[i], self.knots[i + DEGREE + 1]
-            inner = [k for k in range(1, len(T) - 1) if s0 < T[k] < s1]
-            e = np.zeros((1, self.nb))
-            e[0, i] = 1.0
+            k0, k1 = np.searchsorted(T, s0, side="right"), np.searchsorted(T, s1, side="left")
+            inner = [k for k in range(max(k0, 1), min(k1, len(T) - 1))]  # the waypoints with s0 < T[k] < s1
             straddles = any(self.kinds[k] == "cross" for k in inner)
-            for k in range(len(T) - 1):
-                if T[k] < s1 and T[k + 1] > s0 and k not in self._dwells:
-                    poly = self._polys[k]
-                    if straddles:
-                        # the along-track rows of the two sides of a crossing meet only at the crossing point:
-                        # only the across rows, and only where both sides share them (a straight path)
-                        if not self._straight_through(inner):
-                            continue
-                        poly = poly[1:]
-                    c, l, h = self._rows_for(e, poly)
-                    C += c
-                    lo += l
-                    hi += h
+            if straddles and not self._straight_through(inner):
+                continue
+            for k in range(max(k0 - 1, 0), min(k1, len(T) - 1)):  # the segments with T[k] < s1 and T[k+1] > s0
+                if k not in self._dwells:
+                    groups.setdefault((k, straddles), []).append(i)
+        C, lo, hi = [], [], []
+        for (k, straddles), idx in groups.items():
+            # the along-track rows of the two sides of a crossing meet only at the crossing point: where a
+            # control point straddles one, only the across rows, and only where both sides share them (a
+            # straight path)
+            poly = self._polys[k][1:] if straddles else self._polys[k]
+            e = sp.csr_matrix((np.ones(len(idx)), (np.arange(len(idx)), idx)), shape=(len(idx), self.nb))
+            c, l, h = self._rows_for(e, poly)
+            C += c
+            lo += l
+            hi += h
         return C, lo, hi
 
     def progress_rows(self, samples=None):
@@ -216,14 +226,14 @@ class _Programme:
             if len(poly) != self.n:  # a segment of zero length
                 continue
             ts = np.linspace(T[k], T[k + 1], samples + 1)[1:-1]
-            c, _, _ = self._rows_for(basis(self.knots, ts, 1), poly[:1])
+            c, _, _ = self._rows_for(basis_sparse(self.knots, ts, 1), poly[:1])
             C += c
             lo.append(np.zeros(len(ts)))
             # an upper bound that never binds (ProxQP and the LP take finite bounds): 100 times the mean speed
             hi.append(np.full(len(ts), 100.0 * (poly[0][2] - poly[0][1]) / (T[k + 1] - T[k])))
         if not C:
-            return np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
-        return np.vstack(C), np.concatenate(lo), np.concatenate(hi)
+            return sp.csr_matrix((0, self.nz)), np.zeros(0), np.zeros(0)
+        return stack_rows(C, self.nz), np.concatenate(lo), np.concatenate(hi)
 
     def band_rows(self, idx, velocities, bands, samples=40):
         """Progress at least BAND_SPEED times the crossing speed while the motion is in the switching band
@@ -242,13 +252,13 @@ class _Programme:
                     continue
                 span = min(length / speed, self.times[k + 1] - self.times[k])
                 ts = tc + sign * np.linspace(0.0, span, samples + 1)[1:]
-                c, _, _ = self._rows_for(basis(self.knots, ts, 1), poly[:1])
+                c, _, _ = self._rows_for(basis_sparse(self.knots, ts, 1), poly[:1])
                 C += c
                 lo.append(np.full(len(ts), BAND_SPEED * speed))
                 hi.append(np.full(len(ts), 100.0 * speed))
         if not C:
-            return np.zeros((0, self.nz)), np.zeros(0), np.zeros(0)
-        return np.vstack(C), np.concatenate(lo), np.concatenate(hi)
+            return sp.csr_matrix((0, self.nz)), np.zeros(0), np.zeros(0)
+        return stack_rows(C, self.nz), np.concatenate(lo), np.concatenate(hi)
 
     def _straight_through(self, inner):
         """Whether the path is straight (the two segments collinear, same direction) through every

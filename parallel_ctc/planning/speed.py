@@ -14,12 +14,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..dynamics import sigma_function, wrenches
 from ..errors import ParallelCtcError, PlanningError
 from ..geometry import continuation, inverse_geometry
 from ..kinematics import analyze
-from .qp import solve_qp
+from .qp import solve_qp, stack_rows
 from .rates import _state
 from .trajectory import CrossingPlan, _exact_effort, _near_crossing, _sample
 from .verify import _corridor_excess, _limit_times
@@ -69,7 +70,7 @@ def _crossing_speed_search(robot, data, prog, plan, C, lo, hi, mode):
     cross = [w for w in prog.wps if w.kind == "cross"]
     idx = [i for i, w in enumerate(prog.wps) if w.kind == "cross"]
     Cp, lp, hp = prog.progress_rows()
-    C0, lo0, hi0 = np.vstack([C, Cp]), np.concatenate([lo, lp]), np.concatenate([hi, hp])
+    C0, lo0, hi0 = stack_rows([C, Cp], prog.nz), np.concatenate([lo, lp]), np.concatenate([hi, hp])
     base = _base_velocities(prog, plan, idx)
     tried = [{"factor": 1.0, "effort_ratio": r0, "locus_crossings": c0}]
     bands = [_band_extent(robot, data, prog, plan, i, t) for i, t in zip(idx, plan.crossing_times)]
@@ -77,7 +78,7 @@ def _crossing_speed_search(robot, data, prog, plan, C, lo, hi, mode):
     def attempt(f):
         vel = [np.asarray(w.velocity, dtype=float) if w.velocity is not None else f * b for w, b in zip(cross, base)]
         Cb, lb, hb = prog.band_rows(idx, vel, bands)
-        rows = np.vstack([C0, Cb]), np.concatenate([lo0, lb]), np.concatenate([hi0, hb])
+        rows = stack_rows([C0, Cb], prog.nz), np.concatenate([lo0, lb]), np.concatenate([hi0, hb])
         p, r, c, entry = _attempt(robot, data, prog, plan, rows, mode, vel)
         tried.append({"factor": f, **entry})
         return p, (r if c == n_cross else math.inf)
@@ -87,7 +88,7 @@ def _crossing_speed_search(robot, data, prog, plan, C, lo, hi, mode):
     if best_r < math.inf:
         vel = [best.trajectory.evaluate(t, 1)[1] for t in best.crossing_times]
         Cb, lb, hb = prog.band_rows(idx, vel, bands)
-        best, record["refined"], entry = _effort_refine(robot, data, prog, best, np.vstack([C0, Cb]),
+        best, record["refined"], entry = _effort_refine(robot, data, prog, best, stack_rows([C0, Cb], prog.nz),
                                                         np.concatenate([lo0, lb]), np.concatenate([hi0, hb]), mode, vel)
         record["effort_ratio"] = entry.get("effort_ratio", best_r)
         record["band_ratio"] = entry.get("band_ratio")
@@ -165,9 +166,9 @@ def _solve_with_velocities(robot, data, prog, plan, C, lo, hi, mode, vel):
     rows, rhs = [A], [b]
     for w, v in zip([w for w in prog.wps if w.kind == "cross"], vel):
         if w.velocity is None:
-            rows.append(prog.jet_rows(w.t, [1]))
+            rows.append(prog.jet_rows(w.t, [1], sparse=True))
             rhs.append(v)
-    return solve_qp(prog.H, None, np.vstack(rows), np.concatenate(rhs), C, lo, hi, blocks=prog.blocks,
+    return solve_qp(prog.H, None, stack_rows(rows, prog.nz), np.concatenate(rhs), C, lo, hi, blocks=prog.blocks,
                     what="the plan with its crossing velocities fixed")
 
 
@@ -225,12 +226,12 @@ def _effort_rows(plan, prog, data, times):
             e[j] += 1.0
             P[:, j] = effort(k, e) - tau
         off = tau - P @ X[k, 2]
-        C.append(P @ prog.jet_rows(float(times[k]), [2]))
+        C.append(sp.csr_matrix(P) @ prog.jet_rows(float(times[k]), [2], sparse=True))
         lo.append(-EFFORT_TARGET * lim - off)
         hi.append(EFFORT_TARGET * lim - off)
     if not C:
-        return np.zeros((0, prog.nz)), np.zeros(0), np.zeros(0)
-    return np.vstack(C), np.concatenate(lo), np.concatenate(hi)
+        return sp.csr_matrix((0, prog.nz)), np.zeros(0), np.zeros(0)
+    return stack_rows(C, prog.nz), np.concatenate(lo), np.concatenate(hi)
 
 
 #: in the switching band (|delta| < alpha eps) the part of the effort (6) that the simplified models leave out
@@ -265,14 +266,14 @@ def _band_rows(plan, prog, data, times, target=None):
         unit = s_n * float(np.min(lim / np.maximum(np.abs(v_n), 1e-300))) / sig  # |d| at the full limits
         ratio[k] = abs(d0) / max(unit, 1e-300)
         g = np.array([float(u_n @ d_of(X[k, 2] + e).w_p) - d0 for e in np.eye(n)])
-        C.append(g @ prog.jet_rows(float(times[k]), [2]))
+        C.append(sp.csr_matrix(g[None, :]) @ prog.jet_rows(float(times[k]), [2], sparse=True))
         lo.append(d0 - g @ X[k, 2])  # the offset of the affine d
         hi.append(unit)
     if not C:
-        return (np.zeros((0, prog.nz)), np.zeros(0), np.zeros(0)), ratio
+        return (sp.csr_matrix((0, prog.nz)), np.zeros(0), np.zeros(0)), ratio
     target = BAND_EFFORT if target is None else target
     off, unit = np.array(lo), np.array(hi)
-    return (np.vstack(C), -target * unit - off, target * unit - off), ratio
+    return (stack_rows(C, prog.nz), -target * unit - off, target * unit - off), ratio
 
 
 def _effort_refine(robot, data, prog, plan, C, lo, hi, mode, vel):
@@ -302,7 +303,7 @@ def _effort_refine(robot, data, prog, plan, C, lo, hi, mode, vel):
         # to BAND_EFFORT): one linearisation far from the current plan is often infeasible
         (Cb, lb, hb), band_ratio = _band_rows(plan, prog, data, times[in_band], target=1.0)
         rb = float(band_ratio.max()) if len(band_ratio) else 0.0
-        if len(Cb):  # rows at target 1 rescaled to the target of this step
+        if Cb.shape[0]:  # rows at target 1 rescaled to the target of this step
             mid, half = 0.5 * (lb + hb), 0.5 * (hb - lb)
             step = max(BAND_EFFORT, 0.5 * rb)
             lb, hb = mid - step * half, mid + step * half
@@ -315,7 +316,7 @@ def _effort_refine(robot, data, prog, plan, C, lo, hi, mode, vel):
             break
         flagged |= (ratio > 0.5 * EFFORT_TARGET) & far
         Ce, le, he = _effort_rows(plan, prog, data, times[flagged])
-        Ca, la, ha = np.vstack([C, Ce, Cb]), np.concatenate([lo, le, lb]), np.concatenate([hi, he, hb])
+        Ca, la, ha = stack_rows([C, Ce, Cb], prog.nz), np.concatenate([lo, le, lb]), np.concatenate([hi, he, hb])
         try:
             z = _solve_with_velocities(robot, data, prog, plan, Ca, la, ha, mode, vel)
         except PlanningError as exc:

@@ -15,9 +15,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.interpolate import BSpline
 
-__all__ = ["SplineTrajectory", "DEGREE", "knot_vector", "basis", "cost_matrix"]
+__all__ = ["SplineTrajectory", "DEGREE", "knot_vector", "basis", "basis_sparse", "cost_matrix", "cost_matrix_sparse"]
 
 #: degree of the B-splines (7: C6 at simple knots)
 DEGREE = 7
@@ -66,27 +67,59 @@ def knot_vector(times, per_interval, degree=DEGREE, centred=(), fine=()) -> np.n
 
 
 def basis(knots, ts, order, degree=DEGREE) -> np.ndarray:
-    """Values of the ``order``-th derivative of every B-spline basis function at ``ts``: (len(ts), nb)."""
+    """Values of the ``order``-th derivative of every B-spline basis function at ``ts``: (len(ts), nb)
+    (dense; :func:`basis_sparse` gives the same values as a sparse matrix)."""
+    return basis_sparse(knots, ts, order, degree).toarray()
+
+
+def basis_sparse(knots, ts, order, degree=DEGREE) -> sp.csr_matrix:
+    """:func:`basis` as a sparse matrix (len(ts), nb): at most degree + 1 nonzeros per row (the basis
+    functions whose support holds t), so the rows of the programme cost O(1) each whatever the number
+    of knots. The ``order``-th derivative of a spline of coefficients c is the spline of degree
+    degree - order on the knots without their ``order`` first and last entries with coefficients
+    D_order ... D_1 c (:func:`_derivative_map`): the design matrix of that lower-degree basis times
+    those sparse difference maps."""
+    knots = np.asarray(knots, dtype=float)
     nb = len(knots) - degree - 1
-    spl = BSpline(knots, np.eye(nb), degree, extrapolate=False)
-    if order:
-        spl = spl.derivative(order)
     ts = np.clip(np.atleast_1d(np.asarray(ts, dtype=float)), knots[0], knots[-1])
-    out = spl(ts)
-    return np.nan_to_num(out, nan=0.0)
+    if order > degree:
+        return sp.csr_matrix((len(ts), nb))
+    inner = knots[order:len(knots) - order]
+    M = sp.csr_matrix(BSpline.design_matrix(ts, inner, degree - order))
+    for m in range(degree - order + 1, degree + 1):  # the maps of degrees degree - order + 1 ... degree
+        M = M @ _derivative_map(knots[degree - m:len(knots) - (degree - m)], m)
+    return sp.csr_matrix(M)
+
+
+def _derivative_map(knots, degree) -> sp.csr_matrix:
+    """D (nb - 1, nb): the coefficients of the derivative of a spline of degree ``degree`` on ``knots``
+    (on ``knots[1:-1]``, degree - 1) from its own, c'_j = degree (c_{j+1} - c_j) / (t_{j+degree+1} - t_{j+1})
+    (0 where that knot span is empty)."""
+    nb = len(knots) - degree - 1
+    span = knots[degree + 1:degree + nb] - knots[1:nb]
+    f = np.divide(degree, span, out=np.zeros(nb - 1), where=span > 0)
+    j = np.arange(nb - 1)
+    return sp.csr_matrix((np.r_[-f, f], (np.r_[j, j], np.r_[j, j + 1])), shape=(nb - 1, nb))
 
 
 def cost_matrix(knots, order, degree=DEGREE) -> np.ndarray:
     """Gram matrix Q (nb, nb) with c^T Q c = integral of (d^order x / dt^order)^2 dt (exact:
-    Gauss-Legendre with degree - order + 1 points per knot interval)."""
+    Gauss-Legendre with degree - order + 1 points per knot interval); dense (:func:`cost_matrix_sparse`:
+    the same, banded, as a sparse matrix)."""
+    return cost_matrix_sparse(knots, order, degree).toarray()
+
+
+def cost_matrix_sparse(knots, order, degree=DEGREE) -> sp.csc_matrix:
+    """:func:`cost_matrix` as a sparse matrix: banded, 2 degree + 1 diagonals (two basis functions
+    overlap only within degree + 1 knot intervals)."""
     npts = degree - order + 1
     g, w = np.polynomial.legendre.leggauss(npts)
     brk = np.unique(knots)
     a, b = brk[:-1], brk[1:]
     ts = (0.5 * (b - a)[:, None] * g[None, :] + 0.5 * (a + b)[:, None]).ravel()
     ws = (0.5 * (b - a)[:, None] * w[None, :]).ravel()
-    D = basis(knots, ts, order, degree)
-    return D.T @ (ws[:, None] * D)
+    D = basis_sparse(knots, ts, order, degree)
+    return sp.csc_matrix(D.T @ sp.diags(ws) @ D)
 
 
 class SplineTrajectory:

@@ -81,6 +81,9 @@ class CrossingPlan:
     criterion_mode: str
     q0: np.ndarray
     info: dict = field(default_factory=dict)
+    #: the last sampling with efforts (times, JointTrajectory, efforts): the crossing-speed search and the limit
+    #: check sample the same plan at the same times (:func:`_sample`)
+    _last_sampling: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def sample(self, times, data=None) -> JointTrajectory:
         """Desired tree states along the plan: IGM continuation + second-order kinematics (16).
@@ -117,10 +120,14 @@ class CrossingPlan:
 
 def _sample(plan, times, data=None, efforts=False):
     """(JointTrajectory, efforts (N, n) or None): the plan at ``times``; with ``efforts`` also
-    the actuator efforts that realise the plan exactly (:func:`_exact_effort`)."""
+    the actuator efforts that realise the plan exactly (:func:`_exact_effort`). The last sampling with
+    efforts is kept on the plan and returned again for the same times (the planner's checks ask twice)."""
     robot = plan.robot
     data = data or robot.create_data()
     times = np.asarray(times, dtype=float)
+    last = plan._last_sampling
+    if efforts and last is not None and last[0].shape == times.shape and np.array_equal(last[0], times):
+        return last[1], last[2]
     X = plan.trajectory.evaluate(times, order=2)
     Q = continuation(robot, data, X[:, 0, :], plan.q0, kind="igm")
     N = len(times)
@@ -142,6 +149,8 @@ def _sample(plan, times, data=None, efforts=False):
         q_a=Q[:, robot.idx_qa].copy(), qd_a=V[:, robot.idx_a].copy(), qdd_a=A[:, robot.idx_a].copy(),
         delta=dl, criterion=cr,
     )
+    if efforts:
+        plan._last_sampling = (times.copy(), js, tau)
     return js, tau
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import PlanningError
 from ..kinematics import analyze
 from .criterion import CRITERION_STEP, _criterion_jet, _interval_around, _phi0
-from .qp import solve_qp
+from .qp import solve_qp, stack_rows
 
 def _crossing_jet(robot, data, x_c, v, q_c, t_ref, h, scale, u, corridor):
     """The acceleration, jerk and snap (3, n) at a crossing with velocity ``v`` that make phi, phi' and
@@ -90,7 +90,7 @@ def _solve_wrench(robot, data, prog, plan, z, C, lo, hi, max_iter=8, velocities=
             if fix_velocity and w.velocity is None:
                 rows.append(E[c])
                 rhs.append(vel[c])
-        return solve_qp(prog.H, None, np.vstack(rows), np.concatenate(rhs), C, lo, hi, blocks=prog.blocks,
+        return solve_qp(prog.H, None, stack_rows(rows, prog.nz), np.concatenate(rhs), C, lo, hi, blocks=prog.blocks,
                         what="the wrench-form plan (criterion (9) and its derivatives at the crossings)")
 
     if velocities is not None:
