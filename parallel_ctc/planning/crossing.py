@@ -64,8 +64,9 @@ def plan_crossing(robot, waypoints, *, criterion="auto", q0=None, data=None, sna
     - the criterion at a crossing above its tolerance, the motion outside its corridor, the
       actuated joint or actuator limits exceeded (``check_limits``).
 
-    ``info``: crossing points and velocities, ``peak_speed``, ``peak_acceleration`` (norms over
-    the coordinates, robot units), ``straight_line_bound`` (see :func:`straight_line_bound`),
+    ``info``: crossing points and velocities, the peak speeds and accelerations split by unit
+    (``peak_speed_m_s``, ``peak_angular_rate_rad_s``, ...: see :func:`~parallel_ctc.planning.verify.peak_figures`),
+    ``straight_line_bound`` (see :func:`straight_line_bound`),
     ``criterion_at_crossings`` and ``criterion_tolerance`` ((3,) per crossing), ``locus_crossings``,
     ``corridor_deviation``, ``limits`` (per limit: worst value, bound, time, joint).
     """
