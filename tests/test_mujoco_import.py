@@ -216,6 +216,18 @@ BAD = [
     ('<mujoco model="hand_fivebar">', '<robot name="x">', r"malformed|not <mujoco>"),
     ('<body name="proximal_2" pos="0.059 0 0"', '<body name="proximal_2" pos="0.059 zero 0"',
      r"<body name='proximal_2'> pos='0.059 zero 0' is not 3 finite number"),
+    # a class defined twice made the class chain a cycle: the reader hung, 1.1 GB
+    ('<compiler angle="radian"/>', '<compiler angle="radian"/><default><default class="a"><default class="b">'
+     '<default class="a"/></default></default></default>', r"default class 'a' is defined twice"),
+    ('<compiler angle="radian"/>', '<compiler angle="radian"/><default><joint ref="abc"/></default>',
+     r"default class 'main': <joint> ref='abc' is not 1 finite number"),
+    ('<motor joint="q1" ctrlrange="-4 4" gear="2"/>', '<motor joint="q1" ctrlrange="-4 4" gear=""/>',
+     r"actuator <motor> #1 gear='' is not 1 to 6 finite numbers"),
+    ('<motor joint="q1" ctrlrange="-4 4" gear="2"/>', '<motor joint="q1" ctrlrange="-4 four" gear="2"/>',
+     r"actuator <motor> ctrlrange='-4 four' is not 2 finite number"),
+    # a second <tendon> section after an empty one was accepted silently
+    ("<equality>", "<tendon/><tendon><fixed name='tie'><joint joint='q1' coef='1'/></fixed></tendon><equality>",
+     r"tendon <fixed name='tie'> is not supported"),
 ]
 
 
@@ -255,3 +267,19 @@ def test_mujoco_loads_the_hand_written_model_like_pinocchio(tmp_path):
             d.qpos[m.joint(j).qposadr[0]] = q[robot.model.joints[robot.model.getJointId(j)].idx_q]
         mujoco.mj_forward(m, d)
         assert np.abs(d.efc_pos[d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY]).max() < 1e-12
+
+
+def test_every_equality_and_actuator_section_is_read(tmp_path):
+    """MuJoCo reads every <equality> and <actuator> section: a model that splits them (an empty
+    first section, the closure and the second motor in later ones) is the same robot. Only the
+    first section was read: "no <connect> or <weld> equality" for a model that has one."""
+    split = (HAND.replace("<equality>", "<equality/><equality>")
+             .replace('    <motor joint="q2" forcerange="-8 8"/>\n  </actuator>',
+                      '  </actuator>\n  <actuator>\n    <motor joint="q2" forcerange="-8 8"/>\n  </actuator>'))
+    assert split.count("<actuator>") == 2
+    one = pc.load_robot(_write(tmp_path, HAND, name="hand"))
+    two = pc.load_robot(_write(tmp_path, split, HAND_YAML.replace("hand.xml", "split.xml"), name="split"))
+    assert two.actuated_joints == one.actuated_joints
+    assert [c.name for c in two.closures] == [c.name for c in one.closures] and "elbow" in [c.name for c in two.closures]
+    np.testing.assert_array_equal(two.actuator_limits, one.actuator_limits)
+    np.testing.assert_allclose(two.q_ref, one.q_ref, atol=1e-12)

@@ -88,13 +88,16 @@ def _floats(text: str | None, n: int | None, what: str, path: Path) -> np.ndarra
 NUMERIC = {"pos": 3, "quat": 4, "axis": 3, "euler": 3, "axisangle": 4, "xyaxes": 6, "zaxis": 3, "mass": 1,
            "diaginertia": 3, "fullinertia": 6, "fromto": 6, "range": 2, "armature": 1, "damping": 1,
            "frictionloss": 1, "stiffness": 1, "ref": 1, "size": None}
+#: numeric attributes of actuators (gear: 1 to 6 numbers, checked apart)
+ACTUATOR_NUMERIC = {"ctrlrange": 2, "forcerange": 2}
 
 
-def _check_numbers(el: ET.Element, path: Path) -> None:
-    """Malformed numbers in the tree are an error naming the element (Pinocchio's parser reads them as garbage)."""
+def _check_numbers(el: ET.Element, path: Path, where: str = "", numeric: dict = NUMERIC) -> None:
+    """Malformed numbers in the tree (and in the default classes, the actuators: ``where`` says which)
+    are an error naming the element (Pinocchio's parser reads them as garbage)."""
     if not isinstance(el.tag, str):
         return
-    for key, n in NUMERIC.items():
+    for key, n in numeric.items():
         text = el.get(key)
         if text is None:
             continue
@@ -103,21 +106,28 @@ def _check_numbers(el: ET.Element, path: Path) -> None:
         except ValueError:
             vals = None
         if vals is None or not all(np.isfinite(vals)) or (len(vals) != n if n else not 1 <= len(vals) <= 3):
-            raise DescriptionError(f"{path.name}: {_label(el)} {key}={bounded_repr(text)} is not "
+            raise DescriptionError(f"{path.name}: {where}{_label(el)} {key}={bounded_repr(text)} is not "
                                    f"{n if n else '1 to 3'} finite number(s)")
 
 
 class _Defaults:
     """MuJoCo's default classes: the attributes an element inherits (class chain from 'main')."""
 
-    def __init__(self, root: ET.Element):
+    def __init__(self, root: ET.Element, path: Path):
         self.classes: dict[str, tuple[str | None, ET.Element]] = {}
+        self.path = path
         for top in root.findall("default"):
             self._walk(top, None)
 
     def _walk(self, el: ET.Element, parent: str | None) -> None:
         name = el.get("class", "main")
+        if name in self.classes:  # MuJoCo refuses it too; a repeated name would make the class chain a cycle
+            raise DescriptionError(f"{self.path.name}: default class {bounded_repr(name)} is defined twice; "
+                                   "give every <default class=...> its own name")
         self.classes[name] = (parent, el)
+        for child in el:
+            if isinstance(child.tag, str) and child.tag != "default":
+                _check_numbers(child, self.path, f"default class '{name}': ")
         for child in el.findall("default"):
             self._walk(child, name)
 
@@ -163,7 +173,7 @@ def read_mjcf(path: Path, *, allow_external_meshes: bool = False) -> MjcfContent
     _refuse_include_and_tendons(root, path)
     compiler = root.find("compiler")
     autolimits = _bool(compiler.get("autolimits") if compiler is not None else None, True)
-    defaults = _Defaults(root)
+    defaults = _Defaults(root, path)
     world = root.find("worldbody")
     if world is None:
         raise DescriptionError(f"{path.name}: no <worldbody>: not a robot model")
@@ -189,8 +199,9 @@ def _refuse_include_and_tendons(root: ET.Element, path: Path) -> None:
         raise DescriptionError(
             f"{path.name}: <include file={bounded_repr(inc.get('file'))}> is not supported: flatten the model into one "
             "file first (python -c \"import mujoco; m = mujoco.MjModel.from_xml_path('in.xml'); mujoco.mj_saveLastXML('out.xml', m)\")")
-    tendon = root.find("tendon")
-    if tendon is not None and len(tendon):
+    for tendon in root.findall("tendon"):  # every <tendon> section, an empty one first included
+        if not len(tendon):
+            continue
         el = tendon[0]
         raise DescriptionError(
             f"{path.name}: tendon {_label(el, 0)} is not supported: parallel_ctc maps loops given as connect/weld "
@@ -240,8 +251,8 @@ class _TreeNames:
 def _equality_specs(root: ET.Element, names: _TreeNames, path: Path) -> list[dict]:
     """One closure spec per connect/weld equality (its sites or bodies checked); other equalities refused."""
     specs = []
-    eq = root.find("equality")
-    for k, e in enumerate(list(eq) if eq is not None else []):
+    # every <equality> section, in order (MuJoCo reads them all)
+    for k, e in enumerate([e for eq in root.findall("equality") for e in eq]):
         if not isinstance(e.tag, str):
             continue  # a comment
         lab = _label(e, k)
@@ -301,14 +312,18 @@ def _actuators(root: ET.Element, defaults: _Defaults, joints: dict, autolimits: 
                path: Path) -> tuple[list[str], list]:
     """The actuated joints (one per actuator with a joint transmission, in order) and their limits."""
     actuated, limits = [], []
-    act = root.find("actuator")
-    for k, a in enumerate(list(act) if act is not None else []):
+    # every <actuator> section, in order (MuJoCo reads them all)
+    for k, a in enumerate([a for act in root.findall("actuator") for a in act]):
         if not isinstance(a.tag, str):
             continue
         lab = _label(a, k)
         if a.tag not in ACTUATOR_TAGS:
             raise DescriptionError(f"{path.name}: actuator {lab} is not an MJCF actuator ({', '.join(ACTUATOR_TAGS)})")
+        _check_numbers(a, path, "actuator ", ACTUATOR_NUMERIC)
         attrs = {**defaults.attrs(a.tag, a.get("class")), **a.attrib}
+        gear = attrs.get("gear")
+        if gear is not None and not 1 <= _floats(gear, None, f"actuator {lab} gear", path).size <= 6:
+            raise DescriptionError(f"{path.name}: actuator {lab} gear={bounded_repr(gear)} is not 1 to 6 finite numbers")
         trn = [t for t in TRANSMISSIONS if t in attrs]
         if trn[:1] not in (["joint"], ["jointinparent"]) or len(trn) > 1:
             raise DescriptionError(
