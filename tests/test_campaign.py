@@ -229,7 +229,10 @@ def _same_records(a, b):
 def test_scheduler_run_equals_local_cluster_run(dask_cluster, capsys, tmp_path):
     assert main(["campaign", "fivebar", *SHORT, "--scheduler", dask_cluster, "--json"]) == 0
     remote = json.loads(capsys.readouterr().out)
-    assert list(remote) == ["robot", "controllers", "seed", "engine", "runs", "summary"]  # the contract, exactly
+    assert list(remote) == ["robot", "controllers", "seed", "draws", "perturbation_ranges", "perturbation_units",
+                            "platform_bodies", "max_error_unit", "engine", "runs", "summary"]  # the contract, exactly
+    assert remote["draws"] == 3 and remote["perturbation_ranges"]["passive_friction"] == [0.0, 0.1]
+    assert remote["perturbation_ranges"]["durations"] == [0.4] and remote["perturbation_units"]["durations"] == "s"
     assert remote["engine"] == {"kind": "dask", "scheduler": dask_cluster, "workers": 1}
     assert remote["seed"] == 11 and remote["controllers"] == ["ctc", "overconstraint_free"]
     assert [(r["index"], r["controller"]) for r in remote["runs"]] == [(i, c) for i in range(3) for c in remote["controllers"]]
@@ -324,3 +327,87 @@ def test_backend_reaches_every_run(monkeypatch):
     assert real("fivebar", "python").backend == "python"
     with pytest.raises(InvalidInputError, match="backend"):
         run_campaign("fivebar", runs=1, engine=InlineEngine(), progress=False, backend="gpu")
+
+
+# ------------------------------------------------------------------------------ plots and JSON of a result
+def _synthetic_campaign(draws, controllers=("ctc", "multi_model", "overconstraint_free", "overconstraint_eta")):
+    """A CampaignResult of ``draws`` draws x the controllers, without simulating: run i succeeds iff its
+    drawn mass scale of the platform body 'y' is below 1 (a closed-form outcome to read back)."""
+    from parallel_ctc.campaign import CampaignResult
+
+    rng = np.random.default_rng(0)
+    runs = []
+    for i in range(draws):
+        pert = {"omega": 40.0, "passive_friction": float(rng.uniform(0, 0.1)), "mass_scale.y": float(rng.uniform(0.9, 1.1))}
+        for c in controllers:
+            ok = pert["mass_scale.y"] < 1.0
+            runs.append({"index": i, "seed": i, "controller": c, "crossed": ok, "returned": ok,
+                         "max_error": 1e-3 * (1 + i), "saturated_steps": 0, "failure": None, "perturbation": pert})
+    pert = Perturbation(mass_spread=0.1, passive_friction=(0.0, 0.1), encoder_noise=1e-5)
+    from dataclasses import asdict
+
+    return CampaignResult(robot="fivebar", controllers=list(controllers), seed=3, engine={"kind": "inline"}, runs=runs,
+                          error_unit="rad", perturbation_ranges=asdict(pert), platform_bodies=["x", "y"])
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def test_error_plot_says_what_is_counted():
+    from parallel_ctc.campaign.summary import errors_figure
+
+    res = _synthetic_campaign(4)
+    ax = errors_figure(res, _plt()).axes[0]
+    title = ax.get_title()
+    assert "4 draws x 4 controllers = 16 runs" in title and "one box per controller" in title
+    assert [t.get_text() for t in ax.get_xticklabels()] == [f"{c}\n(n = 4)" for c in res.controllers]
+    assert ax.get_ylabel() == "max tracking error [rad]"
+
+
+def test_success_plot_bins_hold_enough_runs_or_show_each_run():
+    from parallel_ctc.campaign.summary import MIN_PER_BIN, success_figure
+    from matplotlib.collections import LineCollection
+
+    plt = _plt()
+    few = _synthetic_campaign(4)
+    ax = success_figure(few, "mass_scale.y", plt).axes[0]
+    assert not [c for c in ax.collections if isinstance(c, LineCollection)]  # no interval drawn for 4 draws
+    pts = [ln for ln in ax.lines if ln.get_label() == "ctc"][0]
+    assert np.allclose(np.round(pts.get_ydata()), [float(r["crossed"]) for r in few.runs if r["controller"] == "ctc"])
+    assert "each run shown" in ax.get_title() and "4 draws per controller" in ax.get_title()
+    # the label is readable and has its unit
+    assert ax.get_xlabel() == "mass of body 'y' (the platform), x nominal"
+    # enough draws: bins of at least MIN_PER_BIN runs each, their n written, summing to the draws
+    many = _synthetic_campaign(40, controllers=("ctc", "overconstraint_free"))
+    ax = success_figure(many, "mass_scale.y", plt).axes[0]
+    ns = [int(t.get_text()[2:]) for t in ax.texts if t.get_text().startswith("n=")]
+    assert len(ns) >= 2 * 2 and min(ns) >= MIN_PER_BIN and sum(ns) == 40 * 2
+    assert [c for c in ax.collections if isinstance(c, LineCollection)]  # Wilson intervals drawn
+    # the rate of each bin is the share of its runs with mass scale < 1 (the synthetic outcome)
+    vals = np.array([r["perturbation"]["mass_scale.y"] for r in many.runs if r["controller"] == "ctc"])
+    rates = [c for c in ax.containers if c.get_label() == "ctc"][0].lines[0].get_ydata()
+    edges = np.unique(np.quantile(vals, np.linspace(0, 1, len(rates) + 1)))
+    expect = [np.mean(vals[(vals >= a) & ((vals < b) | (b == edges[-1]))] < 1.0) for a, b in zip(edges[:-1], edges[1:])]
+    assert np.allclose(rates, expect)
+    assert success_figure(many, "passive_friction", plt).axes[0].get_xlabel() == "passive-joint friction mu [dimensionless]"
+
+
+def test_campaign_json_keeps_the_perturbation_ranges_and_reads_them_back():
+    from parallel_ctc.campaign import CampaignResult
+
+    res = _synthetic_campaign(3)
+    doc = json.loads(json.dumps(res.to_json()))
+    assert doc["perturbation_ranges"]["mass_spread"] == 0.1 and doc["perturbation_ranges"]["passive_friction"] == [0.0, 0.1]
+    assert doc["perturbation_units"]["pin_radius"] == "m" and doc["perturbation_units"]["encoder_noise"] == "rad"
+    assert doc["draws"] == 3 and doc["max_error_unit"] == "rad"
+    back = CampaignResult.from_json(doc)
+    assert back.perturbation() == Perturbation(mass_spread=0.1, passive_friction=(0.0, 0.1), encoder_noise=1e-5)
+    assert back.summary() == res.summary() and back.draws == 3 and back.platform_bodies == ["x", "y"]
+    with pytest.raises(InvalidInputError, match="lacks the key"):
+        CampaignResult.from_json({"robot": "fivebar"})

@@ -8,6 +8,7 @@ from the engine in any order and are put in task order (index, controller order)
 from __future__ import annotations
 
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -70,7 +71,8 @@ def run_campaign(robot="fivebar", *, controllers=None, runs: int = 20, seed: int
     wall = time.perf_counter() - t0
     return CampaignResult(robot=model.name, controllers=controllers, seed=int(seed), engine=info, runs=records,
                           error_unit=unit, retried=retried, wall_time=wall, start_time=started - t0,
-                          plans=[p.describe(model) for p in plans])
+                          plans=[p.describe(model) for p in plans], perturbation_ranges=asdict(perturbation),
+                          platform_bodies=[str(j) for j in model.platform_joints])
 
 
 def _check_options(perturbation, base_plant, platform_wrench, controllers) -> list:
