@@ -13,7 +13,11 @@ Platform wrench (``ControllerConfig.platform_wrench``). The paper's simplified m
 ``tau' = w_b`` and (25) ``tau* = G w_b`` delete the term ``J_inv^-T w_p`` of (6), assuming the
 planner made w_p = 0 near the crossing (section 3.1.2). With gravity on the platform the
 criterion (9) only makes ``t_s^T w_p = 0`` and w_p is the platform's weight (the 6-UPS: about
-200 N at its crossing). ``"drop"`` (default): the paper's models. ``"keep"``: the exact
+200 N at its crossing). ``"auto"`` (default): ``"keep"`` where gravity loads the platform
+(:func:`platform_weight`, w_p at rest at the start pose, is not zero: the 6-UPS, the Delta, a
+planar robot in a vertical plane), ``"drop"`` otherwise (a horizontal planar robot, the DexTAR
+and the 3-RRR: the paper's law, the same torques bit for bit); the choice is
+``controller.platform_wrench``. ``"drop"``: the paper's models. ``"keep"``: the exact
 minimum-norm solution (13) with the attenuated pseudo-inverse of section 3.3,
 (24) ``tau' = w_b + J^{T+}_g w_p`` and (27) ``tau* = G w_b + J^{T+}_g w_p`` (+ ``(I - G) eta``),
 ``J^{T+}_g = S_a U diag(g_i / s_i^2) U^T J_h S_x^-1`` from the same SVD and weights g_i as G
@@ -74,12 +78,16 @@ from .hotpath import codes as _codes
 from .kinematics import _COORD_HINT, COORDINATE_WEAKNESS_TOL, coordinate_weakness, has_angle_chain, report_from_workspace
 from .validation import bounded_repr, check_in_range, check_int, check_number, check_vector
 
-__all__ = ["ControllerConfig", "PLATFORM_WRENCH", "PlatformEstimator", "Controller", "CTC", "MultiModel",
+__all__ = ["ControllerConfig", "PLATFORM_WRENCH", "platform_weight", "auto_platform_wrench", "PlatformEstimator", "Controller", "CTC", "MultiModel",
            "OverconstraintFree", "OverconstraintEta", "make_controller", "CONTROLLERS", "Reference"]
 
 
-#: values of ControllerConfig.platform_wrench: the paper's deletion of w_p, or eq. (13)'s term kept
-PLATFORM_WRENCH = ("drop", "keep")
+#: values of ControllerConfig.platform_wrench: decided per robot, the paper's deletion of w_p, or eq. (13)'s term kept
+PLATFORM_WRENCH = ("auto", "drop", "keep")
+
+#: relative size below which the platform's weight counts as zero (of the whole tree's weight, N, and
+#: of that weight times the characteristic length, N m, for the rotation coordinates): round-off only
+WEIGHT_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -94,7 +102,9 @@ class ControllerConfig:
     (default :func:`parallel_ctc.dynamics.sigma_function`, 1 for |delta| < eps, 0 for
     |delta| >= alpha eps, C-infinity and monotonic between). A custom one must return 1
     wherever the general model must not be evaluated; values are checked to lie in [0, 1].
-    platform_wrench: ``"drop"`` (default, the paper's (21)/(25): the simplified torque is
+    platform_wrench: ``"auto"`` (default: ``"keep"`` where gravity loads the platform,
+    :func:`platform_weight` not zero, else ``"drop"``; decided by the controller, see
+    ``Controller.platform_wrench``), ``"drop"`` (the paper's (21)/(25): the simplified torque is
     ``w_b = M_q u + c_q``, resp. ``G w_b``) or ``"keep"`` (eq. 13 with section 3.3's attenuated
     pseudo-inverse: (24) ``tau' = w_b + J^{T+}_g w_p``, (27) ``tau* = G w_b + J^{T+}_g w_p``,
     w_p (n,) the platform wrench, N or N m, at the planned platform acceleration and u); see the
@@ -108,7 +118,7 @@ class ControllerConfig:
     eta: tuple | None = None
     torque_limit: tuple | None = None
     sigma: Callable[[float, float, float], float] | None = None
-    platform_wrench: str = "drop"
+    platform_wrench: str = "auto"
 
     def __post_init__(self):
         # every field checked where it enters (InvalidInputError naming it); stored as tuples of floats
@@ -139,8 +149,9 @@ class ControllerConfig:
                                     f"{type(self.sigma).__name__}")
         if not (isinstance(self.platform_wrench, str) and self.platform_wrench in PLATFORM_WRENCH):
             raise InvalidInputError(f"platform_wrench = {bounded_repr(self.platform_wrench)}: expected one of "
-                                    f"{', '.join(repr(v) for v in PLATFORM_WRENCH)} ('drop': the paper's simplified "
-                                    "models (21)/(25); 'keep': + J^{T+}_g w_p, eq. 13)")
+                                    f"{', '.join(repr(v) for v in PLATFORM_WRENCH)} ('auto': keep where gravity loads "
+                                    "the platform, else drop; 'drop': the paper's simplified models (21)/(25); "
+                                    "'keep': + J^{T+}_g w_p, eq. 13)")
 
     @staticmethod
     def critically_damped(n: int, omega: float = 40.0, **kw) -> "ControllerConfig":
@@ -310,6 +321,35 @@ class PlatformEstimator:
         return k.q, np.array(k.v), self.report()
 
 
+def platform_weight(robot, q=None) -> np.ndarray:
+    """The platform wrench at rest, w_p (n,) of (5) at the closed ``q`` (nq,; default the robot's
+    reference) with zero velocity and acceleration: the weight of the platform (and of the legs'
+    share it carries) in the platform coordinates, N for translations and N m for rotations. Zero
+    (to round-off) when gravity is normal to the platform's motion (a horizontal planar robot)."""
+    from .dynamics import wrenches
+
+    q = robot.q_ref if q is None else q
+    nv = robot.model.nv
+    return wrenches(robot, robot.create_data(), q, np.zeros(nv), np.zeros(nv), closure_tol=None).w_p
+
+
+def auto_platform_wrench(robot, q=None) -> str:
+    """``"keep"`` if :func:`platform_weight` at ``q`` is not zero, else ``"drop"``: what
+    ``ControllerConfig(platform_wrench="auto")`` resolves to. Zero means every entry below
+    :data:`WEIGHT_TOL` times the tree's total weight (N; times the characteristic length for a
+    rotation coordinate, N m). The paper's deletion of w_p (21)/(25) assumes w_p ~ 0 near the
+    crossing, which a plan can only approach when gravity does not load the platform; under
+    gravity the criterion (9) makes only t_s^T w_p vanish (docs/control.md: the 6-UPS's yaw
+    crossing saturates its legs about twice as long with drop)."""
+    g = float(np.linalg.norm(robot.model.gravity.linear))
+    weight = g * float(sum(inertia.mass for inertia in robot.model.inertias))
+    if weight <= 0.0:
+        return "drop"
+    w_p = np.abs(platform_weight(robot, q))
+    scale = np.where(robot.platform_is_rotation, robot.characteristic_length, 1.0) * weight
+    return "keep" if np.any(w_p > WEIGHT_TOL * scale) else "drop"
+
+
 def _flags_of(kin) -> int:
     """The hot-path analyze flags of a KinematicsReport (the statuses the controller reads)."""
     return ((_codes.TYPE2 if kin.type2 else 0) | (_codes.COORDINATES if kin.coordinates else 0)
@@ -369,6 +409,10 @@ class Controller:
             raise InvalidInputError(f"eta needs {n} values, got {self.eta.tolist()}")
         self.data = robot.create_data()
         q0 = robot.q_ref if q0 is None else q0
+        #: the platform wrench of the simplified models, "drop" or "keep" (``config.platform_wrench``, with
+        #: "auto" decided here: :func:`auto_platform_wrench` at q0)
+        self.platform_wrench = (config.platform_wrench if config.platform_wrench != "auto"
+                                else auto_platform_wrench(robot, q0) if self.uses_simplified else "drop")
         # the hot-path controller kernel (estimator + law); a custom sigma function runs on the Python kernels
         kern = self.data.kernels if config.sigma is None else robot.python_kernels
         self._kern = kern
@@ -383,7 +427,7 @@ class Controller:
         ref = tuple(np.asarray(a, dtype=float) for a in (reference.time, reference.q_a, reference.qd_a, reference.qdd_a,
                                                          reference.xd, reference.xdd))
         est = dict(accept_residual=1e-3, tol=1e-9, bias_time=5e-3, band_scale=3.0)
-        keep = self.uses_simplified and self.config.platform_wrench == "keep"
+        keep = self.uses_simplified and self.platform_wrench == "keep"
         if keep:
             return kern.controller(_LAW[self.name], self.kp, self.kv, self.eps, self.alpha, self.eta, ref, est,
                                    self.config.sigma, keep_platform=True)

@@ -315,3 +315,64 @@ def test_campaign_passes_platform_wrench_to_every_run(monkeypatch):
     assert main(["campaign", "fivebar", "--controllers", "multi_model", "--runs", "1", "--platform-wrench", "keep",
                  "--json", "--quiet"]) == 0
     assert seen == [("multi_model", "keep")]
+
+
+# ------------------------------------------------------------------------------ the "auto" default
+def _rest_reference(robot, q, n=5):
+    """A reference holding the closed configuration q (nq,) at rest for 0.1 s."""
+    x = robot.platform_coordinates(q)
+    z = np.zeros((n, robot.n))
+    return Reference(np.linspace(0.0, 0.1, n), np.tile(robot.actuated(q), (n, 1)), z, z, np.tile(x, (n, 1)), z, z)
+
+
+def test_auto_keeps_the_platform_wrench_where_gravity_loads_the_platform():
+    """platform_weight is w_p (5) at rest: zero on the horizontal planar robots (gravity normal to
+    their plane), the platform's weight along z on the spatial ones. "auto" (the default) resolves to
+    drop on the first and keep on the second; a planar robot turned into a vertical plane keeps."""
+    from parallel_ctc.control import PLATFORM_WRENCH, auto_platform_wrench, platform_weight
+
+    assert ControllerConfig(kp=(1.0,), kv=(1.0,)).platform_wrench == "auto" and "auto" in PLATFORM_WRENCH
+    for name, want in (("fivebar", "drop"), ("3rrr", "drop"), ("gough_stewart", "keep"), ("delta", "keep")):
+        robot = pc.load_robot(name, backend="python")
+        w_p = platform_weight(robot)
+        weight = 9.81 * sum(i.mass for i in robot.model.inertias)
+        if want == "drop":
+            assert np.max(np.abs(w_p)) < 1e-12 * weight, (name, w_p)
+        else:  # the z translation (index 2) carries the weight, 0 < w_p_z <= the whole tree's weight
+            assert 0.0 < w_p[2] <= weight, (name, w_p)
+        assert auto_platform_wrench(robot) == want
+        cfg = ControllerConfig.critically_damped(robot.n, 40.0)
+        ctrl = make_controller("overconstraint_free", robot, _rest_reference(robot, robot.q_ref), cfg, q0=robot.q_ref)
+        assert ctrl.platform_wrench == want and cfg.platform_wrench == "auto"
+        assert make_controller("ctc", robot, _rest_reference(robot, robot.q_ref), cfg).platform_wrench == "drop"
+    vertical = pc.load_robot("fivebar", backend="python")
+    vertical.model.gravity.linear = np.array([0.0, -9.81, 0.0])  # the DexTAR's plane made vertical
+    # the DexTAR's platform is the point mass m_R = 0.51 kg (eq. 28): w_p holds it up against gravity
+    np.testing.assert_allclose(platform_weight(vertical), [0.0, 0.51 * 9.81], atol=1e-12)
+    assert auto_platform_wrench(vertical) == "keep"
+
+
+@pytest.mark.parametrize("backend", ["python", "auto"])
+def test_auto_is_keep_bit_for_bit_under_gravity_and_drop_without(backend):
+    """Inside the switching band of the 6-UPS's yaw crossing the default config commands exactly the
+    torques of an explicit "keep" (and not those of "drop": the platform's 207 N weight is kept);
+    on the five-bar it commands exactly those of "drop" (the paper's law)."""
+    robot = pc.load_robot("gough_stewart", backend=backend)
+    d = robot.create_data()
+    q = pc.inverse_geometry(robot, d, [0.0, 0.0, 0.7, 0.0, 0.0, math.pi / 2 - 0.01])  # |delta| < eps
+    ref = _rest_reference(robot, q)
+    tau = {}
+    for pw in ("auto", "drop", "keep"):
+        cfg = ControllerConfig.critically_damped(6, 40.0, **({} if pw == "auto" else {"platform_wrench": pw}))
+        ctrl = make_controller("overconstraint_free", robot, ref, cfg, q0=q)
+        tau[pw] = ctrl.step(0.0, robot.actuated(q), np.zeros(6))
+        assert ctrl.last["sigma"] > 0.0
+    np.testing.assert_array_equal(tau["auto"], tau["keep"])
+    assert np.max(np.abs(tau["keep"] - tau["drop"])) > 1.0  # N: a share of the weight
+    five = pc.load_robot("fivebar", backend=backend)
+    q5 = pc.inverse_geometry(five, five.create_data(), [0.0, 0.09])  # inside the band (|delta| < alpha eps)
+    ref5 = _rest_reference(five, q5)
+    t5 = {pw: make_controller("overconstraint_free", five, ref5, ControllerConfig.critically_damped(
+        2, 40.0, **({} if pw == "auto" else {"platform_wrench": pw})), q0=q5).step(0.0, five.actuated(q5), np.zeros(2))
+        for pw in ("auto", "drop")}
+    np.testing.assert_array_equal(t5["auto"], t5["drop"])

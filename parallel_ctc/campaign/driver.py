@@ -32,7 +32,7 @@ __all__ = ["run_campaign"]
 @renamed_keyword("description", "robot")
 def run_campaign(robot="fivebar", *, controllers=None, runs: int = 20, seed: int = 0,
                  perturbation: Perturbation = Perturbation(), trajectory=None, workers=None, scheduler=None,
-                 engine=None, base_plant=None, progress=True, platform_wrench="drop",
+                 engine=None, base_plant=None, progress=True, platform_wrench="auto",
                  backend="auto") -> CampaignResult:
     """Run a campaign: ``runs`` draws x every controller (default: all four), on ``engine`` (default
     a :class:`DaskEngine` of ``workers`` processes, or the cluster at ``scheduler``).
@@ -43,8 +43,9 @@ def run_campaign(robot="fivebar", *, controllers=None, runs: int = 20, seed: int
     the :class:`PlantConfig` the draws modify (default: the identified model's inertias and
     friction, 0.1 ms step, 1 ms control, the robot's motor limits); ``progress``: True (stderr),
     False, or a :class:`Progress`; ``platform_wrench``: the controllers' simplified-model platform
-    term, ``"drop"`` (the paper's (21)/(25)) or ``"keep"`` ((24)/(27) + J^{T+}_g w_p, eq. 13;
-    ControllerConfig); ``backend``: the hot-path kernels every run uses (``load_robot(backend=...)``,
+    term, ``"auto"`` (default: keep where gravity loads the platform, else drop), ``"drop"`` (the
+    paper's (21)/(25)) or ``"keep"`` ((24)/(27) + J^{T+}_g w_p, eq. 13; ControllerConfig);
+    ``backend``: the hot-path kernels every run uses (``load_robot(backend=...)``,
     here and on every worker).
     """
     controllers = _check_options(perturbation, base_plant, platform_wrench, controllers)

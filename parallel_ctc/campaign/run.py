@@ -53,7 +53,7 @@ def _bounded(text, limit=300):
 
 @renamed_keyword("description", "robot")
 def run_one(robot, plans, controller: str, perturbation: Perturbation, seed: int, *,
-            base_plant=None, index: int = 0, platform_wrench: str = "drop", backend: str = "auto") -> dict:
+            base_plant=None, index: int = 0, platform_wrench: str = "auto", backend: str = "auto") -> dict:
     """One run: draw the perturbation of ``seed``, simulate ``controller`` on the drawn plan, and
     return the flat record (keys :data:`RUN_KEYS`; ``max_error`` rad or m by actuator type; plus
     ``elapsed_s``, the run's time on its worker, which only the benchmark and the CSV use).
@@ -61,7 +61,8 @@ def run_one(robot, plans, controller: str, perturbation: Perturbation, seed: int
     ``robot``: a built-in name or a description path (``description=`` is its deprecated name).
     Pure: the record depends on the arguments only. An exception inside the simulation is
     recorded in ``failure`` (``crossed``/``returned`` False), never raised. ``platform_wrench``:
-    :class:`~parallel_ctc.control.ControllerConfig`'s (``"drop"``, the paper, or ``"keep"``, eq. 13);
+    :class:`~parallel_ctc.control.ControllerConfig`'s (``"auto"``, the default: keep where gravity
+    loads the platform, else drop; ``"drop"``, the paper; ``"keep"``, eq. 13);
     ``backend``: the hot-path kernels the worker loads the robot with (``load_robot(backend=...)``).
     """
     t0 = time.perf_counter()

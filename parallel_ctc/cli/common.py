@@ -137,11 +137,14 @@ def add_pose_args(p, working_mode=True):
 
 
 
-def add_platform_wrench_arg(p, default="drop", default_text="drop"):
-    """--platform-wrench drop|keep: ControllerConfig.platform_wrench (simulate, demo, campaign)."""
-    p.add_argument("--platform-wrench", choices=["drop", "keep"], default=default,
-                   help="the simplified models' platform wrench: drop (the paper's (21)/(25), tau' = w_b) or keep "
-                        f"((24)/(27) + J^{{T+}}_g w_p, eq. 13; docs/control.md); default {default_text}")
+def add_platform_wrench_arg(p, default="auto", default_text="auto"):
+    """--platform-wrench auto|drop|keep: ControllerConfig.platform_wrench (simulate, demo, campaign)."""
+    p.add_argument("--platform-wrench", choices=["auto", "drop", "keep"], default=default,
+                   help="the simplified models' platform wrench w_p: auto (keep where gravity loads the platform, "
+                        "its wrench at rest not zero: gough_stewart, delta, a robot in a vertical plane; drop "
+                        "otherwise: the horizontal fivebar and 3rrr), drop (the paper's law (21)/(25), tau' = w_b, "
+                        "exact only where the plan makes w_p ~ 0) or keep ((24)/(27) + J^{T+}_g w_p, eq. 13; "
+                        f"docs/control.md); default {default_text}")
 
 
 def add_plant_choice(p):

@@ -147,7 +147,8 @@ def _setup_demo(p):
     p.add_argument("--duration", type=DURATION, default=_Unset(0.8),
                    help="trajectory duration (s), default the paper's 0.8 for the five-bar, the reference file's for "
                         "the others (their times scaled)")
-    add_platform_wrench_arg(p, default=None, default_text="drop (the reference file's control.platform_wrench)")
+    add_platform_wrench_arg(p, default=None, default_text="the reference file's control.platform_wrench (keep on "
+                                                         "gough_stewart and delta), auto on fivebar (there: drop, the paper)")
     add_plant_args(p)
     # passive-joint friction: default none on the five-bar, the reference file's plant on the others
     p.set_defaults(plant_friction=_Unset(0.0), pin_radius=_Unset(0.005))

@@ -242,6 +242,8 @@ def _result(robot, controller, plant, ref, log, failure, targets, closure_tol) -
         meta={"control_period": dtc, "dt": plant.config.dt, "plant": asdict(plant.config),
               "plant_class": type(plant).__name__,
               "controller_config": asdict(controller.config), "eps": controller.eps, "alpha": controller.alpha,
+              # the simplified models' w_p term used ("drop"/"keep"; config "auto" decided per robot)
+              "platform_wrench": getattr(controller, "platform_wrench", None),
               "desired_delta": ref.delta, "max_closure_residual": plant.max_residual, "targets": targets,
               "estimator_band": controller.alpha * controller.eps,
               "platform_is_rotation": np.asarray(robot.platform_is_rotation, dtype=bool).tolist(),
