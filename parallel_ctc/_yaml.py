@@ -23,7 +23,7 @@ import yaml
 
 from .errors import DescriptionError
 from .errors import InvalidInputError
-from .validation import bounded_repr, short_path
+from .validation import bounded_repr, check_vector, short_path
 
 __all__ = ["MAX_BYTES", "YAML12_FLOAT", "add_yaml12_floats", "read_yaml", "load_yaml_file", "short"]
 
@@ -173,3 +173,15 @@ def load_yaml_file(path, what: str = "file", *, max_bytes: int = MAX_YAML_BYTES)
     p = Path(path)
     return read_yaml(p, label=f"{what} '{short_path(p)}'", what=what, error=InvalidInputError,
                      max_bytes=max_bytes, doc=YAML_DOCS.get(what))
+
+
+def yaml_vector(name: str, value: Any, n: int | None = None, *, fix: str = ""):
+    """:func:`~parallel_ctc.validation.check_vector` for a list read from a file: every entry must be
+    a YAML number. A boolean (``true``, which numpy reads as 1.0) or a quoted string (``'0.5'``)
+    is an InvalidInputError naming the entry, never converted."""
+    items = value if isinstance(value, list) else [value]
+    for i, v in enumerate(items):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise InvalidInputError(f"{name}: entry #{i + 1} is {bounded_repr(v)}, not a number (YAML booleans and "
+                                    "quoted strings are not numbers)" + (f"; expected {fix}" if fix else ""))
+    return check_vector(name, value, n, fix=fix)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._yaml import read_yaml
+from ._yaml import read_yaml, yaml_vector
 from .campaign import InlineEngine, cached_robot
 from .control import CONTROLLERS, PLATFORM_WRENCH, ControllerConfig, Reference, make_controller
 from .description.load import robots_dir
@@ -294,9 +294,10 @@ def load_reference(name) -> ReferenceCrossing:
 
 
 def _vec(where, key, value, n=None):
-    """check_vector on a key of a reference file, as a DescriptionError naming the file."""
+    """check_vector on a key of a reference file (YAML numbers only: no boolean, no quoted string), as a
+    DescriptionError naming the file."""
     try:
-        return check_vector(f"{where}: {key}", value, n)
+        return yaml_vector(f"{where}: {key}", value, n)
     except InvalidInputError as exc:
         raise DescriptionError(str(exc)) from None
 
@@ -323,7 +324,7 @@ def _reference_waypoints(where, path, name, traj_name):
     wps = []
     for k, w in enumerate(raw, 1):
         w = _mapping(f"{tw}, waypoint #{k}", w, ("t", "x", "kind"), ("t", "x"))
-        wps.append((_num(where, f"waypoint #{k} t", w["t"], 0.0, 600.0), _vec(where, f"waypoint #{k} x", w["x"]).tolist(),
+        wps.append((_num(tw, f"waypoint #{k} t", w["t"], 0.0, 600.0), _vec(tw, f"waypoint #{k} x", w["x"]).tolist(),
                     w.get("kind", "rest")))  # plan_crossing checks the order, the kinds and the lengths
     return traj_path, wps, traj.get("criterion", "auto")
 

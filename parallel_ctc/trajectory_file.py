@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._yaml import load_yaml_file
+from ._yaml import load_yaml_file, yaml_vector
 from .errors import InvalidInputError
 from .planning import MAX_DURATION, MAX_WAYPOINTS, plan_crossing
-from .validation import bounded_repr, check_number, check_vector
+from .validation import bounded_repr, check_number
 
 TRAJECTORY_KEYS = ("criterion", "waypoints")
 WAYPOINT_KEYS = ("t", "x", "kind")
@@ -56,7 +56,7 @@ def load_trajectory_file(robot, path):
             raise InvalidInputError(f"{here}: t = {t:g} s is beyond the {MAX_DURATION:g} s accepted for a trajectory")
         if wps and t <= wps[-1][0]:
             raise InvalidInputError(f"{here}: t = {t:g} s does not increase (previous waypoint at {wps[-1][0]:g} s)")
-        x = check_vector(f"{here}: x", w["x"], robot.n, fix=f"{robot.n} platform coordinates of robot '{robot.name}'")
+        x = yaml_vector(f"{here}: x", w["x"], robot.n, fix=f"{robot.n} platform coordinates of robot '{robot.name}'")
         if np.any(np.abs(x) > 1e6):
             raise InvalidInputError(f"{here}: x has a coordinate beyond 1e6 (m or rad), not a platform pose")
         kind = w.get("kind", "rest")  # documented default; the planner refuses a rest point on the Type-2 locus

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -48,3 +50,44 @@ def test_3rrr_crossing_with_overconstraint_free_control():
     s = res.summary(res.meta["targets"])
     assert s["crossed"] and s["returned"] and s["assembly_modes"] == [-1, 1], s
     assert np.max(res.sigma) == 1.0  # the simplified model was used through the singularity
+
+
+@pytest.mark.parametrize("old,new,match", [
+    ("torque_limit: [2000,", "torque_limit: [true,", r"control\.torque_limit: entry #1 is True, not a number"),
+    ("torque_limit: [2000,", "torque_limit: ['2000',", r"control\.torque_limit: entry #1 is '2000', not a number"),
+    ("  eta: [500, -500, 500, -500, 500, -500]", "", r"control has no 'eta'"),
+    ("period: 0.001", "period: abc", r"control\.period = 'abc': expected a real number"),
+    ("  omega: 40", "  omega: 40\n  omega: 50", r"duplicate key 'omega'"),
+])
+def test_reference_file_values_are_numbers_or_a_clear_error(tmp_path, monkeypatch, old, new, match):
+    """A reference file's numbers are YAML numbers: `true` (numpy's 1.0) and '2000' (a string) are
+    refused by name, as a missing key, a non-number or a duplicate key are."""
+    import shutil
+
+    from parallel_ctc import experiments
+
+    root = tmp_path / "robots"
+    shutil.copytree(Path(experiments.robots_dir()), root)
+    ref = root / "gough_stewart" / "reference.yaml"
+    text = ref.read_text()
+    assert old in text
+    ref.write_text(text.replace(old, new))
+    monkeypatch.setattr(experiments, "robots_dir", lambda: root)
+    with pytest.raises(pc.DescriptionError, match=r"reference file 'gough_stewart/reference\.yaml': .*" + match):
+        experiments.load_reference("gough_stewart")
+
+
+def test_a_bad_crossing_file_beside_a_reference_is_named(tmp_path, monkeypatch):
+    """An error in the trajectory file a reference names is reported against that file (it named
+    the reference file)."""
+    import shutil
+
+    from parallel_ctc import experiments
+
+    root = tmp_path / "robots"
+    shutil.copytree(Path(experiments.robots_dir()), root)
+    cross = root / "gough_stewart" / "crossing.yaml"
+    cross.write_text(cross.read_text().replace("t: 0.0", "t: abc", 1))
+    monkeypatch.setattr(experiments, "robots_dir", lambda: root)
+    with pytest.raises(pc.DescriptionError, match=r"^trajectory file 'gough_stewart/crossing\.yaml': waypoint #1 t = 'abc'"):
+        experiments.load_reference("gough_stewart")

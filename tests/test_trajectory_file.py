@@ -8,6 +8,7 @@ import pytest
 
 import parallel_ctc as pc
 from parallel_ctc.errors import InvalidInputError
+from parallel_ctc.trajectory_file import load_trajectory_file
 
 
 Y_S = math.sqrt(0.09**2 - 0.031**2)  # the five-bar's Type-2 point on the y axis (m)
@@ -34,3 +35,13 @@ def test_trajectory_file_without_kind_on_the_locus_names_the_default(tmp_path, f
         load_trajectory_file(fivebar, f)
     msg = str(e.value)
     assert "crosses the Type-2 locus" in msg and "(waypoint #2 has no 'kind', so it is 'rest')" in msg
+
+
+@pytest.mark.parametrize("x", ["['0.0', 0.15]", "[false, 0.15]"])
+def test_trajectory_coordinates_are_yaml_numbers(tmp_path, fivebar, x):
+    """x: ['0.0', 0.15] (a quoted string) and [false, 0.15] (a boolean, numpy's 0.0) are refused
+    by name; they were read as numbers."""
+    f = tmp_path / "t.yaml"
+    f.write_text(f"waypoints:\n  - {{t: 0.0, x: {x}}}\n  - {{t: 0.5, x: [0.0, 0.12]}}\n")
+    with pytest.raises(pc.InvalidInputError, match=r"waypoint #1: x: entry #1 is .*not a number"):
+        load_trajectory_file(fivebar, f)
