@@ -362,8 +362,10 @@ def _check_reference(reference, n) -> None:
     times (s) and n actuated entries per sample (the controller interpolates between samples)."""
     T = np.asarray(reference.time, dtype=float)
     if T.ndim != 1 or len(T) < 2:
-        raise InvalidInputError(f"reference: {T.size} time sample(s); a reference needs at least two (sample the plan "
-                                "on the control grid: plan.sample(np.arange(0.0, T + dt / 2, dt)), dt in s)")
+        at = "" if T.size == 0 else f" at t = {', '.join(f'{v:g}' for v in T.ravel()[:3])} s"
+        raise InvalidInputError(f"reference: {T.size} time sample(s){at}; a reference needs at least two (a trajectory "
+                                "at least one control period long, sampled on the control grid: "
+                                "plan.sample(np.arange(0.0, T + dt / 2, dt)), dt in s)")
     if not (np.all(np.isfinite(T)) and np.all(np.diff(T) > 0)):
         raise InvalidInputError("reference: the sample times must be finite and strictly increasing (s)")
     for name in ("q_a", "qd_a", "qdd_a"):
