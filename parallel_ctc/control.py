@@ -78,8 +78,9 @@ from .hotpath import codes as _codes
 from .kinematics import _COORD_HINT, COORDINATE_WEAKNESS_TOL, coordinate_weakness, has_angle_chain, report_from_workspace
 from .validation import bounded_repr, check_in_range, check_int, check_number, check_vector
 
-__all__ = ["ControllerConfig", "PLATFORM_WRENCH", "platform_weight", "auto_platform_wrench", "PlatformEstimator", "Controller", "CTC", "MultiModel",
-           "OverconstraintFree", "OverconstraintEta", "make_controller", "CONTROLLERS", "Reference"]
+__all__ = ["ControllerConfig", "PLATFORM_WRENCH", "platform_weight", "auto_platform_wrench", "PlatformEstimator",
+           "Controller", "CTC", "MultiModel", "OverconstraintFree", "OverconstraintEta", "make_controller", "CONTROLLERS",
+           "Reference"]
 
 
 #: values of ControllerConfig.platform_wrench: decided per robot, the paper's deletion of w_p, or eq. (13)'s term kept
@@ -556,8 +557,8 @@ class Controller:
         Raises SingularityError at a Type-1 or a coordinate singularity (see
         :meth:`_stop_at_singularity`), never commanding the unbounded torques of (17) there (near a
         Type-2 singularity they are finite and flagged: ``last["degenerate_model"]``, see
-        :meth:`is_degenerate`), and
-        InvalidInputError naming the argument for a non-finite ``t`` (s), ``q_a`` or ``qd_a``.
+        :meth:`is_degenerate`), and InvalidInputError naming the argument for a non-finite ``t``
+        (s), ``q_a`` or ``qd_a``.
         """
         robot = self.robot
         n = robot.n
