@@ -3,7 +3,8 @@
 Exit status (docs/cli.md): 0 success; 1 internal error (a bug: please report it);
 2 bad input (arguments, descriptions, trajectory files, unreachable poses, unusable
 output paths); 3 ``simulate`` only: the run failed (plant failure, controller stopped)
-or did not follow its planned assembly-mode sequence; 130 interrupted (Ctrl-C).
+or did not follow its planned assembly-mode sequence; 130 interrupted (Ctrl-C); 143 terminated
+(SIGTERM, handled as Ctrl-C: staged outputs removed).
 Every failure is one line on stderr, never a traceback.
 
 The commands live by what they do: :mod:`.queries` (check, kinematics, modes, dynamics),
@@ -14,10 +15,11 @@ share is in :mod:`.common`. Imports go one way: the CLI calls the package, never
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
 from ..errors import ParallelCtcError
-from .common import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, CliParser
+from .common import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, CliParser
 
 # ------------------------------------------------------------------------------ main
 def build_parser() -> argparse.ArgumentParser:
@@ -29,7 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Model and control parallel robots through Type-2 singularities. Each command's options: "
                     "parallel-ctc COMMAND --help; the guides: README.md and docs/ in the source repository.",
         epilog="exit status: 0 ok, 1 internal error, 2 bad input, 3 simulate: run failed or plan not followed, "
-               "130 interrupted (docs/cli.md)",
+               "130 interrupted, 143 terminated (docs/cli.md)",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=CliParser)
     sub.required = True
@@ -48,9 +50,31 @@ def _one_line(exc: BaseException, limit: int = 400) -> str:
     return text if len(text) <= limit else text[:limit] + f"... ({len(text)} chars)"
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the process is, so that it unwinds as on Ctrl-C: staging folders and
+    partial files removed, a campaign's cluster closed."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None) -> int:
     """Run one command; returns the exit status (see the module docstring), usage errors
-    included (2). Raises only ``SystemExit(0)`` for ``--help``; prints one line on stderr on failure."""
+    included (2). Raises only ``SystemExit(0)`` for ``--help``; prints one line on stderr on failure.
+    SIGTERM is handled as Ctrl-C (nothing half-written is left), with exit status 143."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: signals stay as they are
+        previous = None
+    try:
+        return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -58,6 +82,9 @@ def main(argv=None) -> int:
         if exc.code in (0, None):
             raise
         return int(exc.code) if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    except Terminated:
+        print("parallel-ctc: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("parallel-ctc: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -90,6 +117,9 @@ def main(argv=None) -> int:
     except ParallelCtcError as exc:
         print(f"{where}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Terminated:
+        print(f"{where}: terminated (SIGTERM); nothing was left half-written", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print(f"{where}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -34,6 +34,7 @@ EXIT_INTERNAL = 1
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143  # 128 + SIGTERM, as a shell reports a process killed by it
 
 # argparse's own matcher (``^-\d+$|^-\d*\.\d+$``) misses scientific notation, so
 # ``--platform -1e-3 0.15`` was read as an unknown option; this one also takes -1e-3,
