@@ -310,7 +310,12 @@ class PlatformEstimator:
         pulls the estimate back to the starting branch (docs/control.md, elastic closures).
         """
         if t is not None:
-            t = check_number("estimator: the time t", t, fix="the time in s")
+            try:
+                t = float(t)
+            except (TypeError, ValueError):
+                raise InvalidInputError(f"estimator: the time t must be a finite number (s), got {bounded_repr(t)}") from None
+            if not math.isfinite(t):
+                raise InvalidInputError(f"estimator: the time t must be finite, got {t}")
         n = self.robot.n
         q_a = check_vector("q_a", q_a, n, fix="the measured actuated positions (rad or m)")
         qd_a = check_vector("qd_a", qd_a, n, fix="the measured actuated velocities (rad/s or m/s)")

@@ -134,7 +134,7 @@ def test_non_finite_time_or_input_is_an_invalid_input_naming_it(fivebar, paper, 
              (lambda: ctrl.reference.at(math.nan), "t = nan"),
              (lambda: ctrl.estimator.estimate(qa, [math.nan, 0.0], js.xd[0], 0.0), "qd_a"),
              (lambda: ctrl.estimator.estimate(qa, qda, js.xd[0][:1], 0.0), "xd_des"),
-             (lambda: ctrl.estimator.estimate(qa, qda, js.xd[0], math.nan), "the time t = nan"),
+             (lambda: ctrl.estimator.estimate(qa, qda, js.xd[0], math.nan), "time t must be finite, got nan"),
              (lambda: ctrl.sigma(math.nan), "delta = nan")]
     for call, needle in cases:
         with pytest.raises(InvalidInputError) as e:
