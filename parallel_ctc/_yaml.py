@@ -182,6 +182,7 @@ def yaml_vector(name: str, value: Any, n: int | None = None, *, fix: str = ""):
     items = value if isinstance(value, list) else [value]
     for i, v in enumerate(items):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise InvalidInputError(f"{name}: entry #{i + 1} is {bounded_repr(v)}, not a number (YAML booleans and "
-                                    "quoted strings are not numbers)" + (f"; expected {fix}" if fix else ""))
+            raise InvalidInputError(f"{name}: entry #{i + 1} is {bounded_repr(v)}, not a number: expected a vector of "
+                                    "numbers (YAML booleans and quoted strings are not numbers)"
+                                    + (f"; {fix}" if fix else ""))
     return check_vector(name, value, n, fix=fix)
