@@ -80,9 +80,11 @@ class _Pipe:
             self.events.append(self._message())
 
 
-def screenshot(chromium: str, page, png, *, width: int = 1024, height: int = 768, frames: int = 2) -> Path:
+def screenshot(chromium: str, page, png, *, width: int = 1024, height: int = 768, frames: int = 2,
+               probe: str | None = None) -> Path:
     """Load ``page`` (an HTML file of a meshcat scene) and save a ``width`` x ``height`` PNG once
-    the viewer has rendered ``frames`` frames."""
+    the viewer has rendered ``frames`` frames. ``probe``: a JavaScript expression (a promise is awaited)
+    evaluated after the capture; its value is written as JSON to the PNG's path with suffix .json."""
     page, png = Path(page).resolve(), Path(png).resolve()
     to_child, from_child = os.pipe(), os.pipe()
     with tempfile.TemporaryDirectory(prefix="pctc-chromium-") as profile:
@@ -109,6 +111,9 @@ def screenshot(chromium: str, page, png, *, width: int = 1024, height: int = 768
             pipe.wait_event("Page.loadEventFired", s)
             pipe.send("Runtime.evaluate", s, expression=DRAWN % frames, awaitPromise=True, returnByValue=True)
             png.write_bytes(base64.b64decode(pipe.send("Page.captureScreenshot", s, format="png")["data"]))
+            if probe is not None:
+                got = pipe.send("Runtime.evaluate", s, expression=probe, awaitPromise=True, returnByValue=True)
+                png.with_suffix(".json").write_text(json.dumps(got.get("result", {}).get("value")))
             with contextlib.suppress(RuntimeError):  # chromium may close the pipe before it replies
                 pipe.send("Browser.close")
             with contextlib.suppress(subprocess.TimeoutExpired):  # the capture is taken: then it is killed

@@ -305,3 +305,74 @@ def test_browser_animation_page(chromium, fivebar, tmp_path):
     _not_blank(img)
     for part in ("proximal", "distal", "platform"):
         assert _mask(hsv, part).sum() > 150, f"too few {part}-coloured pixels in the animation page"
+
+
+# ----------------------------------------------------------------------------- page titles, legend, time readout
+class _Run:
+    """A logged motion with the true delta per sample (the shape of a simulation result)."""
+
+    def __init__(self, log, robot, controller=None):
+        from parallel_ctc.kinematics import analyze
+
+        self.time, self.q, self.platform, self.platform_desired = log.time, log.q, log.platform, log.platform_desired
+        data = robot.create_data()
+        self.delta = np.array([analyze(robot, data, qk).delta for qk in log.q])
+        if controller:
+            self.controller = controller
+
+
+def _title(html):
+    import re
+
+    return re.search(r"<title>(.*?)</title>", html).group(1)
+
+
+def test_pages_are_titled_with_the_robot_and_what_they_show(fivebar, tmp_path):
+    import html as _html
+
+    pose = viz.write_html(fivebar, tmp_path / "pose.html", platform=[0.0, Y_SING]).read_text()
+    title = _html.unescape(_title(pose))
+    assert title.startswith("fivebar: pose x = 0 m, y = 0.08449 m") and "type2" in title
+    assert _title(viz.write_html(fivebar, tmp_path / "ref.html").read_text()).startswith("fivebar: reference pose")
+    log = viz.kinematic_crossing(fivebar, duration=0.5, rate=60.0)
+    page = viz.write_demo_page(tmp_path, _Run(log, fivebar, "overconstraint_free")).read_text()
+    assert _title(page) == "fivebar: overconstraint_free controller, 0.5 s animation"
+    assert _title(viz.write_demo_page(tmp_path, log, name="replay.html").read_text()) == \
+        "fivebar: kinematic replay (no controller), 0.5 s animation"
+    # the legend names every colour drawn, with the thresholds of this robot; the paths only on animations
+    legend = _html.unescape(page.split('id="pc-legend"')[1].split('id="pc-clock"')[0])
+    for text in ("|delta| < eps = 0.03", "|delta| >= alpha eps = 0.12", "t_s arrow", "Type-2 locus", "platform path",
+                 "desired path"):
+        assert text in legend, text
+    assert "platform path" not in pose and 'id="pc-clock"' not in pose  # a still page: no paths, no clock
+    v = viz.RobotViewer(fivebar, locus=False)
+    assert not any("locus" in text for _, text in v.legend())  # the locus only where it is drawn
+    v.close()
+
+
+@pytest.mark.browser
+def test_browser_animation_time_readout_follows_the_playback(chromium, fivebar, tmp_path):
+    """Paused at clip time 0.25 s, the readout shows the logged time t0 + 0.25 s and the delta of the frame
+    shown (frame k = round(0.25 fps), the logged sample nearest to it); playing, it advances."""
+    log = viz.kinematic_crossing(fivebar, duration=0.5, rate=60.0)
+    run = _Run(log, fivebar, "ctc")
+    page = viz.write_demo_page(tmp_path, run, fps=30.0)
+    probe = """new Promise(resolve => {
+      const a = viewer.animator, el = document.getElementById('pc-clock');
+      const t1 = a.time, s1 = el.textContent;
+      const later = () => {
+        if (a.time < t1 + 0.05) { requestAnimationFrame(later); return; }
+        const s2 = el.textContent;
+        a.pause(); a.seek(0.25); a.display_progress(0.25);
+        requestAnimationFrame(() => requestAnimationFrame(() => resolve([s1, s2, el.textContent])));
+      };
+      requestAnimationFrame(later);
+    })"""
+    devtools.screenshot(chromium, page, tmp_path / "clock.png", probe=probe)
+    import json
+
+    s1, s2, paused = json.loads((tmp_path / "clock.json").read_text())
+    assert s1 != s2 and s1.startswith("t = ") and s2.startswith("t = ")
+    k = round(0.25 * 30.0)
+    i = int(np.argmin(np.abs(log.time - k / 30.0)))
+    assert paused == f"t = {log.time[0] + 0.25:.3f} s, delta = {run.delta[i]:.3f}"

@@ -373,6 +373,36 @@ class RobotViewer:
         return np.vstack(pts)
 
     # ------------------------------------------------------------------ output
+    def legend(self) -> list:
+        """[(RGB in [0, 1], text)]: what the colours of this view mean, only for what it draws (the locus when
+        drawn, the paths after :meth:`draw_result_paths`). Used by :meth:`set_page`."""
+        from .colors import delta_color
+
+        r = self.robot
+        out = [(delta_color(0.0, r.eps, r.alpha), f"platform marker: |delta| < eps = {r.eps:.3g} (simplified model)"),
+               (delta_color(0.5 * r.alpha * r.eps, r.eps, r.alpha), f"|delta| = alpha eps / 2 = {0.5 * r.alpha * r.eps:.3g}"),
+               (delta_color(1.0, r.eps, r.alpha), f"|delta| >= alpha eps = {r.alpha * r.eps:.3g}"),
+               (MARKER_COLORS["t_s"], "t_s arrow: uncontrollable direction (|delta| < alpha eps)"),
+               (MARKER_COLORS["actuated"], "actuated joints"), (MARKER_COLORS["closure"], "loop closures")]
+        if self.locus:
+            out.append((MARKER_COLORS["locus"], "Type-2 locus (delta = 0) of this slice"))
+        if getattr(self, "_paths_drawn", False):
+            out += [(MARKER_COLORS["path"], "platform path"), (MARKER_COLORS["desired"], "desired path")]
+        return out
+
+    def set_page(self, title: str, *, legend=None, clock: bool | None = None) -> None:
+        """Name the page :meth:`static_html` writes (offline viewers): ``title`` as its <title> and heading,
+        a legend of the colours (default :meth:`legend`) and, after :meth:`animate` (``clock`` None: when an
+        animation is loaded), a readout of the animation's time (s) and delta that follows the playback."""
+        from .offline import page_overlay
+
+        win = self.vis.window
+        if not hasattr(win, "overlay"):
+            return  # a live server's page is meshcat's own
+        clk = getattr(self, "_clock", None) if clock in (None, True) else None
+        win.title = title
+        win.overlay = page_overlay(title, self.legend() if legend is None else legend, clk)
+
     def static_html(self) -> str:
         """A self-contained HTML page of the current scene (opens with no server)."""
         return self.vis.static_html()
@@ -412,6 +442,7 @@ class RobotViewer:
                            MARKER_COLORS["desired"], width=0.09 * L if self.planar else None)
         plat_pts = _platform_points(self, np.asarray(plat, dtype=float), Q[0])
         self.draw_path("platform", plat_pts, MARKER_COLORS["path"])
+        self._paths_drawn = True
         if self._camera == "auto":
             sub = Q[:: max(1, len(Q) // 8)]
             extra = [plat_pts] + [np.vstack(self._geometry_corners(qk)) for qk in list(sub) + [Q[-1]]]
@@ -450,10 +481,12 @@ class RobotViewer:
         self.draw_result_paths(result)
         n_frames = int(math.floor((t[-1] - t[0]) * fps + 1e-9)) + 1
         anim = Animation(default_framerate=int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps)
+        frames = []
         for k in range(n_frames):
             tk = t[0] + k / fps
             i = int(np.clip(np.searchsorted(t, tk), 1, len(t) - 1))
             i = i - 1 if abs(t[i - 1] - tk) <= abs(t[i] - tk) else i
+            frames.append(i)
             with anim.at_frame(self.vis, k) as frame:
                 for path, T in self._visual_transforms(Q[i]).items():
                     frame[path].set_transform(T)
@@ -464,6 +497,11 @@ class RobotViewer:
                     frame[path].set_property("visible", "boolean", bool(vis))
                 frame["parallel_ctc/markers/platform/<object>"].set_property("material.color", "color", list(mk["color"]))
         self.vis.set_animation(anim, play=play, repetitions=repetitions)
+        delta = getattr(result, "delta", None)
+        delta = None if delta is None or np.shape(delta) != (len(t),) else np.asarray(delta, dtype=float)[frames]
+        #: the page's time readout (set_page): clip time 0 is logged time t0; frame k shows sample frames[k]
+        self._clock = {"t0": float(t[0]), "fps": float(fps), "frames": t[frames].tolist(),
+                       "delta": None if delta is None or not np.all(np.isfinite(delta)) else delta.tolist()}
         return anim
 
 
