@@ -234,6 +234,9 @@ STRICT = [
     ("kind_typo", edited("kind: point, rows: [x, y]}\n  - {name: C2", "kind: pont, rows: [x, y]}\n  - {name: C2"),
      ["closure #1 kind 'pont' is not one of point, frame"]),
     ("huge_key", OK + ("k" * 1000) + ": 1\n", ["unknown keys ['kkkkkkkk", "valid keys"]),
+    # an ANSI escape sequence in a name reached the terminal raw (clear screen, set the title)
+    ("ansi_name", edited("name: ok_fivebar", 'name: "five\\e[2Jbar"'), ["'name' 'five\\x1b[2Jbar' holds the control character '\\x1b'",
+                                                    "printable"]),
 ]
 
 
@@ -317,3 +320,13 @@ def test_the_strict_reader_reads_yaml12_floats_and_plain_documents(tmp_path):
 
     f = write(tmp_path, "a: 1e4\nb: [-2.5E-3, '3e-2', 1e]\nc: {d: .inf}\n", name="f.yaml")
     assert read_yaml(f) == {"a": 1e4, "b": [-2.5e-3, "3e-2", "1e"], "c": {"d": float("inf")}}
+
+
+def test_a_control_character_in_a_urdf_name_is_refused(tmp_path):
+    """A joint named with an escape sequence in the URDF (what `check` prints) is refused by name."""
+    urdf = (DATA / "fivebar_tree.urdf").read_text()
+    assert 'name="d1"' in urdf
+    (tmp_path / "tree.urdf").write_text(urdf.replace('name="d1"', 'name="d1&#27;]0;pwned&#7;"'))
+    yaml = OK.replace(f"urdf: {DATA / 'fivebar_tree.urdf'}", "urdf: tree.urdf")
+    with pytest.raises(pc.DescriptionError, match=r"joint or frame name 'd1\\x1b\]0;pwned\\x07' holds the control"):
+        pc.load_robot(write(tmp_path, yaml))

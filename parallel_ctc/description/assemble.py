@@ -19,7 +19,7 @@ from .closures import _closure_specs, _make_closures
 from .idle import _find_idle, _lock_spherical_spins
 from .mobility import _check_reference, _close_reference
 from .model import FRAME_ROWS, POINT_ROWS, ParallelRobot
-from .schema import VIRTUAL_COORDS, _as_list, _names, _options, _text
+from .schema import VIRTUAL_COORDS, _as_list, _names, _options, _printable, _text
 from .tree import _map_configuration
 
 
@@ -82,6 +82,8 @@ def _assemble(robot_name, raw, ypath, upath, model, visual, missing, external, u
               check) -> ParallelRobot:
     """The robot of a parsed description (tree + normalised closure mapping): names, platform,
     closures, scope, options, idle motions, mobility and reference (shared by URDF and MJCF)."""
+    for name in list(model.names) + [f.name for f in model.frames]:  # the tree's own names, printed by check
+        _printable(name, "joint or frame name", upath if upath is not None else ypath)
     actuated = _actuated_joints(model, raw, ypath)
     model, platform_joints, closures_raw = _platform(model, raw, ypath, actuated)
     plat_ids = {model.getJointId(j) for j in platform_joints}

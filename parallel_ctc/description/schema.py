@@ -6,6 +6,7 @@ and the value (bounded); the format is documented in ``docs/robot-format.md``.
 
 from __future__ import annotations
 
+import unicodedata
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -48,7 +49,17 @@ def _as_list(value, what: str, path: Path) -> list:
 def _text(value, what: str, path: Path) -> str:
     if not isinstance(value, str) or not value:
         raise DescriptionError(f"{path.name}: '{what}' must be a non-empty string, got {bounded_repr(value)}")
-    return value
+    return _printable(value, f"'{what}'", path)
+
+
+def _printable(name: str, what: str, path: Path) -> str:
+    """``name`` if it has no control or format character (an ANSI escape sequence in a robot or
+    joint name would reach the terminal raw: clear the screen, set its title), else DescriptionError."""
+    bad = [c for c in name if unicodedata.category(c)[0] == "C"]
+    if bad:
+        raise DescriptionError(f"{path.name}: {what} {bounded_repr(name)} holds the control character {bad[0]!r}; "
+                               "names are printable text")
+    return name
 
 
 def _names(value, what: str, path: Path) -> list[str]:
