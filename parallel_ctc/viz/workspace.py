@@ -11,8 +11,9 @@ mode, warm-started from a solved neighbour (the grid is grown outward from the r
 - *assembly mode*: the sign of ``delta`` (of det J_inv, :attr:`KinematicsReport.assembly_mode`);
 - *Type-2 locus*: ``delta = 0``, contoured between grid points of opposite signs;
 - *Type-1 locus*: the edge of the reachable region inside the workspace box (a leg stretched or
-  folded: beyond it the IGM has no solution in this working mode), contoured half-way between a
-  reachable and an unreachable grid point.
+  folded: beyond it the IGM has no solution in this working mode), contoured between the last
+  reachable and the first unreachable grid point where the Type-1 proximity beta, squared,
+  extrapolates to 0 (:func:`_reach_field`).
 
 Positions are within one grid step of the true curves (the grid step is ``(upper - lower) /
 (resolution - 1)`` per axis). Axes are in the platform coordinates' units: m for a translation, rad for
@@ -125,6 +126,31 @@ class WorkspaceMap:
                 "type2_pieces": len(self.type2), "type1_pieces": len(self.type1)}
 
 
+def _reach_field(reachable, beta):
+    """A field whose 0 level is the edge of the reachable region: beta^2 inside (the Type-1 proximity squared,
+    which vanishes linearly with the distance to a fold of the IGM, where beta goes as its square root);
+    outside, on a point next to the region, the linear extrapolation 2 f(p1) - f(p2) from the two reachable
+    points p1, p2 inward along a grid line (-f(p1) when p2 is not reachable), averaged over the directions;
+    -1 farther out. Contoured at 0, the edge falls between the last reachable point and the first
+    unreachable one, where beta^2 extrapolates to 0."""
+    f = np.where(reachable, np.nan_to_num(beta, nan=0.0) ** 2, -1.0)
+    r0, r1 = reachable.shape
+    out = f.copy()
+    for j, i in zip(*np.nonzero(~reachable)):
+        est = []
+        for dj, di in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            j1, i1, j2, i2 = j + dj, i + di, j + 2 * dj, i + 2 * di
+            if not (0 <= j1 < r0 and 0 <= i1 < r1 and reachable[j1, i1]):
+                continue
+            if 0 <= j2 < r0 and 0 <= i2 < r1 and reachable[j2, i2]:
+                est.append(2 * f[j1, i1] - f[j2, i2])
+            else:
+                est.append(-f[j1, i1])
+        if est:
+            out[j, i] = min(float(np.mean(est)), -1e-15)
+    return out
+
+
 def _resolve_axes(robot, axes, fixed_names):
     if axes is not None:
         if len(axes) != 2:
@@ -194,7 +220,7 @@ def workspace_map(robot, *, slice: dict | None = None, axes=None, resolution: in
                                 f"{ {names[k]: v for k, v in fixed_idx.items()} } in the reference working mode; "
                                 "give slice values nearer the reference pose")
     type2 = [np.asarray(ln) for ln in contour_generator(g0, g1, np.ma.masked_invalid(delta)).lines(0.0) if len(ln) >= 2]
-    type1 = [np.asarray(ln) for ln in contour_generator(g0, g1, reachable.astype(float)).lines(0.5) if len(ln) >= 2]
+    type1 = [np.asarray(ln) for ln in contour_generator(g0, g1, _reach_field(reachable, beta)).lines(0.0) if len(ln) >= 2]
     others = [k for k in range(robot.n) if k not in (i0, i1)]
     in_slice = all(abs(x0[k] - x_ref[k]) <= 1e-12 for k in others)
     return WorkspaceMap(
