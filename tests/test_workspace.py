@@ -144,6 +144,11 @@ def test_cli_workspace_png_and_html(tmp_path, capsys):
     assert main(["workspace", "fivebar", "--resolution", "21", "--png", str(png), "--html", str(page)]) == 0
     out = capsys.readouterr().out
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    import os
+
+    umask = os.umask(0)
+    os.umask(umask)
+    assert png.stat().st_mode & 0o777 == 0o666 & ~umask  # as open() would make it, not mkstemp's 0600
     text = page.read_text()
     assert re.search(r"<title>fivebar: workspace map</title>", text) and "<svg" in text and "<script" not in text
     assert "x in [-0.2, 0.2] m" in out and "of 441 grid points" in out

@@ -240,6 +240,9 @@ def _write_atomically(path, write) -> Path:
     os.close(fd)
     try:
         write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # the mode of a file written with open() (mkstemp's is 0600)
         os.replace(tmp, p)
     except BaseException:
         with contextlib.suppress(OSError):
