@@ -163,6 +163,9 @@ def test_write_demo_page(tmp_path):
     res = viz.kinematic_crossing(duration=1.0, rate=60.0)
     path = viz.write_demo_page(tmp_path / "out", res)
     assert path == tmp_path / "out" / "crossing.html" and path.is_file()
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask  # as open() would make it, not mkstemp's 0600
     assert "new MeshCat.Viewer" in path.read_text()
 
 

@@ -417,6 +417,9 @@ class RobotViewer:
         try:
             with os.fdopen(fd, "w", encoding="utf-8") as fh:
                 fh.write(text)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)  # the mode open() would give (mkstemp's is 0600: unreadable to a web server)
             os.replace(tmp, p)
         except BaseException:
             with contextlib.suppress(OSError):
