@@ -55,6 +55,7 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
+from ._files import write_texts_atomically
 from ._yaml import read_yaml
 from .description.closures import FRAME_ROWS, POINT_ROWS, _identically_zero_rows
 from .errors import DescriptionError, InvalidInputError, MissingDependencyError
@@ -376,16 +377,15 @@ def _add_closures_and_motors(root: ET.Element, robot, opts: _ExportOptions) -> N
 
 
 def _write_export(robot, path: Path, text: str, sidecar: bool) -> None:
-    """Write the MJCF ``text`` to ``path`` (.xml) and, with ``sidecar``, the YAML beside it (never over a foreign one)."""
+    """Write the MJCF ``text`` to ``path`` (.xml) and, with ``sidecar``, the YAML beside it (never over a foreign
+    one): both or neither, never through a symbolic link or into a special file."""
     if path.suffix != ".xml":
         raise InvalidInputError(f"export_mjcf: the MJCF file must end in .xml, got '{short_path(path)}'")
     ypath = path.with_suffix(".yaml")
     if sidecar:
         _refuse_foreign_yaml(ypath)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text, encoding="utf-8")
-    if sidecar:
-        ypath.write_text(_sidecar_text(robot, path.name), encoding="utf-8")
+    files = [(path, text)] + ([(ypath, _sidecar_text(robot, path.name))] if sidecar else [])
+    write_texts_atomically(files, "export_mjcf: file")  # the pair is written whole or not at all
 
 
 def _export_visuals(robot, bodies) -> None:

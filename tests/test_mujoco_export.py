@@ -198,3 +198,54 @@ def test_cli_export(tmp_path, capsys):
     assert main(["export", "delta", "--mjcf", str(tmp_path / "delta.mjcf")]) == 2
     assert ".xml" in capsys.readouterr().err
     assert main(["export", "delta", "--mjc", str(out)]) == 2  # no abbreviations
+
+
+def test_export_is_never_written_through_a_link_nor_into_a_fifo(tmp_path, capsys):
+    """--mjcf out.xml where out.xml is a symbolic link (it wrote through the link, into another
+    folder) or a FIFO (the writer blocked) is refused with one line; nothing is written."""
+    import os
+
+    from parallel_ctc.cli import main
+
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "victim.xml").write_text("keep")
+    link = tmp_path / "out.xml"
+    link.symlink_to(elsewhere / "victim.xml")
+    assert main(["export", "fivebar", "--mjcf", str(link)]) == 2
+    assert "is a symbolic link" in capsys.readouterr().err
+    assert (elsewhere / "victim.xml").read_text() == "keep"
+    fifo = tmp_path / "pipe.xml"
+    os.mkfifo(fifo)
+    assert main(["export", "fivebar", "--mjcf", str(fifo)]) == 2
+    assert "is a FIFO, not a regular file" in capsys.readouterr().err
+    with pytest.raises(InvalidInputError, match="symbolic link"):
+        mjcf.export_mjcf(pc.load_robot("fivebar"), link)
+
+
+def test_export_writes_the_pair_whole_or_not_at_all(tmp_path, monkeypatch):
+    """A failure while the sidecar is written leaves the old .xml and .yaml as they were (the .xml
+    was replaced first, then the sidecar failed: an inconsistent pair), and no temporary file."""
+    from parallel_ctc import _files
+
+    robot = pc.load_robot("fivebar")
+    out = tmp_path / "fb.xml"
+    mjcf.export_mjcf(robot, out)
+    before = {p.name: p.read_text() for p in tmp_path.iterdir()}
+    assert set(before) == {"fb.xml", "fb.yaml"}
+    real = _files.os.replace
+    calls = []
+
+    def fail_second(src, dst):
+        calls.append(dst)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        return real(src, dst)
+
+    monkeypatch.setattr(_files.os, "replace", fail_second)
+    with pytest.raises(OSError):
+        mjcf.export_mjcf(robot, out, timestep=0.0005)
+    monkeypatch.undo()
+    after = {p.name: p.read_text() for p in tmp_path.iterdir()}
+    assert set(after) == {"fb.xml", "fb.yaml"}  # no temporary file left
+    assert after["fb.yaml"] == before["fb.yaml"]

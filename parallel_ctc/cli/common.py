@@ -24,6 +24,7 @@ from typing import Callable
 
 import numpy as np
 
+from .._files import check_target_file
 from .._json import jsonable
 from ..errors import InvalidInputError
 
@@ -200,8 +201,9 @@ def check_output_file(path, flag: str = "--html") -> Path:
     """Check, before any work, that the file ``path`` can be written (its folder exists or can be created)."""
     p = Path(path)
     shown = str(p) if len(str(p)) <= 120 else str(p)[:120] + "..."
-    if p.is_dir():
+    if p.is_dir() and not p.is_symlink():
         raise InvalidInputError(f"{flag} '{shown}' is a folder; give a file name, e.g. {shown.rstrip('/')}/robot.html")
+    check_target_file(p, flag)  # a symbolic link or a FIFO: refused, never written through (or blocked on)
     if p.exists() and not os.access(p, os.W_OK):
         raise InvalidInputError(f"{flag} '{shown}' exists and is not writable")
     check_output_dir(p.parent if str(p.parent) else Path("."), flag=f"{flag} folder")

@@ -1,0 +1,57 @@
+"""Files written by the package: refused when the target is a link or a special file, and written
+whole or not at all (a temporary file beside the target, then renamed into place)."""
+
+from __future__ import annotations
+
+import os
+import stat
+import tempfile
+from pathlib import Path
+
+from .errors import InvalidInputError
+from .validation import short_path
+
+
+def check_target_file(path, what: str = "output file") -> Path:
+    """``path`` as a Path if a regular file may be written there: refused (InvalidInputError) when it
+    is a symbolic link (the write would land wherever the link points) or exists as anything but a
+    regular file (a folder, a FIFO that would block the writer, a device)."""
+    p = Path(path)
+    try:
+        st = os.lstat(p)
+    except (FileNotFoundError, NotADirectoryError):  # nothing there yet (the folder check says the rest)
+        return p
+    except OSError as exc:
+        raise InvalidInputError(f"{what} '{short_path(p)}' cannot be inspected: {exc.strerror}") from None
+    if stat.S_ISLNK(st.st_mode):
+        raise InvalidInputError(f"{what} '{short_path(p)}' is a symbolic link; give the path of a regular file "
+                                "(a link is not written through)")
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a folder" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode) else "a special file"
+        raise InvalidInputError(f"{what} '{short_path(p)}' is {kind}, not a regular file; give a file name")
+    return p
+
+
+def write_texts_atomically(files: list[tuple[Path, str]], what: str = "output file") -> None:
+    """Write every (path, text) or none: each text goes to a temporary file in its target's folder
+    (the same file system), and only when all are written are they renamed into place
+    (``os.replace``); on any failure the temporary files are removed and the targets are left as
+    they were. Targets are checked with :func:`check_target_file` first."""
+    targets = [check_target_file(p, what) for p, _ in files]
+    temps: list[Path] = []
+    try:
+        for p, (_, text) in zip(targets, files):
+            p.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+            temps.append(Path(tmp))
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+        for p, tmp in zip(targets, temps):
+            os.replace(tmp, p)
+    except BaseException:
+        for tmp in temps:
+            try:
+                tmp.unlink()
+            except FileNotFoundError:
+                pass
+        raise
