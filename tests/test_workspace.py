@@ -177,3 +177,34 @@ def test_cli_workspace_bad_input(argv, message, capsys):
 def test_workspace_map_rejects_bad_resolution(fivebar):
     with pytest.raises(InvalidInputError, match="resolution must be an integer"):
         workspace_map(fivebar, resolution=2)
+
+
+def test_gough_stewart_joint_limit_region_matches_the_leg_lengths():
+    """6-UPS, slice z = 0.7 m, no rotation: leg i's length is |p + b_i - u_i| (b_i the platform attachment in
+    the platform frame, u_i the base one), and a point is within the limits iff every length is in its stroke.
+    With leg 1's stroke cut to 0.8 m the map's region must be exactly that set, and it is hatched."""
+    import pinocchio as pin
+
+    gs = pc.load_robot("gough_stewart")  # a fresh copy: its limits may be changed here
+    rho = [gs.model.joints[gs.model.getJointId(f"rho{k}")].idx_q for k in range(1, 7)]
+    gs.model.upperPositionLimit[rho[0]] = 0.8
+    wmap = workspace_map(gs, resolution=21)
+    assert wmap.fixed == {"z": 0.7, "roll": 0.0, "pitch": 0.0, "yaw": 0.0}
+    d = gs.model.createData()
+    pin.framesForwardKinematics(gs.model, d, gs.q_ref)
+    plat = d.oMf[gs.model.getFrameId("platform")]
+    X, Y = np.meshgrid(*wmap.grid)
+    ok = np.ones(X.shape, bool)
+    for k in range(1, 7):
+        u = d.oMi[gs.model.getJointId(f"u{k}_x")].translation
+        b = (plat.inverse() * d.oMf[gs.model.getFrameId(f"platform_b{k}")]).translation
+        length = np.linalg.norm(np.stack([X, Y, np.full_like(X, 0.7)], axis=-1) + b - u, axis=-1)
+        lo, hi = gs.model.lowerPositionLimit[rho[k - 1]], gs.model.upperPositionLimit[rho[k - 1]]
+        ok &= (length >= lo) & (length <= hi)
+        if k == 1:
+            margin = np.abs(length - hi) > 1e-9
+    assert wmap.reachable.all() and 0 < ok.sum() < ok.size  # the cut stroke leaves part of the slice
+    assert np.array_equal(wmap.within_limits[margin], ok[margin])
+    ax = plot_workspace_map(wmap).axes[0]
+    assert "beyond the actuated joint limits" in [t.get_text() for t in ax.get_legend().get_texts()]
+    assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "y [m]"

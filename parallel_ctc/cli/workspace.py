@@ -69,7 +69,8 @@ def _workspace(args) -> int:
           f"{wmap.step[0]:.3g} {wmap.units[0]}, {wmap.step[1]:.3g} {wmap.units[1]})")
     print(f"  slice: {wmap.describe_slice() or 'none (the robot has two platform coordinates)'}")
     print(f"  reachable in the reference working mode {list(wmap.working_mode)}: {s['reachable']} of "
-          f"{s['grid_points']} grid points; assembly mode delta > 0: {s['mode_plus']}, delta < 0: {s['mode_minus']}")
+          f"{s['grid_points']} grid points, {s['within_limits']} of them within the actuated joint limits; "
+          f"assembly mode delta > 0: {s['mode_plus']}, delta < 0: {s['mode_minus']}")
     print(f"  Type-2 locus: {s['type2_pieces']} piece(s); Type-1 locus (edge of reach): {s['type1_pieces']} piece(s)")
     if png is not None:
         plot_workspace_map(wmap, png)

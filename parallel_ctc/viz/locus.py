@@ -81,10 +81,11 @@ def type2_locus(robot, x_shown=None, *, resolution: int = 61, data=None) -> list
     return [p for p in out if np.all(np.isfinite(p))]
 
 
-def _slice_grid(robot, data, x0, shown, coords, axes, beta=None):
+def _slice_grid(robot, data, x0, shown, coords, axes, beta=None, qa=None):
     """delta and the world platform point on the grid ``axes`` (g0, g1) of platform coordinates ``coords``
     (i0, i1), the others at ``x0``: NaN where the IGM fails or leaves the reference working mode.
-    ``beta``: an array (len(g1), len(g0)) that receives the Type-1 proximity of each solved point.
+    ``beta``: an array (len(g1), len(g0)) that receives the Type-1 proximity of each solved point;
+    ``qa``: an array (len(g1), len(g0), n) that receives its actuated joint positions (rad or m).
 
     Grown outward (breadth first) from the grid point nearest to the reference pose, every point
     warm-started from an already solved neighbour; a point that fails from one neighbour is
@@ -115,6 +116,8 @@ def _slice_grid(robot, data, x0, shown, coords, axes, beta=None):
         delta[j, i] = rep.delta
         if beta is not None:
             beta[j, i] = rep.beta
+        if qa is not None:
+            qa[j, i] = robot.actuated(q)
         pin.forwardKinematics(robot.model, data.pin_data, q)
         world[j, i] = data.pin_data.oMi[plat_jid].translation
         return True

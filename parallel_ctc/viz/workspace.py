@@ -8,6 +8,8 @@ mode, warm-started from a solved neighbour (the grid is grown outward from the r
 :func:`~parallel_ctc.viz.type2_locus` does), and analysed with :func:`~parallel_ctc.kinematics.analyze`:
 
 - *reachable*: the IGM closes the point in the reference working mode;
+- *within the joint limits*: a reachable point whose actuated joint positions lie in the ranges the
+  description gives (as the planner checks them: a revolute range of a full turn or more is no limit);
 - *assembly mode*: the sign of ``delta`` (of det J_inv, :attr:`KinematicsReport.assembly_mode`);
 - *Type-2 locus*: ``delta = 0``, contoured between grid points of opposite signs;
 - *Type-1 locus*: the edge of the reachable region inside the workspace box (a leg stretched or
@@ -100,6 +102,7 @@ class WorkspaceMap:
     beta: np.ndarray = None
     type2: list = field(default_factory=list)
     type1: list = field(default_factory=list)
+    within_limits: np.ndarray = None
     working_mode: tuple = ()
     reference: tuple | None = None  # the reference pose's axes values when it lies in the slice
 
@@ -122,8 +125,19 @@ class WorkspaceMap:
         """Counts of the grid: points, reachable points, per assembly mode, and the loci's pieces."""
         m = self.mode
         return {"grid_points": int(self.reachable.size), "reachable": int(self.reachable.sum()),
+                "within_limits": int(self.within_limits.sum()),
                 "mode_plus": int((m > 0).sum()), "mode_minus": int((m < 0).sum()),
                 "type2_pieces": len(self.type2), "type1_pieces": len(self.type1)}
+
+
+def actuated_limits(robot):
+    """(lower, upper) (n,) each: the actuated joints' position limits (rad or m) as the planner reads them
+    (``robot.position_limits``); -inf/inf for a joint without one, or a revolute range of a full turn or more."""
+    lim = np.array([robot.position_limits(j) for j in robot.actuated_joints], dtype=float).reshape(-1, 2)
+    lo, hi = lim[:, 0].copy(), lim[:, 1].copy()
+    free = ~np.asarray(robot.actuated_is_prismatic, dtype=bool) & (hi - lo >= 2 * np.pi - 1e-9)
+    lo[free | ~np.isfinite(lo)], hi[free | ~np.isfinite(hi)] = -np.inf, np.inf
+    return lo, hi
 
 
 def _reach_field(reachable, beta):
@@ -212,8 +226,12 @@ def workspace_map(robot, *, slice: dict | None = None, axes=None, resolution: in
     g0 = np.linspace(lo[i0], hi[i0], resolution)
     g1 = np.linspace(lo[i1], hi[i1], resolution)
     beta = np.full((resolution, resolution), np.nan)
-    delta, _ = _slice_grid(robot, data, x0, bool(fixed_idx), (i0, i1), (g0, g1), beta=beta)
+    qa = np.full((resolution, resolution, robot.n), np.nan)
+    delta, _ = _slice_grid(robot, data, x0, bool(fixed_idx), (i0, i1), (g0, g1), beta=beta, qa=qa)
     reachable = np.isfinite(delta)
+    lo_q, hi_q = actuated_limits(robot)
+    with np.errstate(invalid="ignore"):
+        within = reachable & np.all((qa >= lo_q) & (qa <= hi_q), axis=-1)
     names = [_display(robot, k) for k in range(robot.n)]
     if not reachable.any():
         raise InvalidInputError(f"robot '{robot.name}': the IGM closes no point of the slice "
@@ -227,7 +245,7 @@ def workspace_map(robot, *, slice: dict | None = None, axes=None, resolution: in
         robot_name=robot.name, axes=(names[i0], names[i1]), units=(_unit(robot, i0), _unit(robot, i1)),
         grid=(g0, g1), fixed={names[k]: float(x0[k]) + 0.0 for k in others},
         fixed_units={names[k]: _unit(robot, k) for k in others}, reachable=reachable, delta=delta, beta=beta,
-        type2=type2, type1=type1, working_mode=tuple(working_mode(robot, data, robot.q_ref)),
+        type2=type2, type1=type1, within_limits=within, working_mode=tuple(working_mode(robot, data, robot.q_ref)),
         reference=(float(x_ref[i0]), float(x_ref[i1])) if in_slice else None)
 
 
@@ -259,7 +277,8 @@ def title_of(wmap: WorkspaceMap) -> str:
 
 def plot_workspace_map(wmap: WorkspaceMap, path=None, title=None):
     """The map as a matplotlib figure (written atomically to ``path``, PNG or SVG by its suffix): the two assembly-mode
-    regions shaded, the unreachable part white, the Type-2 locus (red) and Type-1 locus (blue) drawn,
+    regions shaded, the unreachable part white, the reachable part beyond the actuated joint limits
+    hatched, the Type-2 locus (red) and Type-1 locus (blue) drawn,
     the reference pose marked when it lies in the slice. Legend entries only for what is drawn."""
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
@@ -277,6 +296,10 @@ def plot_workspace_map(wmap: WorkspaceMap, path=None, title=None):
         for sign, text in ((1, "assembly mode delta > 0"), (-1, "assembly mode delta < 0")):
             if (m == sign).any():
                 handles.append(Patch(facecolor=MODE_COLORS[sign], edgecolor="0.6", label=text))
+    beyond = wmap.reachable & ~wmap.within_limits
+    if beyond.any():
+        ax.contourf(g0, g1, beyond.astype(float), levels=[0.5, 1.5], colors="none", hatches=["////"], zorder=2)
+        handles.append(Patch(facecolor="none", edgecolor="0.3", hatch="////", label="beyond the actuated joint limits"))
     if (~wmap.reachable).any():
         handles.append(Patch(facecolor="white", edgecolor="0.6", label="not reachable (reference working mode)"))
     for lines, color, label in ((wmap.type2, TYPE2_COLOR, "Type-2 locus (delta = 0)"),
@@ -320,6 +343,7 @@ def write_workspace_html(wmap: WorkspaceMap, path, title=None) -> Path:
     s = wmap.summary()
     rows = "".join(f"<tr><td>{_html.escape(k)}</td><td>{v}</td></tr>" for k, v in (
         ("grid points", s["grid_points"]), ("reachable (reference working mode)", s["reachable"]),
+        ("within the actuated joint limits", s["within_limits"]),
         ("assembly mode delta > 0", s["mode_plus"]), ("assembly mode delta < 0", s["mode_minus"]),
         ("Type-2 locus pieces", s["type2_pieces"]), ("Type-1 locus pieces", s["type1_pieces"])))
     page = ("<!DOCTYPE html>\n<html>\n<head><meta charset=utf-8><title>" + heading + "</title>\n"
