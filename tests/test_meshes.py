@@ -140,3 +140,67 @@ def test_meshes_inside_the_description_folder_load_without_a_word(tmp_path):
         warnings.simplefilter("error", UserWarning)
         r = pc.load_robot(yaml_path)
     assert sorted(Path(p).name for p in _mesh_paths(r)) == ["a.stl", "b.stl"] and r.external_meshes == ()
+
+
+@pytest.mark.parametrize("edit", ["namespace", "trailing", "two roots", "entity"])
+def test_mesh_check_reads_the_document_as_pinocchio_does(tmp_path, monkeypatch, edit):
+    """A default namespace, junk after </robot> or an entity XML does not define made the mesh
+    check skip the document (it failed to parse, or found no <link>), so a mesh
+    file://secret.stl in the working folder was read and embedded. The check now sees what
+    Pinocchio reads: the outside mesh is left out, listed, and never opened."""
+    folder = tmp_path / "robot"
+    folder.mkdir()
+    urdf = (ROBOTS / "fivebar.urdf").read_text()
+    urdf = urdf.replace('<link name="base">', '<link name="base"><visual><geometry>'
+                        '<mesh filename="file://secret.stl"/></geometry></visual>', 1)
+    assert "file://secret.stl" in urdf
+    if edit == "two roots":
+        urdf += "<robot name='second'></robot>\n"
+    elif edit == "namespace":
+        urdf = urdf.replace('<robot name="fivebar"', '<robot xmlns="http://example.com/urdf" name="fivebar"', 1)
+    elif edit == "trailing":
+        urdf += "\n<junk/>\n"
+    else:
+        urdf = urdf.replace("<!-- Generated", "<!-- &nbsp; Generated").replace(
+            '<material name="base">', '<material name="b&nbsp;&#1; & x"/><material name="base">', 1)
+    (folder / "fivebar.urdf").write_text(urdf)
+    (folder / "fivebar.yaml").write_text((ROBOTS / "fivebar.yaml").read_text())
+    (tmp_path / "secret.stl").write_text(STL)
+    monkeypatch.chdir(tmp_path)
+    with pytest.warns(UserWarning, match="outside the description's folder"):
+        r = pc.load_robot(folder / "fivebar.yaml")
+    assert r.external_meshes == ("file://secret.stl",)
+    assert all("secret" not in str(g.meshPath) for g in r.visual_model.geometryObjects)
+
+
+def test_an_urdf_the_mesh_check_cannot_parse_is_refused(tmp_path):
+    """Fail closed: a document the check cannot read at all is not loaded (its meshes unchecked)."""
+    folder = tmp_path / "robot"
+    folder.mkdir()
+    # Pinocchio's reader takes a '<' in an attribute value; XML does not, so the meshes cannot be checked
+    (folder / "fivebar.urdf").write_text((ROBOTS / "fivebar.urdf").read_text().replace(
+        '<material name="base">', '<material name="b<c"/><material name="base">', 1))
+    (folder / "fivebar.yaml").write_text((ROBOTS / "fivebar.yaml").read_text())
+    with pytest.raises(pc.DescriptionError, match="not well-formed XML"):
+        pc.load_robot(folder / "fivebar.yaml")
+
+
+def test_the_page_check_sees_a_mesh_named_relative_to_the_working_folder(tmp_path, monkeypatch):
+    """filename="file://secret.stl" leaves Pinocchio's meshPath a bare 'secret.stl' (read from the
+    working folder): the check before a page embeds meshes took it for a primitive's name."""
+    from parallel_ctc.viz.mesh_paths import check_mesh_paths
+
+    folder = tmp_path / "robot"
+    folder.mkdir()
+    urdf = (ROBOTS / "fivebar.urdf").read_text().replace(
+        '<link name="base">', '<link name="base"><visual><geometry><mesh filename="file://secret.stl"/></geometry>'
+        '</visual>', 1)
+    (folder / "fivebar.urdf").write_text(urdf)
+    (folder / "fivebar.yaml").write_text((ROBOTS / "fivebar.yaml").read_text())
+    (tmp_path / "secret.stl").write_text(STL)
+    monkeypatch.chdir(tmp_path)
+    r = pc.load_robot(folder / "fivebar.yaml", allow_external_meshes=True)
+    assert "secret.stl" in [str(g.meshPath) for g in r.visual_model.geometryObjects]
+    with pytest.raises(pc.InvalidInputError, match="mesh 'secret.stl' of visual .* is outside the description's folder"):
+        check_mesh_paths(r, r.visual_model)
+    check_mesh_paths(r, r.visual_model, allow_external=True)

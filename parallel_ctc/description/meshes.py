@@ -14,16 +14,57 @@ from pathlib import Path
 
 import pinocchio as pin
 
+from ..errors import DescriptionError
 from ..validation import short_path
 
 
-def _drop_visuals(text: str, filenames) -> str | None:
-    """The URDF text without the <visual> elements whose mesh is one of ``filenames`` (None: none found)."""
-    names = {filenames} if isinstance(filenames, str) else set(filenames)
+#: the start and end tags of a URDF's root element (a namespace prefix allowed): Pinocchio reads the
+#: first <robot> element and nothing around it
+_ROOT_START = re.compile(r"<(?:[A-Za-z_][\w.-]*:)?robot[\s/>]")
+_ROOT_END = re.compile(r"</(?:[A-Za-z_][\w.-]*:)?robot\s*>")
+_ENTITY = re.compile(r"&(?!(?:amp|lt|gt|quot|apos);)([A-Za-z_][\w.-]*);")
+_CHARREF = re.compile(r"&#(?:x([0-9A-Fa-f]+)|([0-9]+));")
+_BARE_AMP = re.compile(r"&(?!#?\w[\w.-]*;)")
+
+
+def _xml_char(m) -> str:
+    """A character reference kept when XML allows the character, else U+FFFD (Pinocchio's reader
+    takes ``&#1;``, XML 1.0 does not)."""
+    code = int(m.group(1), 16) if m.group(1) else int(m.group(2))
+    ok = code in (0x9, 0xA, 0xD) or 0x20 <= code <= 0xD7FF or 0xE000 <= code <= 0xFFFD or 0x10000 <= code <= 0x10FFFF
+    return m.group(0) if ok else "\ufffd"
+
+
+def _parse_urdf(text: str, upath: Path) -> ET.Element:
+    """The URDF document as the mesh checks must see it, the way Pinocchio's reader takes it:
+    the first ``<robot>`` element only (content before and after it ignored, a second root too), a
+    default or prefixed namespace ignored (tags and attributes by local name), an entity XML does
+    not define kept as its text (``&nbsp;``, a bare ``&``), a character reference XML forbids (``&#1;``) as
+    U+FFFD. A document that still does not parse is a DescriptionError: the check fails closed,
+    it never lets a file through unread."""
+    start = _ROOT_START.search(text)
+    end = _ROOT_END.search(text, start.start()) if start else None
+    if start and end:
+        text = text[start.start(): end.end()]
+    text = _BARE_AMP.sub("&amp;", text)  # a bare '&' (Pinocchio's reader keeps it)
+    text = _CHARREF.sub(_xml_char, _ENTITY.sub(r"&amp;\1;", text))  # undefined entities: their text
     try:
         root = ET.fromstring(text)
-    except ET.ParseError:
-        return None
+    except ET.ParseError as exc:
+        raise DescriptionError(f"{upath.name}: not well-formed XML ({exc}); the mesh files it names cannot be "
+                               "checked, so it is not loaded: fix the file") from None
+    for el in root.iter():
+        if isinstance(el.tag, str) and "}" in el.tag:
+            el.tag = el.tag.split("}", 1)[1]
+        for key in [k for k in el.attrib if "}" in k]:
+            el.attrib[key.split("}", 1)[1]] = el.attrib.pop(key)
+    return root
+
+
+def _drop_visuals(text: str, filenames, upath: Path) -> str | None:
+    """The URDF text without the <visual> elements whose mesh is one of ``filenames`` (None: none found)."""
+    names = {filenames} if isinstance(filenames, str) else set(filenames)
+    root = _parse_urdf(text, upath)
     removed = 0
     for link in root.iter("link"):
         for vis in list(link.findall("visual")):
@@ -96,10 +137,7 @@ def _restrict_meshes(text: str, upath: Path, roots) -> tuple[str | None, list[st
     filenames found nowhere in the package folders)``; the latter are left out too (else
     Pinocchio would look for them in ``ROS_PACKAGE_PATH``, outside the description).
     """
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError:
-        return None, [], []
+    root = _parse_urdf(text, upath)
     dirs = _package_dirs(upath)
     external: list[str] = []
     missing: list[str] = []
@@ -119,7 +157,7 @@ def _restrict_meshes(text: str, upath: Path, roots) -> tuple[str | None, list[st
                 external.append(name)
     if not external and not missing:
         return None, [], []
-    return _drop_visuals(text, external + missing), external, missing
+    return _drop_visuals(text, external + missing, upath), external, missing
 
 
 def _build_visual(model, upath: Path, roots=None):
@@ -149,7 +187,8 @@ def _build_visual(model, upath: Path, roots=None):
             if m is None:
                 break
             missing.append(m.group(1))
-            text = _drop_visuals(text if text is not None else upath.read_text(encoding="utf-8", errors="replace"), m.group(1))
+            text = _drop_visuals(text if text is not None else upath.read_text(encoding="utf-8", errors="replace"),
+                                 m.group(1), upath)
             if text is None:
                 break
         except Exception:  # pragma: no cover - any other geometry failure: no visuals

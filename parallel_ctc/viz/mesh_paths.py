@@ -41,7 +41,9 @@ def check_mesh_paths(robot, visual, *, allow_external: bool = False) -> None:
         return
     for g in visual.geometryObjects:
         mp = str(getattr(g, "meshPath", "") or "")
-        if not mp or not (os.path.isabs(mp) or os.sep in mp):  # primitives: meshPath is "" or "BOX", ...
+        # primitives have meshPath "" or "BOX", "CYLINDER", ...; a mesh may be a bare relative name
+        # ("secret.stl" from filename="file://secret.stl", read from the working folder)
+        if not mp or not (os.path.isabs(mp) or os.sep in mp or os.path.isfile(mp)):
             continue
         if not mesh_is_inside(mp, roots):
             shown = mp if len(mp) <= 120 else "..." + mp[-117:]
