@@ -158,6 +158,8 @@ def test_cli_workspace_slices_of_spatial_and_rotating_robots(capsys):
     assert main(["workspace", "gough_stewart", "--slice", "z=0.7", "--slice", "yaw=0.1", "--resolution", "5"]) == 0
     out = capsys.readouterr().out
     assert "slice: z = 0.7 m, roll = 0 rad, pitch = 0 rad, yaw = 0.1 rad" in out
+    assert main(["workspace", "delta", "--slice", "z=0.3", "--resolution", "5"]) == 0
+    assert "slice: z = 0.3 m" in capsys.readouterr().out  # the Delta's platform_z answers to z
     assert main(["workspace", "3rrr", "--axes", "x", "theta", "--resolution", "5"]) == 0
     assert "mapped: x in [-0.15, 0.15] m, theta in [-3.142, 3.142] rad" in capsys.readouterr().out
 

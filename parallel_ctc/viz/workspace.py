@@ -52,11 +52,18 @@ TYPE1_COLOR = "#1f3f9f"
 
 def coordinate_names(robot) -> list[tuple[str, ...]]:
     """Per platform coordinate, the names it answers to: the robot's own
-    (``robot.platform_coordinate_names_v``) and, for a free-flyer, x y z roll pitch yaw."""
+    (``robot.platform_coordinate_names_v``) and, for a free-flyer, x y z roll pitch yaw; a name with
+    underscores also answers to its last part when that is unique (the Delta's ``platform_z``: ``z``)."""
     own = list(robot.platform_coordinate_names_v)
     out = [(name,) for name in own]
     if robot.free_flyer and len(own) >= 6:
         out[:6] = [(own[k], FREE_FLYER_NAMES[k]) for k in range(6)]
+        return out
+    # "platform_x" also answers to "x" when no other coordinate is called that
+    short = [n.split("_")[-1] if "_" in n else None for n in own]
+    for k, sh in enumerate(short):
+        if sh and short.count(sh) == 1 and sh not in own:
+            out[k] = (own[k], sh)
     return out
 
 
