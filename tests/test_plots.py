@@ -135,6 +135,15 @@ def test_workspace_legend_lists_no_locus_it_does_not_draw(fivebar):
     for locus in ([], [far], None):
         labels, missing = _legend_matches_drawn(plot_workspace(fivebar, [run], locus=locus).axes[0])
         assert "Type-2 locus" not in labels and not missing, (locus, labels, missing)
+    # the 3-RRR's slice at its reference theta has no Type-2 point in its box: nothing drawn, nothing listed
+    rrr = pc.load_robot("3rrr")
+    from parallel_ctc.viz import type2_locus
+
+    assert type2_locus(rrr) == []
+    rrr_run = _run(np.linspace(-0.02, 0.02, 50), np.zeros(50))
+    for locus in ("auto", type2_locus(rrr)):
+        labels, missing = _legend_matches_drawn(plot_workspace(rrr, [rrr_run], locus=locus).axes[0])
+        assert "Type-2 locus" not in labels and not missing
     ring = np.column_stack([0.07 * np.cos(np.linspace(0, 6.3, 50)), 0.03 + 0.055 * np.sin(np.linspace(0, 6.3, 50))])
     labels, missing = _legend_matches_drawn(plot_workspace(fivebar, [run], locus=[ring]).axes[0])
     assert "Type-2 locus" in labels and "start" in labels and not missing
