@@ -204,3 +204,35 @@ def test_the_page_check_sees_a_mesh_named_relative_to_the_working_folder(tmp_pat
     with pytest.raises(pc.InvalidInputError, match="mesh 'secret.stl' of visual .* is outside the description's folder"):
         check_mesh_paths(r, r.visual_model)
     check_mesh_paths(r, r.visual_model, allow_external=True)
+
+
+def test_a_collada_image_outside_the_folder_is_not_embedded(tmp_path):
+    """A Collada mesh inside the folder whose <init_from> image lies outside it: the viewer would
+    embed that image in the page. Refused by the page check, naming the image; an image inside passes."""
+    import coal
+    import pinocchio as pin
+
+    from parallel_ctc.viz.mesh_paths import check_mesh_paths, collada_images
+
+    folder = tmp_path / "robot"
+    folder.mkdir()
+    (folder / "fivebar.urdf").write_text((ROBOTS / "fivebar.urdf").read_text())
+    (folder / "fivebar.yaml").write_text((ROBOTS / "fivebar.yaml").read_text())
+    (tmp_path / "secret.png").write_bytes(b"\x89PNG")
+    (folder / "skin.png").write_bytes(b"\x89PNG")
+    ns = "http://www.collada.org/2005/11/COLLADASchema"
+    r = pc.load_robot(folder / "fivebar.yaml")
+    for image, ok in (("../secret.png", False), ("file://" + str(tmp_path / "secret.png"), False), ("skin.png", True)):
+        dae = folder / "part.dae"
+        dae.write_text(f'<COLLADA xmlns="{ns}" version="1.4.1"><library_images><image id="i">'
+                       f"<init_from>{image}</init_from></image></library_images></COLLADA>")
+        assert len(collada_images(dae)) == 1
+        geom = pin.GeometryModel()
+        obj = pin.GeometryObject("part", 0, pin.SE3.Identity(), coal.Box(0.1, 0.1, 0.1))
+        obj.meshPath = str(dae)
+        geom.addGeometryObject(obj)
+        if ok:
+            check_mesh_paths(r, geom)
+        else:
+            with pytest.raises(pc.InvalidInputError, match=r"image '.*secret\.png' of the Collada mesh 'part\.dae'"):
+                check_mesh_paths(r, geom)
