@@ -86,9 +86,27 @@ def basis_sparse(knots, ts, order, degree=DEGREE) -> sp.csr_matrix:
         return sp.csr_matrix((len(ts), nb))
     inner = knots[order:len(knots) - order]
     M = sp.csr_matrix(BSpline.design_matrix(ts, inner, degree - order))
-    for m in range(degree - order + 1, degree + 1):  # the maps of degrees degree - order + 1 ... degree
-        M = M @ _derivative_map(knots[degree - m:len(knots) - (degree - m)], m)
-    return sp.csr_matrix(M)
+    return sp.csr_matrix(M @ _derivative_chain(knots, order, degree)) if order else M
+
+
+#: the chains D_order ... D_1 of the knot vectors seen last (:func:`_derivative_chain`)
+_CHAINS: dict = {}
+
+
+def _derivative_chain(knots, order, degree) -> sp.csr_matrix:
+    """D_order ... D_1 (nb - order, nb), the coefficients of the ``order``-th derivative (:func:`_derivative_map`),
+    kept for the last few knot vectors: a programme asks for rows of one knot vector many times, and the chain
+    costs O(nb) to build."""
+    key = (knots.tobytes(), order, degree)
+    D = _CHAINS.get(key)
+    if D is None:
+        D = sp.identity(len(knots) - degree - 1, format="csr")
+        for m in range(degree, degree - order, -1):  # D_1 first (degree), then the lower degrees
+            D = _derivative_map(knots[degree - m:len(knots) - (degree - m)], m) @ D
+        if len(_CHAINS) >= 32:
+            _CHAINS.clear()
+        _CHAINS[key] = D = sp.csr_matrix(D)
+    return D
 
 
 def _derivative_map(knots, degree) -> sp.csr_matrix:
