@@ -41,6 +41,17 @@ target_link_libraries(_pctc_native PRIVATE pctc_core pinocchio::pinocchio_defaul
 # site-packages/cmeel.prefix/lib of the environment it is installed in (no LD_LIBRARY_PATH)
 set_target_properties(_pctc_native PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
 install(TARGETS _pctc_native LIBRARY DESTINATION parallel_ctc_native)
+# the size and sha256 of the module as installed (after stripping), checked by parallel_ctc before it
+# loads it: a truncated or altered module is refused with one line instead of crashing the process
+install(CODE [[
+  file(GLOB _pctc_mod "${CMAKE_INSTALL_PREFIX}/parallel_ctc_native/_pctc_native*")
+  list(GET _pctc_mod 0 _pctc_mod)
+  get_filename_component(_pctc_name "${_pctc_mod}" NAME)
+  file(SIZE "${_pctc_mod}" _pctc_size)
+  file(SHA256 "${_pctc_mod}" _pctc_sha)
+  file(WRITE "${CMAKE_INSTALL_PREFIX}/parallel_ctc_native/_module_digest.py"
+       "\"\"\"The extension module as the build installed it (written by CMakeLists.txt).\"\"\"\n\nMODULE_NAME = \"${_pctc_name}\"\nMODULE_SIZE = ${_pctc_size}\nMODULE_SHA256 = \"${_pctc_sha}\"\n")
+]])
 
 # what the module was built from, checked by parallel_ctc when it loads it: the pin version, and a
 # hash of the C++ sources (sha256 of the lines "<path>:<sha256 of the file>", paths sorted)

@@ -190,3 +190,25 @@ def test_cli_check_names_the_native_backend_when_installed():
     assert r.returncode == 0 and "hot-path backend: native" in r.stdout, r.stderr
     r = _run(["build-native", "--print-path"])
     assert r.returncode == 0 and r.stdout.strip() == str(native.module_path())
+
+
+def test_a_damaged_module_is_refused_with_one_line_not_loaded(tmp_path):
+    """A truncated installed module (a full disk, an interrupted copy) is checked against the size
+    and sha256 its build recorded before the dynamic loader maps it: `--backend native` is one
+    error line (exit 2), `auto` falls back to the Python kernels; it crashed the process (SIGBUS)."""
+    require_native()
+    import importlib.util
+
+    installed = Path(importlib.util.find_spec("parallel_ctc_native").origin).parent
+    copy = tmp_path / "parallel_ctc_native"
+    shutil.copytree(installed, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    so = next(copy.glob("_pctc_native*"))
+    data = so.read_bytes()
+    env = {"PYTHONPATH": os.pathsep.join(p for p in [str(tmp_path), os.environ.get("PYTHONPATH")] if p)}
+    for damage, words in ((data[: len(data) // 2], "is damaged"), (data[:-1] + bytes([data[-1] ^ 1]), "differs")):
+        so.write_bytes(damage)
+        r = _run(["check", "fivebar", "--backend", "native"], **env)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and words in r.stderr, r.stderr
+        assert "--force-reinstall ./native" in r.stderr
+        r = _run(["check", "fivebar"], **env)
+        assert r.returncode == 0, r.stderr

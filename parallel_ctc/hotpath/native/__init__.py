@@ -82,10 +82,35 @@ def _module():
         folder = source_folder()
         if folder is not None and built.SOURCE_HASH != source_hash(folder):
             raise ImportError(f"native backend built from other C++ sources than {folder}: {INSTALL_HINT}")
+        _verify_module_file()  # before the dynamic loader maps it: a truncated file could crash the process
         from parallel_ctc_native import _pctc_native
 
         _loaded_module = _pctc_native
     return _loaded_module
+
+
+#: what to run where the installed module is damaged
+REINSTALL_HINT = "reinstall it: `pip install --force-reinstall ./native` in the parallel_ctc source folder"
+
+
+def _verify_module_file() -> None:
+    """The installed extension module checked against the size and sha256 its build recorded
+    (``parallel_ctc_native._module_digest``, written by CMakeLists.txt after installing it);
+    ImportError with a one-line reason when it differs or the record is missing."""
+    try:
+        from parallel_ctc_native import _module_digest as digest
+    except ImportError:
+        raise ImportError(f"native backend installed without the digest of its module (an older build): "
+                          f"{INSTALL_HINT}") from None
+    path = module_path()
+    if path is None or path.name != digest.MODULE_NAME:
+        raise ImportError(f"native backend module {digest.MODULE_NAME} is missing (found {path}): {REINSTALL_HINT}")
+    size = path.stat().st_size
+    if size != digest.MODULE_SIZE:
+        raise ImportError(f"native backend module {path} is damaged: {size} bytes, its build wrote "
+                          f"{digest.MODULE_SIZE}: {REINSTALL_HINT}")
+    if hashlib.sha256(path.read_bytes()).hexdigest() != digest.MODULE_SHA256:
+        raise ImportError(f"native backend module {path} differs from what its build wrote (sha256): {REINSTALL_HINT}")
 
 
 def load():
