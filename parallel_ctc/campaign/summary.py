@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InvalidInputError
+from .draws import Perturbation
 from .run import RUN_KEYS
 
 __all__ = ["CampaignResult", "plot_campaign", "wilson_interval", "perturbation_label", "MIN_PER_BIN",
@@ -94,7 +96,6 @@ class CampaignResult:
 
     def perturbation(self):
         """The :class:`~parallel_ctc.campaign.Perturbation` of the draws (from ``perturbation_ranges``)."""
-        from .draws import Perturbation
 
         return Perturbation(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in self.perturbation_ranges.items()})
 
@@ -102,7 +103,6 @@ class CampaignResult:
     def from_json(cls, doc: dict) -> "CampaignResult":
         """A result read back from :meth:`to_json` (``campaign.json``, ``campaign --json``): runs, summary
         inputs, perturbation ranges and units; the engine's timings are not in the JSON (0)."""
-        from ..errors import InvalidInputError
 
         missing = [k for k in ("robot", "controllers", "seed", "runs") if k not in doc]
         if missing:

@@ -13,6 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InvalidInputError, ParallelCtcError
+from .locus import _cached_locus, _is_planar
+
 __all__ = ["LIMIT_MARGIN", "SPIKE_RATIO", "MIN_VIEW", "MAX_ASPECT", "effort_label", "effort_axis_limit", "plot_run",
            "inside_box", "plot_workspace", "crossing_times", "DELTA_VIEW", "plot_overlay",
            "PATH_STYLES", "PATH_ALPHA"]
@@ -266,8 +269,6 @@ def _default_locus(robot, results):
     """The Type-2 locus for :func:`plot_workspace`'s default ``locus="auto"``: the slice through the first
     run's start pose (else the reference pose) of a planar robot with a workspace box; None otherwise
     (a spatial robot, no box, or no locus found)."""
-    from ..errors import ParallelCtcError
-    from .locus import _cached_locus, _is_planar
 
     if not _is_planar(robot) or robot.workspace_lower is None or robot.workspace_upper is None:
         return None
@@ -304,8 +305,6 @@ def plot_workspace(robot, results, path=None, locus="auto", title=None):
     plt = _plt()
     if isinstance(locus, str):
         if locus != "auto":
-            from ..errors import InvalidInputError
-
             raise InvalidInputError(f"plot_workspace: locus={locus!r}; give 'auto', None or a list of polylines")
         locus = _default_locus(robot, results)
     fig, ax = plt.subplots(figsize=(7.5, 6))

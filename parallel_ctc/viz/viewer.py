@@ -24,7 +24,7 @@ from ..kinematics import analyze
 from .colors import BACKGROUND, MARKER_COLORS, _hex, delta_color
 from .locus import _cached_locus, _is_planar
 from .mesh_paths import check_mesh_paths
-from .offline import _RecordingWindow, _require_meshcat
+from .offline import _RecordingWindow, _require_meshcat, page_overlay
 from .shapes import _fallback_visuals, _homog, _joint_axis, _ribbon, _rot_y_to
 
 
@@ -376,7 +376,6 @@ class RobotViewer:
     def legend(self) -> list:
         """[(RGB in [0, 1], text)]: what the colours of this view mean, only for what it draws (the locus when
         drawn, the paths after :meth:`draw_result_paths`). Used by :meth:`set_page`."""
-        from .colors import delta_color
 
         r = self.robot
         out = [(delta_color(0.0, r.eps, r.alpha), f"platform marker: |delta| < eps = {r.eps:.3g} (simplified model)"),
@@ -394,7 +393,6 @@ class RobotViewer:
         """Name the page :meth:`static_html` writes (offline viewers): ``title`` as its <title> and heading,
         a legend of the colours (default :meth:`legend`) and, after :meth:`animate` (``clock`` None: when an
         animation is loaded), a readout of the animation's time (s) and delta that follows the playback."""
-        from .offline import page_overlay
 
         win = self.vis.window
         if not hasattr(win, "overlay"):

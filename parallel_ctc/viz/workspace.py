@@ -36,6 +36,9 @@ import numpy as np
 from contourpy import contour_generator
 
 from ..errors import InvalidInputError
+from ..geometry import working_mode
+from .locus import _slice_grid
+from .plots import _plt
 
 __all__ = ["WorkspaceMap", "workspace_map", "plot_workspace_map", "write_workspace_html", "coordinate_names",
            "coordinate_index", "MAX_RESOLUTION", "FREE_FLYER_NAMES"]
@@ -198,8 +201,6 @@ def workspace_map(robot, *, slice: dict | None = None, axes=None, resolution: in
     for an unknown name, a sliced coordinate that is also an axis, a value outside the workspace box,
     no workspace box, or a slice where the IGM closes no grid point.
     """
-    from ..geometry import working_mode
-    from .locus import _slice_grid
 
     if robot.workspace_lower is None or robot.workspace_upper is None:
         raise InvalidInputError(f"robot '{robot.name}' has no 'workspace' box in its closure file; add "
@@ -290,7 +291,6 @@ def plot_workspace_map(wmap: WorkspaceMap, path=None, title=None):
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    from .plots import _plt
 
     plt = _plt()
     fig, ax = plt.subplots(figsize=(10, 6))
@@ -341,7 +341,6 @@ def write_workspace_html(wmap: WorkspaceMap, path, title=None) -> Path:
     fig = plot_workspace_map(wmap, title=title)
     buf = io.StringIO()
     fig.savefig(buf, format="svg")
-    from .plots import _plt
 
     _plt().close(fig)
     svg = buf.getvalue()
