@@ -32,6 +32,33 @@ def check_target_file(path, what: str = "output file") -> Path:
     return p
 
 
+def _temporary_beside(p: Path) -> Path:
+    """An empty temporary file in ``p``'s folder (created if missing), with the mode a file written
+    by ``open()`` gets (0666 less the umask; mkstemp's 0600 would make a page unreadable to a web server)."""
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.stem}.", suffix=p.suffix or ".tmp", dir=p.parent)  # the suffix says the format
+    os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    return Path(tmp)
+
+
+def write_atomically(path, write, what: str = "output file") -> Path:
+    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it into place
+    (``os.replace``): ``path`` is always either the old file or the whole new one. The target is
+    checked with :func:`check_target_file` first; returns it."""
+    p = check_target_file(path, what)
+    tmp = _temporary_beside(p)
+    try:
+        write(tmp)
+        os.replace(tmp, p)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return p
+
+
 def write_texts_atomically(files: list[tuple[Path, str]], what: str = "output file") -> None:
     """Write every (path, text) or none: each text goes to a temporary file in its target's folder
     (the same file system), and only when all are written are they renamed into place
@@ -41,17 +68,11 @@ def write_texts_atomically(files: list[tuple[Path, str]], what: str = "output fi
     temps: list[Path] = []
     try:
         for p, (_, text) in zip(targets, files):
-            p.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-            temps.append(Path(tmp))
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
+            temps.append(_temporary_beside(p))
+            temps[-1].write_text(text, encoding="utf-8")
         for p, tmp in zip(targets, temps):
             os.replace(tmp, p)
     except BaseException:
         for tmp in temps:
-            try:
-                tmp.unlink()
-            except FileNotFoundError:
-                pass
+            tmp.unlink(missing_ok=True)
         raise

@@ -7,17 +7,15 @@ works without it.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
 import subprocess
-import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 import pinocchio as pin
 
+from .._files import write_atomically
 from ..errors import InvalidInputError
 from ..geometry import inverse_geometry
 from ..kinematics import analyze
@@ -408,22 +406,8 @@ class RobotViewer:
     def write_html(self, path) -> Path:
         """Write :meth:`static_html` to ``path`` (parent folders created) atomically (a temporary
         file in the same folder, then ``os.replace``); return the path."""
-        p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
         text = self.static_html()
-        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)  # the mode open() would give (mkstemp's is 0600: unreadable to a web server)
-            os.replace(tmp, p)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
-        return p
+        return write_atomically(path, lambda tmp: tmp.write_text(text, encoding="utf-8"), "HTML page")
 
     def draw_result_paths(self, result) -> None:
         """Draw the platform path of ``result`` (black) and its desired path (grey, wider, under it).

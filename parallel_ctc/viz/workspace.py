@@ -24,17 +24,15 @@ a rotation (``robot.platform_is_rotation``).
 
 from __future__ import annotations
 
-import contextlib
 import html as _html
 import io
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from contourpy import contour_generator
 
+from .._files import write_atomically
 from ..errors import InvalidInputError
 from ..geometry import working_mode
 from .locus import _slice_grid
@@ -258,23 +256,8 @@ def workspace_map(robot, *, slice: dict | None = None, axes=None, resolution: in
 
 
 def _write_atomically(path, write) -> Path:
-    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then move it into place (``os.replace``):
-    ``path`` is always either the old file or the new one."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.stem}.", suffix=p.suffix, dir=p.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # the mode of a file written with open() (mkstemp's is 0600)
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return p
+    """``write(tmp)`` on a temporary file beside ``path``, then moved into place (:func:`parallel_ctc._files.write_atomically`)."""
+    return write_atomically(path, lambda tmp: write(str(tmp)), "workspace output")
 
 
 def title_of(wmap: WorkspaceMap) -> str:
