@@ -98,6 +98,11 @@ def plot_run(res, path=None, title=None):
     ax[2].set_xlabel("time [s]")
     _place_legends(ax, rev_ax, pri_ax)
     fig.suptitle(title or f"{res.robot_name}: {res.controller}" + (f" (stopped: {res.failure[:60]})" if res.failure else ""))
+    return _finish(plt, fig, path)
+
+
+def _finish(plt, fig, path):
+    """Lay the figure out; with ``path``, save it there (PNG, its folder created) and close it."""
     fig.tight_layout()
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -357,11 +362,7 @@ def plot_workspace(robot, results, path=None, locus="auto", title=None):
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     ax.set_title((title or f"{robot.name}: platform paths" + ("" if drawn else " (none): workspace box")) + note)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-    return fig
+    return _finish(plt, fig, path)
 
 
 def _per_type(res):
@@ -432,9 +433,4 @@ def plot_overlay(results, path=None, title=None):
             a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     name = drawn[0].robot_name if drawn else ""
     fig.suptitle(title or f"{name}: {len(drawn)} controllers compared")
-    fig.tight_layout()
-    if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-    return fig
+    return _finish(plt, fig, path)
