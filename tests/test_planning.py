@@ -315,3 +315,26 @@ def test_absent_position_limits_are_not_planned_against():
     m.lowerPositionLimit[i], m.upperPositionLimit[i] = 0.0, 1.6
     with pytest.raises(pc.PlanningError, match=r"against 1\.6 rad \(over by 0\.0[0-9]+ rad, [0-9] % of the joint's range\)"):
         pc.plan_crossing(f.with_model(m), wps)
+
+
+@pytest.mark.slow
+def test_a_plan_is_bit_identical_across_processes_whatever_the_hash_seed(tmp_path):
+    """The paper plan sampled on the control grid in fresh processes with other hash seeds (and
+    environments of other sizes, which move the heap): the same bytes. It differed in the last
+    digits between processes (2606.36900309428 against 2606.369003094296)."""
+    import hashlib
+    import os
+    import subprocess
+    import sys
+
+    code = ("import hashlib, numpy as np, parallel_ctc as pc\n"
+            "r = pc.load_robot('fivebar', backend='python')\n"
+            "js = pc.paper_trajectory(r).sample(np.arange(0, 0.8 + 1e-9, 1e-3))\n"
+            "print(hashlib.sha256(b''.join(np.ascontiguousarray(a).tobytes() for a in (js.q, js.v, js.a))).hexdigest())\n")
+    digests = set()
+    for seed, pad in (("1", 0), ("2", 3000), ("12345", 777)):
+        env = {**os.environ, "PYTHONHASHSEED": seed, "PCTC_TEST_PAD": "x" * pad}
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+        assert out.returncode == 0, out.stderr
+        digests.add(out.stdout.strip())
+    assert len(digests) == 1, digests
