@@ -179,6 +179,17 @@ def _inverse_checked(H, what):
     return Hi
 
 
+def _complement(robot, known) -> np.ndarray:
+    """The velocity indices not in ``known`` (robot.idx_x or robot.idx_a), computed once per robot
+    and index set (np.setdiff1d was a third of each call of the planner's dense effort samples)."""
+    cache = robot.__dict__.setdefault("_complements", {})
+    key = np.asarray(known).tobytes()
+    other = cache.get(key)
+    if other is None:
+        other = cache[key] = np.setdiff1d(np.arange(robot.model.nv), known)
+    return other
+
+
 def _closed_state(robot, data, q, known, rate, acc, what, closure_tol=CLOSURE_TOL):
     """(v, a) with the ``known`` velocity coordinates set to (rate, acc), the others from
     K v = 0 and K a + Kdot v = 0 (one inverse of the other columns of K, condition-checked).
@@ -191,7 +202,7 @@ def _closed_state(robot, data, q, known, rate, acc, what, closure_tol=CLOSURE_TO
     if closure_tol is not None:
         _closed_or_raise(robot, r_closure, closure_tol, "configuration q")
     K = ws.K.copy()
-    other = np.setdiff1d(np.arange(robot.model.nv), known)
+    other = _complement(robot, known)
     Hi = _inverse_checked(K[:, other], what)
     Kk = K[:, known]
     v = np.zeros(robot.model.nv)
