@@ -14,20 +14,19 @@ peak RSS of the process), the Python kernels, before (dense rows, cost and null 
 limit samples computed twice) and after (sparse rows and banded cost, a null space per waypoint group,
 sparse ProxQP, the limit samples computed once, the derivative maps of the knots built once):
 
-=========  =========  ========  =========================  =========================
-crossings  waypoints  unknowns  before: wall s, CPU s, MB  after: wall s, CPU s, MB
-=========  =========  ========  =========================  =========================
-2          7          330       2.4, 2.5, 190              1.1, 1.1, 153
-6          17         898       7.0, 7.2, 491              3.1, 3.0, 175
-12         32         1750      17.5, 19.5, 1385           6.8, 6.7, 205
-24         62         2242      51.3, 54.3, 2578           13.4, 13.2, 243
-48         122        2088      155.0, 154.7, 5861         26.8, 26.7, 299
-=========  =========  ========  =========================  =========================
+crossings  waypoints  before: unknowns  wall s  CPU s  MB     after: unknowns  wall s  CPU s  MB
+2          7          330               2.4     2.5    190    330              1.4     1.4    152
+6          17         898               7.0     7.2    491    898              3.2     3.2    174
+12         32         1750              17.5    19.5   1385   1750             5.8     5.7    206
+24         62         2242              51.3    54.3   2578   3454             13.5    13.4   269
+48         122        2088              155.0   154.7  5861   6862             25.5    25.3   395
 
-(under a heavier load the 24-crossing plan took 155 s and 2.6 GB before, 16-20 s after; with the native
-kernels, after: 1.0, 2.1, 4.5, 8.0, 18.9 s). The unknowns stop growing beyond about 24 crossings
-(``programme.MAX_UNKNOWNS``: fewer knots per interval on long paths); what grows with the crossings
-after the change is the limit check, 400 exact-effort samples per waypoint interval next to a crossing.
+Before, the dense programme capped the unknowns at 2400 (fewer knots per interval on long paths, which
+made long waypoint lists infeasible); after, the cap is a memory guard (``programme.MAX_UNKNOWNS`` =
+20000) and time and memory grow linearly with the crossings: about 0.5 s and 5 MB per crossing, most of
+it the limit check (400 exact-effort samples per waypoint interval next to a crossing). Under a heavier
+load the 24-crossing plan took 155 s and 2.6 GB before; about 150 MB of every figure is the package and
+Pinocchio loaded.
 """
 
 from __future__ import annotations

@@ -338,3 +338,21 @@ def test_a_plan_is_bit_identical_across_processes_whatever_the_hash_seed(tmp_pat
         assert out.returncode == 0, out.stderr
         digests.add(out.stdout.strip())
     assert len(digests) == 1, digests
+
+
+@pytest.mark.slow
+def test_a_long_list_of_rest_waypoints_is_planned():
+    """200 rest waypoints over 180 s (a valid path: every point reachable, far from the locus)
+    was refused once the unknowns hit the dense programme's cap ("the equality conditions put
+    the trajectory outside its corridor"); the sparse programme keeps its knots per interval."""
+    from parallel_ctc.planning import programme
+
+    robot = pc.load_robot("fivebar")
+    n, T = 200, 180.0
+    wps = [(0.0, [0.0, 0.15], "rest")] + [
+        (k * T / (n - 1), [0.02 * math.sin(k), 0.15 + 0.01 * math.cos(k)], "rest") for k in range(1, n)]
+    plan = pc.plan_crossing(robot, wps)
+    assert len(plan.crossing_times) == 0
+    js = plan.sample(np.array([w[0] for w in wps]))
+    np.testing.assert_allclose(js.x, np.array([w[1] for w in wps]), atol=1e-7)  # every rest point held
+    assert 2 * programme.KNOTS_PER_INTERVAL * (n - 1) <= programme.MAX_UNKNOWNS

@@ -23,7 +23,7 @@ __all__ = ["OBJECTIVES", "BAND_SPEED"]
 
 #: the cost: integral of the squared derivative of this order of every coordinate
 OBJECTIVES = {"jerk": 3, "snap": 4}
-#: knot intervals per waypoint interval (fewer for long waypoint lists, so that the unknowns stay below MAX_UNKNOWNS)
+#: knot intervals per waypoint interval (fewer only for waypoint lists so long that the unknowns would pass MAX_UNKNOWNS)
 KNOTS_PER_INTERVAL = 16
 #: knot intervals per waypoint interval next to a crossing (the crossing conditions need a fast local change of
 #: the acceleration where c_x is not zero)
@@ -35,8 +35,11 @@ KNOT_SPACING_NEAR_CROSSING = 0.02
 FINE_HALF_WIDTH = 0.2
 #: corridor samples per waypoint interval in the programme (the check uses 8 times as many)
 CORRIDOR_SAMPLES = 48
-#: most unknowns (control points x coordinates) of the programme
-MAX_UNKNOWNS = 2400
+#: most unknowns (control points x coordinates) of the programme: a guard on memory, not a design limit. The
+#: sparse programme grows linearly with the knots (200 rest waypoints over 180 s on the five-bar: 6400 unknowns,
+#: 32 s, 345 MB); it was 2400 while the programme was dense, and then fewer knots per interval made long
+#: waypoint lists infeasible ("the equality conditions put the trajectory outside its corridor")
+MAX_UNKNOWNS = 20000
 
 #: inside the controller's switching band around a crossing (|delta| < alpha eps), the faster plans of the
 #: crossing-speed search progress at least this fraction of their crossing speed (:meth:`_Programme.band_rows`)
