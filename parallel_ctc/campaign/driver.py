@@ -21,7 +21,7 @@ from ..simulation import PlantConfig
 from ..validation import bounded_repr, check_choice, short_path
 from ._legacy import renamed_keyword
 from .draws import Perturbation, run_seeds
-from .engines import DaskEngine
+from .engines import ClusterLostError, DaskEngine
 from .plans import sample_plans
 from .run import _bounded, cached_robot, run_one
 from .summary import CampaignResult
@@ -65,15 +65,25 @@ def run_campaign(robot="fivebar", *, controllers=None, runs: int = 20, seed: int
              for i, s in enumerate(seeds) for c in controllers]
     prog = progress if isinstance(progress, Progress) else Progress(len(tasks), "campaign", enabled=bool(progress))
     t0 = time.perf_counter()
+    lost = None
     try:
         records, retried, info, started = _run_tasks(eng, (source, model.backend_choice), plans, tasks, prog)
+    except ClusterLostError as exc:  # the finished runs are kept, in task order, with the error
+        lost, retried, started = exc, 0, t0
+        records = [exc.results[i] for i in sorted(exc.results) if exc.results[i] is not None]
+        info = {**eng.describe(), "scheduler": getattr(exc, "scheduler", None) or eng.describe().get("scheduler")}
     finally:
         prog.close()
     wall = time.perf_counter() - t0
-    return CampaignResult(robot=model.name, controllers=controllers, seed=int(seed), engine=info, runs=records,
-                          error_unit=unit, retried=retried, wall_time=wall, start_time=started - t0,
-                          plans=[p.describe(model) for p in plans], perturbation_ranges=asdict(perturbation),
-                          platform_bodies=[str(j) for j in model.platform_joints])
+    res = CampaignResult(robot=model.name, controllers=controllers, seed=int(seed), engine=info, runs=records,
+                         error_unit=unit, retried=retried, wall_time=wall, start_time=started - t0,
+                         plans=[p.describe(model) for p in plans], perturbation_ranges=asdict(perturbation),
+                         platform_bodies=[str(j) for j in model.platform_joints],
+                         expected_runs=None if lost is None else len(tasks))
+    if lost is not None:
+        lost.result = res  # the partial campaign: what the caller keeps (campaign --out writes it)
+        raise lost
+    return res
 
 
 def _check_options(perturbation, base_plant, platform_wrench, controllers) -> list:
@@ -114,6 +124,8 @@ def _run_tasks(eng, loaded, plans, tasks, prog):
     start-up ended)."""
     records, retried = [None] * len(tasks), 0
     source = loaded[0]
+    if hasattr(eng, "cap"):
+        eng.cap(len(tasks))  # no more local workers than runs
     with eng:
         try:
             eng.warm(cached_robot, *loaded)  # each worker loads the robot once, now
@@ -125,13 +137,23 @@ def _run_tasks(eng, loaded, plans, tasks, prog):
                                     "or a built-in name") from None
         started = time.perf_counter()
         shared = (source, eng.share(plans))
-        for i, out, again, err in eng.map(run_one, tasks, shared=shared, progress=prog):
-            retried += bool(again)
-            if out is None:  # the engine failed twice: the run is recorded with the engine's error
-                (c, _, s), kw = tasks[i]
-                out = {"index": kw["index"], "seed": s, "controller": c, "crossed": False, "returned": False,
-                       "max_error": None, "saturated_steps": 0, "failure": f"engine: {err}", "perturbation": {},
-                       "elapsed_s": None}
-            records[i] = out
+        try:
+            for i, out, again, err in eng.map(run_one, tasks, shared=shared, progress=prog):
+                retried += bool(again)
+                if out is None:  # the engine failed twice: the run is recorded with the engine's error
+                    out = _engine_failure(tasks[i], err)
+                records[i] = out
+        except ClusterLostError as exc:
+            exc.scheduler = eng.describe().get("scheduler")  # before the engine closes
+            exc.results = {i: r for i, r in enumerate(records) if r is not None}
+            raise
         info = eng.describe()
     return records, retried, info, started
+
+
+def _engine_failure(task, err) -> dict:
+    """The record of a run the engine lost twice (counted as failed: ``failure`` = ``engine: ...``)."""
+    (c, _, s), kw = task
+    return {"index": kw["index"], "seed": s, "controller": c, "crossed": False, "returned": False,
+            "max_error": None, "saturated_steps": 0, "failure": f"engine: {err or 'the task failed on the cluster'}",
+            "perturbation": {}, "elapsed_s": None}

@@ -2,19 +2,24 @@
 
 :class:`DaskEngine`: ``dask.distributed``, a LocalCluster of K single-threaded processes or an
 existing scheduler; :class:`InlineEngine`: one run after the other in this process. Both take
-``(args, kwargs)`` tasks and yield ``(i, result, retried, error)``; a task that fails on the
-engine (a worker lost) is retried once.
+``(args, kwargs)`` tasks and yield ``(i, result, retried, error)``. A worker lost mid-task is
+Dask's to survive: its tasks (and any shared value it held) are recomputed on the remaining
+workers (``distributed.scheduler.allowed-failures`` = :data:`ALLOWED_FAILURES`); a task that still
+fails on the engine is resubmitted once more, then recorded with its error. A cluster that dies
+(the scheduler lost) raises :class:`ClusterLostError` with the results finished so far.
 """
 
 from __future__ import annotations
 
 import os
+import re
+import warnings
 
-from ..errors import InvalidInputError
+from ..errors import InvalidInputError, ParallelCtcError
 from ..validation import bounded_repr, check_in_range, check_int
 from .run import _bounded
 
-__all__ = ["BLAS_ENV", "DaskEngine", "InlineEngine"]
+__all__ = ["ALLOWED_FAILURES", "BLAS_ENV", "ClusterLostError", "DaskEngine", "InlineEngine", "check_scheduler_address"]
 
 #: environment of every worker process: one BLAS/OpenMP thread (the engine gives each worker one core),
 #: and Dask's statistical profiler off: it samples the task thread's stack every 10 ms under the GIL,
@@ -23,6 +28,60 @@ __all__ = ["BLAS_ENV", "DaskEngine", "InlineEngine"]
 BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
             "VECLIB_MAXIMUM_THREADS": "1", "NUMEXPR_NUM_THREADS": "1",
             "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
+
+
+#: how many workers may die while running one task before Dask gives it up (KilledWorker): a lost
+#: worker's tasks are rescheduled on the others that many times (a task that kills every worker it
+#: runs on is stopped there, and recorded as failed after one resubmission of our own)
+ALLOWED_FAILURES = 3
+
+_HOST_PORT = re.compile(r"(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]{0,251}[A-Za-z0-9])?):([0-9]{1,5})")
+
+
+class ClusterLostError(ParallelCtcError):
+    """The cluster died mid-campaign (the scheduler lost, the client could not reconnect).
+    ``results``: ``{task index: result}`` of the tasks finished before, ``total``: tasks submitted."""
+
+    def __init__(self, message, results=None, total=0):
+        super().__init__(message)
+        self.results = dict(results or {})
+        self.total = int(total)
+
+
+def check_scheduler_address(address) -> str:
+    """``address`` checked as a Dask scheduler address, ``tcp://HOST:PORT`` (or ``HOST:PORT``, tcp
+    implied); returned as ``tcp://HOST:PORT``. InvalidInputError naming the address and what is
+    expected otherwise: another scheme (``tls://`` needs certificates the engine does not take,
+    ``ucx://`` a backend, ``http://`` is the dashboard's), no port, a port outside 1-65535."""
+    expected = "expected tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786 (what 'dask scheduler' prints)"
+    if not isinstance(address, str) or not address or len(address) > 200 or any(c.isspace() or not c.isprintable()
+                                                                                  for c in address):
+        raise InvalidInputError(f"scheduler = {bounded_repr(address)}: {expected}")
+    shown = address[:120]
+    scheme, sep, loc = address.rpartition("://")
+    scheme = scheme.lower() if sep else "tcp"
+    if scheme != "tcp":
+        why = {"tls": "a tls:// scheduler needs certificates, which the campaign engine does not take",
+               "ucx": "ucx:// needs the UCX backend (ucxx), which the campaign engine does not use",
+               "http": "http:// is the dashboard's address, not the scheduler's",
+               "https": "https:// is the dashboard's address, not the scheduler's",
+               "inproc": "inproc:// is in-process only"}.get(scheme, f"the scheme '{bounded_repr(scheme)[1:-1]}' is not supported")
+        raise InvalidInputError(f"scheduler '{shown}': {why}; {expected}")
+    m = _HOST_PORT.fullmatch(loc)
+    if m is None or not 1 <= int(m.group(1)) <= 65535:
+        raise InvalidInputError(f"scheduler '{shown}': not a host and port (1-65535); {expected}")
+    return f"tcp://{loc}"
+
+
+def _keep(value):
+    """The identity: a shared value made a task, so that Dask recomputes it if the worker holding it dies."""
+    return value
+
+
+def _suspicious(keys, dask_scheduler=None):
+    """On the scheduler: how many of ``keys`` were running on a worker that died (recomputed)."""
+    tasks = dask_scheduler.tasks
+    return sum(1 for k in keys if k in tasks and getattr(tasks[k], "suspicious", 0) > 0)
 
 
 class InlineEngine:
@@ -83,25 +142,41 @@ class DaskEngine:
         if scheduler is not None and workers is not None:
             raise InvalidInputError("give either workers (a LocalCluster) or scheduler (an existing cluster), not both")
         if scheduler is not None:
-            if not isinstance(scheduler, str) or not scheduler or len(scheduler) > 200 or any(c.isspace() for c in scheduler):
-                raise InvalidInputError(f"scheduler = {bounded_repr(scheduler)}: expected an address such as "
-                                        "tcp://127.0.0.1:8786 (what 'dask scheduler' prints)")
+            check_scheduler_address(scheduler)
         self.workers = None if workers is None else check_int("workers", workers, 1, 1024,
                                                                fix="a number of worker processes, 1 to 1024")
         self.scheduler = scheduler
         self.timeout = check_in_range("timeout", timeout, 0.0, 3600.0, lo_open=True, fix="seconds")
         self.client = self.cluster = None
+        self.lost = False
+        self._shared = {}
+
+    def cap(self, tasks: int):
+        """Start no more local workers than ``tasks`` (the campaign's runs): a worker with nothing
+        to run only costs memory. Says so (a warning) when it lowers an explicit ``workers``."""
+        n = self.workers or os.cpu_count() or 1
+        if self.scheduler is None and n > tasks >= 1:
+            if self.workers is not None:
+                warnings.warn(f"{self.workers} workers asked for {tasks} run{'' if tasks == 1 else 's'}: "
+                              f"starting {tasks} (a worker per run at most)", stacklevel=2)
+            self.workers = int(tasks)
 
     def __enter__(self):
         import dask  # dask is imported when a cluster starts: an InlineEngine campaign and the workers never need it
         from distributed import Client, LocalCluster
 
         if self.scheduler is not None:
+            addr = check_scheduler_address(self.scheduler)
             try:
-                self.client = Client(self.scheduler, timeout=self.timeout)
+                with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+                    self.client = Client(addr, timeout=self.timeout)
             except (OSError, TimeoutError) as exc:
                 raise InvalidInputError(f"scheduler '{self.scheduler[:120]}': cannot connect within {self.timeout:g} s "
                                         f"({_bounded(exc, 160)}); start one with 'dask scheduler' or check the address") from None
+            except Exception as exc:  # noqa: BLE001 - e.g. a server that answers garbage (MemoryError, ValueError)
+                raise InvalidInputError(f"scheduler '{self.scheduler[:120]}': what answers there is not a Dask scheduler "
+                                        f"({type(exc).__name__}: {_bounded(exc, 120)}); expected the address "
+                                        "'dask scheduler' prints, tcp://HOST:PORT") from None
             self.workers = len(self.client.scheduler_info().get("workers", {}))
             return self
         n = self.workers or os.cpu_count() or 1
@@ -109,7 +184,7 @@ class DaskEngine:
         saved = {k: os.environ.get(k) for k in BLAS_ENV}
         os.environ.update(BLAS_ENV)  # inherited by the worker processes spawned below
         try:
-            with dask.config.set({"distributed.scheduler.allowed-failures": 0,  # we retry once ourselves
+            with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,  # a lost worker's tasks rerun
                                   "distributed.worker.profile.enabled": False}):
                 self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                             dashboard_address="127.0.0.1:0", host="127.0.0.1", silence_logs=50)
@@ -139,8 +214,11 @@ class DaskEngine:
         return {"kind": self.kind, "scheduler": addr, "workers": self.workers}
 
     def share(self, value):
-        """Ship ``value`` once to every worker; pass the result as a task argument."""
-        return self.client.scatter(value, broadcast=True, hash=False)
+        """``value`` as a Dask future to pass as a task argument: a task that returns it (not scattered
+        data), so that the scheduler can recompute it on another worker if the one holding it dies."""
+        fut = self.client.submit(_keep, value, pure=False)
+        self._shared[fut.key] = value  # kept here too, to share it anew if Dask loses it
+        return fut
 
     def warm(self, fn, *args):
         """Call fn(*args) once on every worker (their one-off set-up: imports, loading the robot),
@@ -148,28 +226,64 @@ class DaskEngine:
         self.client.run(fn, *args)
 
     def map(self, fn, tasks, shared=(), progress=None):
+        """Yield (i, result, retried, error) for each task i = (args, kwargs): fn(*shared, *args, **kwargs).
+
+        ``retried``: the task ran again after an engine failure (its worker lost, recomputed by Dask,
+        or resubmitted once by us after KilledWorker); ``error`` set (result None) only when it failed
+        on the engine twice. Raises :class:`ClusterLostError` (with the results so far) when the
+        cluster dies (the client loses its scheduler)."""
         from distributed import as_completed
 
-        futures = {}
+        tasks = list(tasks)
+        futures, results = {}, {}
         for i, (args, kwargs) in enumerate(tasks):
             futures[self.client.submit(fn, *shared, *args, pure=False, **kwargs)] = (i, False)
         ac = as_completed(list(futures))
         for fut in ac:
             i, retried = futures.pop(fut)
-            if fut.status == "finished":
-                out, err = fut.result(), None
-            else:
-                try:
-                    exc = fut.exception()
-                except Exception as e:  # cancelled futures raise here
-                    exc = e
-                if not retried:  # a worker lost or a task error on the engine: once more
+            out = err = None
+            try:
+                out = fut.result()  # a finished future whose worker died since is recomputed: result() waits
+            except Exception as exc:  # noqa: BLE001 - an error on the engine (KilledWorker, cancelled, lost)
+                if self._cluster_lost():
+                    self.lost = True
+                    raise ClusterLostError(
+                        f"the Dask cluster died (scheduler {self.describe()['scheduler']} lost: "
+                        f"{type(exc).__name__}); {len(results)} of {len(tasks)} runs had finished",
+                        results, len(tasks)) from None
+                if not retried:  # a task error on the engine: once more, with the shared values re-shared
                     args, kwargs = tasks[i]
-                    again = self.client.submit(fn, *shared, *args, pure=False, **kwargs)
+                    again = self.client.submit(fn, *self._reshared(shared), *args, pure=False, **kwargs)
                     futures[again] = (i, True)
                     ac.add(again)
                     continue
-                out, err = None, _bounded(f"{type(exc).__name__}: {exc}")
+                err = _bounded(f"{type(exc).__name__}: {exc}")
+            if not retried:
+                retried = self._recomputed(fut)
+            results[i] = out
             if progress:
                 progress.update()
             yield i, out, retried, err
+
+    def _cluster_lost(self) -> bool:
+        """The client has lost its scheduler (reconnecting, or closed after failing to)."""
+        return self.client is None or self.client.status != "running"
+
+    def _reshared(self, shared):
+        """``shared`` with its futures that Dask could not keep (erred, cancelled) made anew."""
+        from distributed import Future
+
+        out = []
+        for v in shared:
+            if isinstance(v, Future) and v.key in self._shared and v.status in ("error", "cancelled", "lost"):
+                v = self.share(self._shared[v.key])
+            out.append(v)
+        return out
+
+    def _recomputed(self, fut) -> bool:
+        """Whether the scheduler ran ``fut``'s task again after a worker died (best effort: False
+        when the scheduler does not answer)."""
+        try:
+            return bool(self.client.run_on_scheduler(_suspicious, [fut.key]))
+        except Exception:  # noqa: BLE001 - a count, not a result
+            return False

@@ -83,6 +83,19 @@ class CampaignResult:
     start_time: float = 0.0  # s of wall_time spent starting the engine (cluster, connection)
     perturbation_ranges: dict = field(default_factory=dict)  # the Perturbation the draws came from (SI units)
     platform_bodies: list = field(default_factory=list)  # bodies (joint names) that make up the platform
+    #: None for a whole campaign; else the number of runs it was to have (the cluster died: ``runs``
+    #: holds only those that had finished, and the JSON says ``"complete": false``)
+    expected_runs: int | None = None
+
+    @property
+    def complete(self) -> bool:
+        """Every run of the campaign is in ``runs`` (False when its cluster died mid-way)."""
+        return self.expected_runs is None
+
+    def engine_failures(self) -> int:
+        """Runs the engine lost (``failure`` starting with ``engine:``: its task failed on the cluster
+        twice), as opposed to runs that failed in their simulation (a result)."""
+        return sum(1 for r in self.runs if str(r.get("failure") or "").startswith("engine:"))
 
     @property
     def draws(self) -> int:
@@ -146,7 +159,8 @@ class CampaignResult:
                 "perturbation_units": self.perturbation_units(), "platform_bodies": list(self.platform_bodies),
                 "max_error_unit": self.error_unit,
                 "engine": dict(self.engine), "runs": [{k: r[k] for k in RUN_KEYS} for r in self.runs],
-                "summary": self.summary()}
+                "summary": self.summary()} | ({} if self.complete else {"complete": False,
+                                                                       "runs_expected": int(self.expected_runs)})
 
     def perturbation_keys(self) -> list:
         keys = []

@@ -3,7 +3,8 @@
 Exit status (docs/cli.md): 0 success; 1 internal error (a bug: please report it);
 2 bad input (arguments, descriptions, trajectory files, unreachable poses, unusable
 output paths); 3 ``simulate`` only: the run failed (plant failure, controller stopped)
-or did not follow its planned assembly-mode sequence; 130 interrupted (Ctrl-C); 143 terminated
+or did not follow its planned assembly-mode sequence; 4 ``campaign`` only: its cluster died
+(finished runs kept) or a run failed on the engine; 130 interrupted (Ctrl-C); 143 terminated
 (SIGTERM, handled as Ctrl-C: staged outputs removed).
 Every failure is one line on stderr, never a traceback.
 
@@ -31,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Model and control parallel robots through Type-2 singularities. Each command's options: "
                     "parallel-ctc COMMAND --help; the guides: README.md and docs/ in the source repository.",
         epilog="exit status: 0 ok, 1 internal error, 2 bad input, 3 simulate: run failed or plan not followed, "
-               "130 interrupted, 143 terminated (docs/cli.md)",
+               "4 campaign: cluster died or a run lost, 130 interrupted, 143 terminated (docs/cli.md)",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=CliParser)
     sub.required = True

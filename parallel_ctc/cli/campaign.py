@@ -5,7 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import sys
+
 from .common import EXIT_OK, _print_json, add_plant_choice, add_platform_wrench_arg, arg_number, command, jsonable, select_plant
+
+#: exit status of a campaign the engine did not run whole: its cluster died mid-way (the runs that
+#: had finished are printed and kept, marked incomplete), or a run's task failed on the engine
+#: twice (recorded, ``failure`` = ``engine: ...``); docs/cli.md
+EXIT_ENGINE_FAILED = 4
 
 
 def add_engine_args(p):
@@ -89,7 +96,7 @@ def plan_line(p) -> str:
 @command("campaign", "Monte Carlo campaign: controllers on the same perturbation draws, on a Dask cluster")(_setup_campaign)
 def _campaign(args) -> int:
     from ..campaign import DaskEngine, Perturbation, run_campaign
-    from .common import check_output_dir, publish, staging
+    from .common import check_output_dir
 
     out = check_output_dir(args.out) if args.out else None  # before any run
     pert = Perturbation(mass_spread=args.mass_spread, inertia_spread=args.inertia_spread,
@@ -102,30 +109,66 @@ def _campaign(args) -> int:
     from ..simulation import PlantConfig
 
     base = select_plant(args, PlantConfig(inertia_scale=1.0, friction_scale=1.0))  # run_campaign's own default
+    from ..campaign import ClusterLostError
+
     engine = DaskEngine(workers=args.workers, scheduler=args.scheduler, timeout=args.connect_timeout)
-    res = run_campaign(args.robot, controllers=args.controllers, runs=args.runs, seed=args.seed, perturbation=pert,
-                       trajectory=args.trajectory, engine=engine, progress=not args.quiet, base_plant=base,
-                       platform_wrench=args.platform_wrench, backend=args.backend)
-    doc = res.to_json()
-    files = []
-    if out is not None:
-        with staging(out) as stage:
-            res.write_csv(stage / "runs.csv")
-            (stage / "campaign.json").write_text(json.dumps(jsonable(doc), indent=2, allow_nan=False), encoding="utf-8")
-            res.plot(stage)
-            files = publish(stage, Path(out))
+    try:
+        res = run_campaign(args.robot, controllers=args.controllers, runs=args.runs, seed=args.seed, perturbation=pert,
+                           trajectory=args.trajectory, engine=engine, progress=not args.quiet, base_plant=base,
+                           platform_wrench=args.platform_wrench, backend=args.backend)
+        lost = None
+    except ClusterLostError as exc:
+        if getattr(exc, "result", None) is None:
+            raise
+        res, lost = exc.result, exc
+    files = _write_outputs(res, out) if out is not None else []
+    status = EXIT_OK
+    if lost is not None or res.engine_failures():
+        status = EXIT_ENGINE_FAILED
     if args.json:
-        _print_json(doc | ({"files": [str(f) for f in files]} if out is not None else {}))
-        return EXIT_OK
+        _print_json(res.to_json() | ({"files": [str(f) for f in files]} if out is not None else {}))
+    else:
+        _print_summary(args, res, files)
+    if lost is not None:
+        kept = f"; the finished runs are kept, marked incomplete, in {args.out}" if files else \
+            " (give --out DIR to keep the finished runs)"
+        print(f"parallel-ctc campaign: error: {_one_line(lost)}: {len(res.runs)} of {res.expected_runs} runs "
+              f"finished{kept}", file=sys.stderr)
+    elif res.engine_failures():
+        print(f"parallel-ctc campaign: error: {res.engine_failures()} of {len(res.runs)} runs failed on the engine "
+              f"(their task failed twice on the cluster; recorded with failure 'engine: ...')", file=sys.stderr)
+    return status
+
+
+def _one_line(exc, limit=300) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def _write_outputs(res, out) -> list:
+    """runs.csv, campaign.json and the plots of ``res`` into ``out`` (staged, then moved into place)."""
+    from .common import publish, staging
+
+    with staging(out) as stage:
+        res.write_csv(stage / "runs.csv")
+        (stage / "campaign.json").write_text(json.dumps(jsonable(res.to_json()), indent=2, allow_nan=False),
+                                             encoding="utf-8")
+        if res.runs:
+            res.plot(stage)
+        return publish(stage, Path(out))
+
+
+def _print_summary(args, res, files) -> None:
     eng = res.engine
-    print(f"{res.robot}: {args.runs} draws x {len(res.controllers)} controller{'' if len(res.controllers) == 1 else 's'} = {len(res.runs)} runs, seed {res.seed}, "
+    done = "" if res.complete else f" of {res.expected_runs} (incomplete: the cluster died)"
+    print(f"{res.robot}: {args.runs} draws x {len(res.controllers)} controller{'' if len(res.controllers) == 1 else 's'} = {len(res.runs)} runs{done}, seed {res.seed}, "
           f"on dask ({eng['workers']} worker{'' if eng['workers'] == 1 else 's'}, scheduler {eng['scheduler']}) in {res.wall_time:.1f} s"
           + (f"; {res.retried} task(s) retried after an engine failure" if res.retried else ""))
     for p in res.plans:
         print(plan_line(p))
     print(f"success = crossed the singularity and returned (reached every rest point, estimator agreeing); "
           f"errors in {res.error_unit}")
-    print(_table(res.table_rows()))
+    if res.runs:
+        print(_table(res.table_rows()))
     for f in files:
         print(f"wrote {f}")
-    return EXIT_OK
