@@ -96,7 +96,7 @@ def test_a_worker_killed_mid_campaign_changes_no_record():
 
 # ------------------------------------------------------------------------------ the cluster lost
 @pytest.mark.slow
-def test_a_killed_scheduler_fails_the_campaign_and_keeps_the_finished_runs(tmp_path, capsys, monkeypatch):
+def test_a_killed_scheduler_fails_the_campaign_and_keeps_the_finished_runs(tmp_path, capfd, monkeypatch):
     import parallel_ctc.campaign.driver as driver
 
     port = _free_port()
@@ -124,19 +124,20 @@ def test_a_killed_scheduler_fails_the_campaign_and_keeps_the_finished_runs(tmp_p
         out = tmp_path / "out"
         status = main(["campaign", "fivebar", "--runs", "4", "--controllers", *CONTROLLERS, "--durations", "0.4",
                        "--seed", "7", "--mass-spread", "0.1", "--passive-friction", "0", "0.1", "--encoder-noise",
-                       "1e-5", "--scheduler", addr, "--connect-timeout", "2", "--out", str(out)])
+                       "1e-5", "--scheduler", addr, "--connect-timeout", "2", "--out", str(out), "--quiet"])
     finally:
         for p in (worker, sched):
             p.kill()
             p.wait(timeout=30)
         log.close()
-    cap = capsys.readouterr()
+    cap = capfd.readouterr()  # the file descriptors: Dask's own log handlers write there
     assert status == 4
-    err = [line for line in cap.err.splitlines() if "error:" in line]
-    assert len(err) == 1 and "the Dask cluster died" in err[0] and "of 8 runs finished" in err[0], cap.err
+    err = cap.err.strip().splitlines()
+    assert len(err) == 1 and "the Dask cluster died" in err[0] and "of 8 runs had finished" in err[0], cap.err
+    assert "kept, marked incomplete" in err[0] and "incomplete: the cluster died" in cap.out
     doc = json.loads((out / "campaign.json").read_text())
     assert doc["complete"] is False and doc["runs_expected"] == 8
-    assert 2 <= len(doc["runs"]) < 8 and f"{len(doc['runs'])} of 8 runs finished" in err[0]
+    assert 2 <= len(doc["runs"]) < 8 and f"{len(doc['runs'])} of 8 runs had finished" in err[0]
     _assert_same(doc["runs"], _inline(4, 7).runs)
     assert not list(out.glob(".parallel-ctc-*"))
 

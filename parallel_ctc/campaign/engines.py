@@ -11,6 +11,7 @@ fails on the engine is resubmitted once more, then recorded with its error. A cl
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 import warnings
@@ -71,6 +72,16 @@ def check_scheduler_address(address) -> str:
     if m is None or not 1 <= int(m.group(1)) <= 65535:
         raise InvalidInputError(f"scheduler '{shown}': not a host and port (1-65535); {expected}")
     return f"tcp://{loc}"
+
+
+def _quiet_dask_logs() -> dict:
+    """Set Dask's loggers (``distributed`` and those below it that have their own level) to
+    CRITICAL; returns their previous levels, to restore."""
+    names = ["distributed"] + [n for n in list(logging.root.manager.loggerDict) if n.startswith("distributed.")]
+    saved = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.CRITICAL)
+    return saved
 
 
 def _keep(value):
@@ -135,10 +146,11 @@ class DaskEngine:
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None, *, timeout: float = 30.0):
         try:
-            import distributed  # noqa: F401
+            import distributed
         except ImportError as exc:  # pragma: no cover - a hard dependency
             raise InvalidInputError(f"the campaign engine needs dask.distributed ({exc}); "
                                     "pip install 'dask[distributed]'") from None
+        del distributed  # imported to check it is installed; the cluster starts in __enter__
         if scheduler is not None and workers is not None:
             raise InvalidInputError("give either workers (a LocalCluster) or scheduler (an existing cluster), not both")
         if scheduler is not None:
@@ -167,13 +179,17 @@ class DaskEngine:
 
         if self.scheduler is not None:
             addr = check_scheduler_address(self.scheduler)
+            # Dask's client logs its lost connections with tracebacks: the campaign says it in one line
+            self._log_levels = _quiet_dask_logs()
             try:
                 with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
                     self.client = Client(addr, timeout=self.timeout)
             except (OSError, TimeoutError) as exc:
+                self.__exit__(None, None, None)  # the log level back
                 raise InvalidInputError(f"scheduler '{self.scheduler[:120]}': cannot connect within {self.timeout:g} s "
                                         f"({_bounded(exc, 160)}); start one with 'dask scheduler' or check the address") from None
             except Exception as exc:  # noqa: BLE001 - e.g. a server that answers garbage (MemoryError, ValueError)
+                self.__exit__(None, None, None)
                 raise InvalidInputError(f"scheduler '{self.scheduler[:120]}': what answers there is not a Dask scheduler "
                                         f"({type(exc).__name__}: {_bounded(exc, 120)}); expected the address "
                                         "'dask scheduler' prints, tcp://HOST:PORT") from None
@@ -205,6 +221,10 @@ class DaskEngine:
                 except Exception:  # pragma: no cover - best effort at shutdown
                     pass
         self.client = self.cluster = None
+        self._shared = {}
+        for name, level in (getattr(self, "_log_levels", None) or {}).items():
+            logging.getLogger(name).setLevel(level)
+        self._log_levels = None
         return False
 
     def describe(self) -> dict:
@@ -249,7 +269,7 @@ class DaskEngine:
                     self.lost = True
                     raise ClusterLostError(
                         f"the Dask cluster died (scheduler {self.describe()['scheduler']} lost: "
-                        f"{type(exc).__name__}); {len(results)} of {len(tasks)} runs had finished",
+                        f"{type(exc).__name__}); {len(results)} of {len(tasks)} tasks had finished",
                         results, len(tasks)) from None
                 if not retried:  # a task error on the engine: once more, with the shared values re-shared
                     args, kwargs = tasks[i]

@@ -132,8 +132,7 @@ def _campaign(args) -> int:
     if lost is not None:
         kept = f"; the finished runs are kept, marked incomplete, in {args.out}" if files else \
             " (give --out DIR to keep the finished runs)"
-        print(f"parallel-ctc campaign: error: {_one_line(lost)}: {len(res.runs)} of {res.expected_runs} runs "
-              f"finished{kept}", file=sys.stderr)
+        print(f"parallel-ctc campaign: error: {_one_line(lost)}{kept}", file=sys.stderr)
     elif res.engine_failures():
         print(f"parallel-ctc campaign: error: {res.engine_failures()} of {len(res.runs)} runs failed on the engine "
               f"(their task failed twice on the cluster; recorded with failure 'engine: ...')", file=sys.stderr)
