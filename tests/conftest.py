@@ -43,6 +43,17 @@ def require_native():
     return factory
 
 
+@pytest.fixture(autouse=True)
+def _close_figures():
+    """Every matplotlib figure a test opened is closed after it (pyplot keeps them otherwise)."""
+    yield
+    import sys
+
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:
+        plt.close("all")
+
+
 ROBOTS = pc.builtin_robots()
 
 #: half-widths of the box of platform coordinates sampled around each robot's reference pose
