@@ -250,3 +250,46 @@ def test_local_workers_are_capped_at_the_number_of_runs():
     spy = Spy()
     run_campaign("fivebar", controllers=["ctc"], runs=1, seed=0, perturbation=PERT, engine=spy, progress=False)
     assert spy.capped == 1  # the driver caps at its number of runs (draws x controllers)
+
+
+# ------------------------------------------------------------------------------ lost while starting
+def test_a_worker_lost_while_the_engine_starts(monkeypatch):
+    """A worker process killed while the LocalCluster starts: started once more, then the cluster is
+    lost (ClusterLostError, exit 4), not an internal error; a worker lost while loading the robot
+    is left to its nanny, the robot's own load error is raised."""
+    import distributed
+    from distributed.comm import CommClosedError
+
+    def never(*a, **kw):
+        raise RuntimeError("Nanny failed to start.")
+
+    calls = []
+
+    def counted(*a, **kw):
+        calls.append(1)
+        never()
+
+    monkeypatch.setattr(distributed, "LocalCluster", counted)
+    with pytest.raises(ClusterLostError, match=r"local Dask cluster of 2 workers did not start, twice \(RuntimeError"):
+        with DaskEngine(workers=2):
+            pass
+    assert len(calls) == 2
+
+    class Client:
+        def __init__(self, answers):
+            self.answers = answers
+
+        def run(self, fn, *args, on_error="raise"):
+            assert on_error == "return"
+            return self.answers
+
+    eng = DaskEngine(workers=2)
+    eng.client = Client({"a": CommClosedError("lost"), "b": "robot"})
+    eng.warm(print)  # one worker lost: its nanny restarts it, it loads the robot with its first run
+    eng.client = Client({"a": CommClosedError("lost"), "b": CommClosedError("lost")})
+    with pytest.raises(ClusterLostError, match="2 worker"):
+        eng.warm(print)
+    eng.client = Client({"a": FileNotFoundError(2, "No such file", "/x/robot.yaml"), "b": "robot"})
+    with pytest.raises(FileNotFoundError):
+        eng.warm(print)
+    assert main(["campaign", "fivebar", "--runs", "1", "--workers", "2", "--quiet"]) == 4

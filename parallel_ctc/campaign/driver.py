@@ -82,8 +82,8 @@ def run_campaign(robot="fivebar", *, controllers=None, runs: int = 20, seed: int
                          expected_runs=None if lost is None else len(tasks))
     if lost is not None:
         lost.result = res  # the partial campaign: what the caller keeps (campaign --out writes it)
-        lost.args = (f"the Dask cluster died (scheduler {info.get('scheduler')} lost); {len(records)} of "
-                     f"{len(tasks)} runs had finished",)
+        lost.args = (f"{lost.args[0] if lost.args else 'the Dask cluster died'}; {len(records)} of {len(tasks)} runs "
+                     "had finished",)
         raise lost
     return res
 

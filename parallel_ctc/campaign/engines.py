@@ -162,6 +162,7 @@ class DaskEngine:
         self.client = self.cluster = None
         self.lost = False
         self._shared = {}
+        self._counting = True  # the scheduler answers _recomputed
 
     def cap(self, tasks: int):
         """Start no more local workers than ``tasks`` (the campaign's runs): a worker with nothing
@@ -200,11 +201,19 @@ class DaskEngine:
         saved = {k: os.environ.get(k) for k in BLAS_ENV}
         os.environ.update(BLAS_ENV)  # inherited by the worker processes spawned below
         try:
-            with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,  # a lost worker's tasks rerun
-                                  "distributed.worker.profile.enabled": False}):
-                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                            dashboard_address="127.0.0.1:0", host="127.0.0.1", silence_logs=50)
-                self.client = Client(self.cluster, timeout=self.timeout)
+            for attempt in (1, 2):  # a worker process killed while the cluster starts: once more
+                try:
+                    with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,  # lost workers' tasks rerun
+                                          "distributed.worker.profile.enabled": False}):
+                        self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                    dashboard_address="127.0.0.1:0", host="127.0.0.1", silence_logs=50)
+                        self.client = Client(self.cluster, timeout=self.timeout)
+                    break
+                except Exception as exc:  # noqa: BLE001 - RuntimeError "Nanny failed to start", ...
+                    self.__exit__(None, None, None)
+                    if attempt == 2:
+                        raise ClusterLostError(f"the local Dask cluster of {n} worker{'' if n == 1 else 's'} did not "
+                                               f"start, twice ({type(exc).__name__}: {_bounded(exc, 120)})") from None
         finally:
             for k, v in saved.items():
                 if v is None:
@@ -243,7 +252,16 @@ class DaskEngine:
     def warm(self, fn, *args):
         """Call fn(*args) once on every worker (their one-off set-up: imports, loading the robot),
         so that it is counted as the engine's start-up and not as the first runs' time."""
-        self.client.run(fn, *args)
+        from distributed.comm import CommClosedError
+
+        answers = self.client.run(fn, *args, on_error="return")
+        errors = [e for e in answers.values() if isinstance(e, BaseException)]
+        for e in errors:
+            if not isinstance(e, CommClosedError):  # fn's own error (the robot cannot be loaded there)
+                raise e
+        if errors and len(errors) == len(answers):  # every worker lost while setting up
+            raise ClusterLostError(f"the Dask cluster's {len(errors)} worker(s) died while loading the robot")
+        # a worker lost here is restarted by its nanny (or not): it loads the robot with its first run
 
     def map(self, fn, tasks, shared=(), progress=None):
         """Yield (i, result, retried, error) for each task i = (args, kwargs): fn(*shared, *args, **kwargs).
@@ -268,8 +286,7 @@ class DaskEngine:
                 if self._cluster_lost():
                     self.lost = True
                     raise ClusterLostError(
-                        f"the Dask cluster died (scheduler {self.describe()['scheduler']} lost: "
-                        f"{type(exc).__name__}); {len(results)} of {len(tasks)} tasks had finished",
+                        f"the Dask cluster died (scheduler {self.describe()['scheduler']} lost: {type(exc).__name__})",
                         results, len(tasks)) from None
                 if not retried:  # a task error on the engine: once more, with the shared values re-shared
                     args, kwargs = tasks[i]
@@ -303,7 +320,10 @@ class DaskEngine:
     def _recomputed(self, fut) -> bool:
         """Whether the scheduler ran ``fut``'s task again after a worker died (best effort: False
         when the scheduler does not answer)."""
-        try:
+        if not self._counting:
+            return False
+        try:  # one round trip (0.8 ms on a LocalCluster), against about a second per run
             return bool(self.client.run_on_scheduler(_suspicious, [fut.key]))
-        except Exception:  # noqa: BLE001 - a count, not a result
+        except Exception:  # noqa: BLE001 - a count, not a result (e.g. parallel_ctc not installed on the scheduler)
+            self._counting = False  # not asked again
             return False

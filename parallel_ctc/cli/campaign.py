@@ -121,7 +121,7 @@ def _campaign(args) -> int:
         if getattr(exc, "result", None) is None:
             raise
         res, lost = exc.result, exc
-    files = _write_outputs(res, out) if out is not None else []
+    files = _write_outputs(res, out) if out is not None and res.runs else []  # a cluster that died: what finished
     status = EXIT_OK
     if lost is not None or res.engine_failures():
         status = EXIT_ENGINE_FAILED
@@ -130,8 +130,8 @@ def _campaign(args) -> int:
     else:
         _print_summary(args, res, files)
     if lost is not None:
-        kept = f"; the finished runs are kept, marked incomplete, in {args.out}" if files else \
-            " (give --out DIR to keep the finished runs)"
+        kept = "" if not res.runs else (f"; the finished runs are kept, marked incomplete, in {args.out}" if files
+                                        else " (give --out DIR to keep the finished runs)")
         print(f"parallel-ctc campaign: error: {_one_line(lost)}{kept}", file=sys.stderr)
     elif res.engine_failures():
         print(f"parallel-ctc campaign: error: {res.engine_failures()} of {len(res.runs)} runs failed on the engine "
