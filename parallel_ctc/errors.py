@@ -21,6 +21,7 @@ __all__ = [
     "InvalidInputError",
     "PlanningError",
     "MissingDependencyError",
+    "ClusterLostError",
 ]
 
 
@@ -93,3 +94,13 @@ class PlanningError(InvalidInputError):
 
 class MissingDependencyError(ParallelCtcError, ImportError):
     """An optional dependency is missing; the message gives the exact ``pip install``."""
+
+
+class ClusterLostError(ParallelCtcError, RuntimeError):
+    """The cluster died mid-campaign (the scheduler lost, the client could not reconnect).
+    ``results``: ``{task index: result}`` of the tasks finished before, ``total``: tasks submitted."""
+
+    def __init__(self, message, results=None, total=0):
+        super().__init__(message)
+        self.results = dict(results or {})
+        self.total = int(total)

@@ -16,7 +16,7 @@ import os
 import re
 import warnings
 
-from ..errors import InvalidInputError, ParallelCtcError
+from ..errors import ClusterLostError, InvalidInputError
 from ..validation import bounded_repr, check_in_range, check_int
 from .run import _bounded
 
@@ -37,16 +37,6 @@ BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREAD
 ALLOWED_FAILURES = 3
 
 _HOST_PORT = re.compile(r"(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]{0,251}[A-Za-z0-9])?):([0-9]{1,5})")
-
-
-class ClusterLostError(ParallelCtcError):
-    """The cluster died mid-campaign (the scheduler lost, the client could not reconnect).
-    ``results``: ``{task index: result}`` of the tasks finished before, ``total``: tasks submitted."""
-
-    def __init__(self, message, results=None, total=0):
-        super().__init__(message)
-        self.results = dict(results or {})
-        self.total = int(total)
 
 
 def check_scheduler_address(address) -> str:
