@@ -360,11 +360,17 @@ def test_browser_animation_time_readout_follows_the_playback(chromium, fivebar, 
     log = viz.kinematic_crossing(fivebar, duration=0.5, rate=60.0)
     run = _Run(log, fivebar, "ctc")
     page = viz.write_demo_page(tmp_path, run, fps=30.0)
+    # from the start and playing, whatever the page did while the capture was taken (a 0.5 s clip may
+    # be anywhere in its loop on a loaded machine, and its time wraps at the end). Never a hang: a clip
+    # that does not move within 2000 animation frames resolves with what it shows; the assertions say so.
     probe = """new Promise(resolve => {
       const a = viewer.animator, el = document.getElementById('pc-clock');
-      const t1 = a.time, s1 = el.textContent;
+      a.seek(0); a.play();
+      let frames = 0, t1 = null, s1 = null;
       const later = () => {
-        if (a.time < t1 + 0.05) { requestAnimationFrame(later); return; }
+        frames += 1;
+        if (t1 === null) { if (frames >= 2) { t1 = a.time; s1 = el.textContent; } requestAnimationFrame(later); return; }
+        if (Math.abs(a.time - t1) < 0.05 && frames < 2000) { requestAnimationFrame(later); return; }  // the clip loops
         const s2 = el.textContent;
         a.pause(); a.seek(0.25); a.display_progress(0.25);
         requestAnimationFrame(() => requestAnimationFrame(() => resolve([s1, s2, el.textContent])));
