@@ -32,7 +32,8 @@ def _gs():
     """The 6-UPS and its plan of GS_TRAJ: the reference crossing's (shared with test_spatial_crossings),
     which plans that file with every limit checked, as load_trajectory_file does."""
     robot, ref, plan, _ = reference_case("gough_stewart")
-    assert ref.trajectory_path.resolve() == GS_TRAJ.resolve() and not ref.waive_limits
+    # the same file (the installed package's copy when not installed in place)
+    assert ref.trajectory_path.read_bytes() == GS_TRAJ.read_bytes() and not ref.waive_limits
     return robot, plan
 
 
