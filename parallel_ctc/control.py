@@ -72,7 +72,7 @@ from typing import Callable
 
 import numpy as np
 
-from .dynamics import _check_regular, _kernel_state, transition
+from .dynamics import _check_regular, _kernel_state, transition, wrenches
 from .errors import InvalidInputError, SingularityError
 from .estimator import PlatformEstimator
 from .hotpath import codes as _codes
@@ -211,8 +211,6 @@ def platform_weight(robot, q=None) -> np.ndarray:
     reference) with zero velocity and acceleration: the weight of the platform (and of the legs'
     share it carries) in the platform coordinates, N for translations and N m for rotations. Zero
     (to round-off) when gravity is normal to the platform's motion (a horizontal planar robot)."""
-    from .dynamics import wrenches
-
     q = robot.q_ref if q is None else q
     nv = robot.model.nv
     return wrenches(robot, robot.create_data(), q, np.zeros(nv), np.zeros(nv), closure_tol=None).w_p
