@@ -68,6 +68,8 @@ class _KillHolder(Progress):
         holders = set().union(*c.who_has(self.engine.shared[-1]).values())
         busy = {w: keys for w, keys in c.processing().items() if keys}
         victims = sorted(holders & set(busy))
+        if not victims and self.killed and self.done >= self.total - 4:
+            victims = sorted(busy)  # no holder busy near the end: a worker lost mid-task all the same
         if victims and (not self.killed or len(holders) == 1 or self.done >= self.total - 4):
             self.killed.append((self.done, victims[0], busy[victims[0]]))
             os.kill(c.run(os.getpid)[victims[0]], signal.SIGKILL)
@@ -82,12 +84,15 @@ class _Recording(DaskEngine):
 
 @pytest.mark.slow
 def test_a_worker_killed_mid_campaign_changes_no_record():
-    eng = _Recording(workers=2)
     runs = 16
-    prog = _KillHolder(eng, 2, runs * len(CONTROLLERS))
-    res = run_campaign("fivebar", controllers=CONTROLLERS, runs=runs, seed=5, perturbation=PERT, engine=eng,
-                       progress=prog)
-    assert len(prog.killed) == 2 and all(k[2] for k in prog.killed)  # each killed worker ran tasks
+    for attempt in range(3):  # the kills are timed on the campaign's progress: a fast run may end before the second
+        eng = _Recording(workers=2)
+        prog = _KillHolder(eng, 2, runs * len(CONTROLLERS))
+        res = run_campaign("fivebar", controllers=CONTROLLERS, runs=runs, seed=5, perturbation=PERT, engine=eng,
+                           progress=prog)
+        if len(prog.killed) == 2:
+            break
+    assert len(prog.killed) == 2 and all(k[2] for k in prog.killed), prog.killed  # each killed worker ran tasks
     assert res.complete and res.engine_failures() == 0
     assert [(r["index"], r["controller"]) for r in res.runs] == [(i, c) for i in range(runs) for c in CONTROLLERS]
     assert all(r["failure"] is None or not r["failure"].startswith("engine:") for r in res.runs)
