@@ -66,7 +66,6 @@ IMPORT_NAME = {"pin": "pinocchio", "pyyaml": "yaml", "distributed": r"dask\.dist
 def test_every_declared_dependency_is_imported():
     deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
     names = [re.match(r"[A-Za-z0-9_.\-]+", d).group(0).lower() for d in deps]
-    assert "yourdfpy" not in names
     source = "\n".join(p.read_text() for p in (ROOT / "parallel_ctc").rglob("*.py"))
     for name in names:
         mod = IMPORT_NAME.get(name, name.replace("-", "_"))

@@ -1,41 +1,41 @@
-"""``parallel-ctc export ROBOT --mjcf FILE``: a robot description as a MuJoCo model (docs/mujoco.md)."""
+"""``parallel-ctc export ROBOT --FORMAT PATH``: a robot description written in another format.
+
+One flag per format, exactly one given; each format's writer and its own options live in its own
+module (``_FORMATS`` below: flag -> module of this package, relative). A format module defines
+``add_arguments(group)`` (its options, on the shared parser) and ``export(robot, path, args) -> int``.
+"""
 
 from __future__ import annotations
 
-from .common import arg_number, check_output_file, command
+import importlib
+
+from .common import command
+
+#: flag -> (module, what it writes): the formats ``export`` writes, in ``--help`` order
+_FORMATS = {
+    "mjcf": (".export_mjcf", "FILE", "MJCF file to write (.xml); the platform, reference and thresholds go to "
+             "FILE's stem + .yaml (docs/mujoco.md)"),
+}
+
+
+def _module(flag):
+    return importlib.import_module(_FORMATS[flag][0], __package__)
 
 
 def _setup_export(p):
-    from ..mjcf import DEFAULT_INTEGRATOR, DEFAULT_SOLIMP, DEFAULT_SOLREF, DEFAULT_TIMESTEP, INTEGRATORS
-
     p.add_argument("robot", help="built-in robot name or path to a closure .yaml / .urdf / MJCF .xml")
-    p.add_argument("--mjcf", required=True, metavar="FILE",
-                   help="MJCF file to write (.xml); the platform, reference and thresholds go to FILE's stem + .yaml")
-    p.add_argument("--solref", nargs=2, type=arg_number("--solref", 0.0, None, lo_open=True), default=list(DEFAULT_SOLREF),
-                   metavar=("TIMECONST", "DAMPRATIO"), help="closure solref: time constant (s) and damping ratio")
-    p.add_argument("--solimp", nargs=5, type=arg_number("--solimp", 0.0, None, lo_open=True), default=list(DEFAULT_SOLIMP),
-                   metavar=("D0", "DWIDTH", "WIDTH", "MID", "POWER"), help="closure solimp (impedance)")
-    p.add_argument("--timestep", type=arg_number("--timestep", 1e-7, 1e-2), default=DEFAULT_TIMESTEP, metavar="S",
-                   help="MuJoCo time step (s)")
-    p.add_argument("--integrator", choices=INTEGRATORS, default=DEFAULT_INTEGRATOR, help="MuJoCo integrator")
-    p.add_argument("--no-sidecar", action="store_true",
-                   help="do not write the YAML beside the file (load_robot then needs the platform given)")
-    p.add_argument("--no-visuals", action="store_true", help="leave the visual geometries out")
+    g = p.add_mutually_exclusive_group(required=True)
+    for flag, (_, metavar, help) in _FORMATS.items():
+        g.add_argument(f"--{flag}", metavar=metavar, default=None, help=help)
+    for flag in _FORMATS:
+        _module(flag).add_arguments(p)
 
 
-@command("export", "write a robot as a MuJoCo MJCF model (closures as connect/weld equalities)")(_setup_export)
+@command("export", "write a robot in another format (MJCF: closures as connect/weld equalities)")(_setup_export)
 def _export(args) -> int:
     from .. import load_robot
-    from ..errors import InvalidInputError
-    from ..mjcf import export_mjcf
 
-    out = check_output_file(args.mjcf, flag="--mjcf")
-    if out.suffix != ".xml":
-        raise InvalidInputError(f"--mjcf '{out}': the MJCF file must end in .xml")
+    (flag,) = [f for f in _FORMATS if getattr(args, f) is not None]
+    module = _module(flag)
     robot = load_robot(args.robot, backend=args.backend)
-    export_mjcf(robot, out, solref=tuple(args.solref), solimp=tuple(args.solimp), timestep=args.timestep,
-                integrator=args.integrator, sidecar=not args.no_sidecar, visuals=not args.no_visuals)
-    print(f"wrote {out}" + ("" if args.no_sidecar else f" and {out.with_suffix('.yaml')}"))
-    print(f"  {len(robot.closures)} closures as connect/weld (solref {args.solref[0]:g} {args.solref[1]:g}), "
-          f"{robot.n} motors, time step {args.timestep:g} s, {args.integrator}")
-    return 0
+    return module.export(robot, getattr(args, flag), args)
