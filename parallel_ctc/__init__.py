@@ -40,6 +40,7 @@ from .geometry import (
 )
 from .hotpath import BACKENDS
 from .kinematics import KinematicsReport, analyze
+from .logs import RunLog, read_log, write_log
 from .planning import CrossingPlan, JointTrajectory, Waypoint, paper_trajectory, plan_crossing
 from .simulation import Plant, PlantConfig, SimulationResult, simulate
 
@@ -58,6 +59,8 @@ __all__ = [
     "CrossingPlan", "JointTrajectory", "Waypoint", "paper_trajectory", "plan_crossing",
     "CONTROLLERS", "ControllerConfig", "Reference", "make_controller",
     "Plant", "PlantConfig", "SimulationResult", "simulate",
+    # run logs (real or simulated)
+    "RunLog", "read_log", "write_log",
     "run_campaign", "Perturbation", "CampaignResult",
 ] + errors.__all__
 

@@ -20,6 +20,7 @@ __all__ = [
     "SingularityError",
     "InvalidInputError",
     "PlanningError",
+    "LogFormatError",
     "MissingDependencyError",
     "ClusterLostError",
 ]
@@ -90,6 +91,19 @@ class PlanningError(InvalidInputError):
         self.value = value
         self.bound = bound
         self.time = time
+
+
+class LogFormatError(InvalidInputError):
+    """A run log (:mod:`parallel_ctc.logs`: CSV or .npz) is malformed or does not match the robot.
+
+    ``path`` names the file, ``column`` and ``row`` the place (None where not one column or row).
+    """
+
+    def __init__(self, message: str, *, path=None, column=None, row=None):
+        super().__init__(message)
+        self.path = path
+        self.column = column
+        self.row = row
 
 
 class MissingDependencyError(ParallelCtcError, ImportError):

@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import InvalidInputError
 from ..planning import MAX_DURATION
 from ..trajectory_file import load_trajectory_file
-from .common import (EXIT_OK, EXIT_RUN_FAILED, _print_json, add_plant_choice, add_platform_wrench_arg, arg_number, check_output_dir, command,
+from .common import (EXIT_OK, EXIT_RUN_FAILED, _print_json, add_plant_choice, add_platform_wrench_arg, arg_number, check_output_dir, check_output_file, command,
                      publish, select_plant, staging)
 
 RUN_KEYS = ("controller", "crossed", "returned", "assembly_modes", "max_error_deg", "max_torque",
@@ -404,6 +404,9 @@ def _setup_sim(p):
                    help="true / model joint friction ratio")
     p.add_argument("--json", action="store_true", help="print JSON (keys robot, run, files, exit_status)")
     p.add_argument("--out", default=None, help="folder for plots, logs and the HTML page")
+    p.add_argument("--log", default=None, metavar="FILE",
+                   help="write the run log (.csv or .npz: t, q:, tau:, qd: per actuated joint; docs/logs.md), "
+                        "the file a real robot's loop writes")
     p.add_argument("--allow-external-meshes", action="store_true",
                    help="with --out: let the HTML page embed mesh files the URDF names outside its own folder")
 
@@ -427,6 +430,9 @@ def _simulate(args) -> int:
     from ..simulation import simulate
 
     out = check_output_dir(args.out) if args.out else None  # before any simulation
+    log = check_output_file(args.log, flag="--log") if args.log else None
+    if log is not None and log.suffix.lower() not in (".csv", ".npz"):
+        raise InvalidInputError(f"--log '{log}': a run log is a .csv or .npz file (docs/logs.md)")
     robot = load_robot(args.robot, backend=args.backend, allow_external_meshes=args.allow_external_meshes, # meshes read only with the flag
                        platform=args.platform_joints)
     if out is not None:  # the page would refuse an external mesh after the run: refuse it now
@@ -453,6 +459,10 @@ def _simulate(args) -> int:
     s = res.summary(targets)
     files = _write_outputs(robot, {ctrl.name: res}, plan, out, allow_external_meshes=args.allow_external_meshes) \
         if out is not None else []
+    if log is not None:  # the run's log, failed runs included (what happened is what a lab would have logged)
+        from ..logs import log_from_result
+
+        files.append(log_from_result(robot, res).write(log))
     status = run_status(s)
     if args.json:
         _print_json({"robot": robot.name, "crossings": crossing_info(robot, plan), "run": s,
