@@ -196,6 +196,26 @@ def test_a_run_lost_on_the_engine_fails_the_command(monkeypatch, capsys):
     assert len(err) == 1 and "1 of 2 runs failed on the engine" in err[0]
 
 
+def test_a_study_whose_cluster_dies_exits_4_not_2(monkeypatch, capsys):
+    """A dead cluster is the engine's failure, not bad input: `study` exits 4 (it exited 2), one line."""
+    import parallel_ctc.campaign as campaign
+
+    class Dies(InlineEngine):
+        kind = "dask"
+
+        def __init__(self, **kw):
+            pass
+
+        def map(self, fn, tasks, shared=(), progress=None):
+            raise ClusterLostError("the Dask cluster died (test): scheduler lost", {}, len(list(tasks)))
+            yield  # a generator, as the engines' map
+
+    monkeypatch.setattr(campaign, "DaskEngine", Dies)
+    assert main(["study", "overconstraint", "--durations", "0.8", "--frictions", "0.0", "--json"]) == 4
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cluster died" in err[0] and err[0].startswith("parallel-ctc study: error:")
+
+
 # ------------------------------------------------------------------------------ addresses
 def test_scheduler_addresses_that_are_not_a_dask_scheduler(capsys):
     srv = socket.socket()

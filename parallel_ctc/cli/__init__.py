@@ -3,8 +3,8 @@
 Exit status (docs/cli.md): 0 success; 1 internal error (a bug: please report it);
 2 bad input (arguments, descriptions, trajectory files, unreachable poses, unusable
 output paths); 3 ``simulate`` only: the run failed (plant failure, controller stopped)
-or did not follow its planned assembly-mode sequence; 4 ``campaign`` only: its cluster died
-(finished runs kept) or a run failed on the engine; 130 interrupted (Ctrl-C); 143 terminated
+or did not follow its planned assembly-mode sequence; 4 ``campaign`` and ``study``: the cluster died
+(a campaign keeps its finished runs) or a run failed on the engine; 130 interrupted (Ctrl-C); 143 terminated
 (SIGTERM, handled as Ctrl-C: staged outputs removed).
 Every failure is one line on stderr, never a traceback.
 
@@ -19,8 +19,8 @@ import argparse
 import signal
 import sys
 
-from ..errors import ParallelCtcError
-from .common import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, CliParser
+from ..errors import ClusterLostError, ParallelCtcError
+from .common import COMMANDS, EXIT_BAD_INPUT, EXIT_ENGINE_FAILED, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, CliParser
 
 # ------------------------------------------------------------------------------ main
 def build_parser() -> argparse.ArgumentParser:
@@ -32,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Model and control parallel robots through Type-2 singularities. Each command's options: "
                     "parallel-ctc COMMAND --help; the guides: README.md and docs/ in the source repository.",
         epilog="exit status: 0 ok, 1 internal error, 2 bad input, 3 simulate: run failed or plan not followed, "
-               "4 campaign: cluster died or a run lost, 130 interrupted, 143 terminated (docs/cli.md)",
+               "4 campaign, study: cluster died or a run lost, 130 interrupted, 143 terminated (docs/cli.md)",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=CliParser)
     sub.required = True
@@ -115,6 +115,9 @@ def _main(argv) -> int:
         except Exception:  # pragma: no cover
             pass
         return EXIT_OK
+    except ClusterLostError as exc:  # not the input's fault: the engine's (campaign handles its own, keeping runs)
+        print(f"{where}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_ENGINE_FAILED
     except ParallelCtcError as exc:
         print(f"{where}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -7,12 +7,11 @@ from pathlib import Path
 
 import sys
 
-from .common import EXIT_OK, _print_json, add_plant_choice, add_platform_wrench_arg, arg_number, command, jsonable, select_plant
+from .common import EXIT_ENGINE_FAILED, EXIT_OK, _print_json, add_plant_choice, add_platform_wrench_arg, arg_number, command, jsonable, select_plant
 
 #: exit status of a campaign the engine did not run whole: its cluster died mid-way (the runs that
 #: had finished are printed and kept, marked incomplete), or a run's task failed on the engine
 #: twice (recorded, ``failure`` = ``engine: ...``); docs/cli.md
-EXIT_ENGINE_FAILED = 4
 
 
 def add_engine_args(p):
