@@ -15,6 +15,10 @@ from .common import command
 _FORMATS = {
     "mjcf": (".export_mjcf", "FILE", "MJCF file to write (.xml); the platform, reference and thresholds go to "
              "FILE's stem + .yaml (docs/mujoco.md)"),
+    "urdf": (".export_urdf", "DIR", "folder to write DIR/<robot>.urdf + DIR/<robot>.yaml (closures) and DIR/meshes/ into "
+             "(docs/robot-format.md, Export)"),
+    "sdf": (".export_sdf", "FILE", "SDF file to write (.sdf, poses at the reference configuration, closures as joints); "
+            "actuated joints and platform go to FILE's stem + .yaml"),
 }
 
 
