@@ -75,6 +75,8 @@ def closure_mapping(robot, urdf_name: str, *, spherical=(), virtual=None) -> dic
     if robot.workspace_lower is not None:
         out["workspace"] = {"lower": [float(v) for v in robot.workspace_lower],
                             "upper": [float(v) for v in robot.workspace_upper]}
+    if robot.options.get("idle") == "keep":  # the motions were kept, not locked: the tree written has them
+        out["idle"] = "keep"
     if spherical:
         out["joint_name"] = list(spherical)
         out["joint_type"] = ["SPHERICAL"] * len(spherical)
@@ -87,7 +89,7 @@ def closure_yaml(robot, urdf_name: str, *, spherical=(), virtual=None) -> str:
     source = robot.yaml_path.name if robot.yaml_path is not None else "memory"
     head = [f"# written by parallel_ctc (parallel-ctc export --urdf) from {source}: the loop closures of {urdf_name}",
             "# (docs/robot-format.md). Rows are explicit; the reference seeds every 1-DoF joint at full precision."]
-    if robot.idle_motions:
+    if robot.idle_motions and robot.options.get("idle") != "keep":
         head.append(f"# {len(robot.idle_motions)} idle motion(s) were locked at load: "
                     + ", ".join(f"{m.locked_joint}" for m in robot.idle_motions) + " (not in the URDF)")
     if spherical:
