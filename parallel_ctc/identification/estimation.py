@@ -1,0 +1,271 @@
+"""Estimation from logged encoder positions and torques: filtering, the observation matrix, IDIM-WLS.
+
+Data processing (Gautier's IDIM with parallel decimation), for a log sampled at ``fs = 1 / dt``:
+
+1. zero-phase low-pass of the actuated positions q_a and of the torques tau alike: a Butterworth
+   filter of order ``order`` (default 4) and cut-off ``cutoff`` (Hz; default 20 Hz, at most 0.4 fs)
+   applied forward and backward (``scipy.signal.butter`` + ``filtfilt``: no phase lag, squared
+   magnitude response);
+2. qd_a and qdd_a by second-order central differences of the filtered q_a (``numpy.gradient``);
+3. decimation: every ``decimation``-th sample kept (default ``round(fs / (10 cutoff))``, at least 1),
+   the first and last ``2 decimation + 2`` samples dropped (filter and difference edges);
+4. the closed states from the forward geometric model along the log (continuation from the
+   configuration nearest the reference, so the assembly mode is followed through Type-2
+   crossings), v and a from the actuated rates (16);
+5. samples in the switching band of a Type-2 singularity, ``|delta| < band`` (default the robot's
+   eps: where the controllers use the simplified model only and (6) grows like 1/|delta|), are
+   excluded and counted (``excluded_singular``).
+
+IDIM-WLS: the stacked base observation matrix W_b (n N, r) and torques y, ordinary least squares,
+per-joint residual variances ``sigma_j^2 = ||y_j - W_j beta||^2 / (N - r / n)``, then weighted least squares
+with the rows of joint j divided by sigma_j. Covariance ``C = sigma_w^2 (W_w^T W_w)^-1`` with
+``sigma_w^2 = ||rho_w||^2 / (n N - r)``; relative standard deviation ``%sigma_i = 100 sqrt(C_ii) /
+|beta_i|``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+import scipy.signal
+
+from ..errors import ClosureError, InvalidInputError, SingularityError
+from ..dynamics import state_from_actuated
+from ..geometry import close_actuated, forward_geometry, least_squares_closure
+from ..kinematics import analyze
+from .base import BaseParameters, rank_split
+from .regressor import closed_loop_regressor
+
+__all__ = ["FilterConfig", "Observations", "observations", "Estimate", "estimate", "filter_log"]
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """Zero-phase filter and decimation settings (module docstring): cut-off Hz, order, decimation
+    factor (None: automatic), Type-2 band on |delta| (None: the robot's eps)."""
+
+    cutoff: float = 20.0
+    order: int = 4
+    decimation: int | None = None
+    band: float | None = None
+
+    def __post_init__(self):
+        if not (np.isfinite(self.cutoff) and self.cutoff > 0):
+            raise InvalidInputError(f"cutoff = {self.cutoff!r}: a cut-off frequency in Hz > 0, e.g. 20")
+        if not (isinstance(self.order, int) and 1 <= self.order <= 10):
+            raise InvalidInputError(f"order = {self.order!r}: a Butterworth order 1..10, e.g. 4")
+        if self.decimation is not None and not (isinstance(self.decimation, int) and self.decimation >= 1):
+            raise InvalidInputError(f"decimation = {self.decimation!r}: an integer >= 1, or None for automatic")
+        if self.band is not None and not (np.isfinite(self.band) and self.band >= 0):
+            raise InvalidInputError(f"band = {self.band!r}: a |delta| threshold >= 0, or None for the robot's eps")
+
+
+def filter_log(t, q_a, tau, config: FilterConfig):
+    """(t, q_a, qd_a, qdd_a, tau) filtered, differentiated and decimated (steps 1-3), arrays (N', n)."""
+    t = np.asarray(t, dtype=float)
+    dt = float(np.median(np.diff(t)))
+    fs = 1.0 / dt
+    if np.max(np.abs(np.diff(t) - dt)) > 1e-3 * dt:
+        raise InvalidInputError(f"the log is not uniformly sampled (steps from {np.min(np.diff(t)):.3g} to "
+                                f"{np.max(np.diff(t)):.3g} s); resample it at a fixed period")
+    cutoff = config.cutoff
+    if cutoff >= 0.4 * fs:
+        raise InvalidInputError(f"cutoff = {cutoff:g} Hz is not below 0.4 x the sampling rate {fs:g} Hz; lower it")
+    b, a = scipy.signal.butter(config.order, cutoff / (0.5 * fs))
+    pad = 3 * max(len(a), len(b))
+    if len(t) <= pad + 8:
+        raise InvalidInputError(f"the log has {len(t)} samples, too few to filter (need more than {pad + 8})")
+    qf = scipy.signal.filtfilt(b, a, q_a, axis=0)
+    qd = np.gradient(qf, dt, axis=0)
+    qdd = np.gradient(qd, dt, axis=0)
+    tf = None if tau is None else scipy.signal.filtfilt(b, a, tau, axis=0)
+    dec = config.decimation or max(1, int(round(fs / (10.0 * cutoff))))
+    edge = 2 * dec + 2
+    keep = np.arange(edge, len(t) - edge, dec)
+    return t[keep], qf[keep], qd[keep], qdd[keep], (None if tf is None else tf[keep])
+
+
+@dataclass
+class Observations:
+    """The observation matrix of a log: W (n N, p) standard columns (rows sample-major: all joints of
+    sample 0, then sample 1, ...), y (n N,) measured torques less the known ones, the kept times (N,),
+    the closed states q (N, nq), v, a (N, nv), the counts of excluded samples."""
+
+    W: np.ndarray
+    y: np.ndarray
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tau: np.ndarray
+    tau_known: np.ndarray
+    n_total: int
+    excluded_singular: int
+    band: float
+    filter: FilterConfig = field(default_factory=FilterConfig)
+
+
+def _start_configuration(robot, data, q_a0, q0):
+    if q0 is not None:
+        return np.asarray(q0, dtype=float)
+    try:
+        return forward_geometry(robot, data, q_a0, guess=robot.q_ref)
+    except ClosureError:
+        raise InvalidInputError(f"the log's first actuated positions {np.round(q_a0, 4).tolist()} have no closed "
+                                "configuration near the reference one; check the joint order and units") from None
+
+
+def track(robot, data, q_a, start, *, tol=1e-10):
+    """(Q (N, nq), solved (N,) bool): the FGM along the actuated path q_a (N, n) from ``start``.
+
+    Each Newton solve starts from the first-order predictor ``q_k + (q_k - q_{k-1})`` on the manifold,
+    so the assembly mode is followed; where Newton fails (at and next to a Type-2 singularity, where the
+    two branches meet, or beyond the fold after filtering) the least-squares closure from the predictor
+    stands in and the sample is marked unsolved (excluded). More than a fifth of the samples unsolved
+    is an InvalidInputError (the positions are not this robot's, or they jump)."""
+    N = len(q_a)
+    Q = np.empty((N, robot.model.nq))
+    solved = np.zeros(N, dtype=bool)
+    prev, cur = None, np.asarray(start, dtype=float)
+    model = robot.model
+    for k in range(N):
+        guess = cur if prev is None else pin.integrate(model, cur, pin.difference(model, prev, cur))
+        try:
+            q = close_actuated(robot, data, q_a[k], guess, tol=tol)
+            solved[k] = True
+        except ClosureError:
+            g = guess.copy()
+            g[robot.idx_qa] = q_a[k]
+            q = least_squares_closure(robot, data, g)[0]
+        prev, cur = cur, q
+        Q[k] = q
+    if N and np.count_nonzero(~solved) > 0.2 * N:
+        raise InvalidInputError(f"the forward geometry fails at {np.count_nonzero(~solved)} of {N} samples of the log; "
+                                f"the positions are not those of robot '{robot.name}' (joint order, units) or jump "
+                                "between samples")
+    return Q, solved
+
+
+def observations(robot, t, q_a, tau, params, *, config: FilterConfig = FilterConfig(), q0=None, data=None) -> Observations:
+    """Steps 1-5 of the module docstring on a log (t (N,) s, q_a (N, n), tau (N, n)): the
+    observation matrix of the standard parameters ``params`` (:func:`~.regressor.parameter_set`)."""
+    data = robot.create_data() if data is None else data
+    tk, qa, qd, qdd, tf = filter_log(t, q_a, tau, config)
+    band = robot.eps if config.band is None else config.band
+    start = _start_configuration(robot, data, qa[0], q0)
+    Q, solved = track(robot, data, qa, start)
+    rows, ys, known, keep, V, A = [], [], [], [], [], []
+    excluded = 0
+    for k in range(len(tk)):
+        if not solved[k]:
+            excluded += 1
+            continue
+        try:
+            kin = analyze(robot, data, Q[k])
+            if abs(kin.delta) < band or kin.type2:
+                excluded += 1
+                continue
+            v, a = state_from_actuated(robot, data, Q[k], qd[k], qdd[k])
+            Y, t_known = closed_loop_regressor(robot, data, Q[k], v, a, params, kin=kin)
+        except SingularityError:
+            excluded += 1
+            continue
+        rows.append(Y)
+        known.append(t_known)
+        ys.append(tf[k] - t_known)
+        keep.append(k)
+        V.append(v)
+        A.append(a)
+    p = params.size
+    W = np.vstack(rows) if rows else np.zeros((0, p))
+    return Observations(W=W, y=np.concatenate(ys) if ys else np.zeros(0), t=tk[keep], q=Q[keep],
+                        v=np.array(V).reshape(-1, robot.model.nv), a=np.array(A).reshape(-1, robot.model.nv),
+                        tau=tf[keep], tau_known=np.array(known).reshape(-1, robot.n), n_total=len(tk),
+                        excluded_singular=excluded, band=band, filter=config)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """IDIM-WLS result: base parameters ``beta`` (r,), their covariance (r, r) and relative standard
+    deviations ``rel_std`` (%, r), the per-joint noise sigma (n,) (N m or N), the residual RMS per
+    joint (n,), cond(W_b), the standard set ``pi`` (p,) that reproduces beta (dependent parameters at
+    their nominal values, or the physically consistent solution), the sample counts."""
+
+    base: BaseParameters
+    beta: np.ndarray
+    covariance: np.ndarray
+    rel_std: np.ndarray
+    sigma_joint: np.ndarray
+    residual_rms: np.ndarray
+    condition_number: float
+    pi: np.ndarray
+    n_samples: int
+    n_total: int
+    excluded_singular: int
+    consistent: bool
+
+
+def _unexcited(base, Wb):
+    """The base parameters a (rank-deficient) base observation matrix does not determine."""
+    perm, _, r, _ = rank_split(Wb / np.maximum(np.linalg.norm(Wb, axis=0), 1e-300))
+    return [base.names[i] for i in perm[r:]]
+
+
+def _check_observations(base, obs, n):
+    r = base.rank
+    N = len(obs.t)
+    if N * n < r or N < 2:
+        raise InvalidInputError(f"the log gives {N} usable samples ({N * n} equations; {obs.excluded_singular} of "
+                                f"{obs.n_total} excluded near Type-2 singularities) for {r} base parameters; "
+                                "record a longer or richer trajectory")
+    Wb = base.columns(obs.W)
+    bad = _unexcited(base, Wb)
+    if bad:
+        raise InvalidInputError(f"the log does not excite {len(bad)} base parameter(s): {', '.join(bad[:8])}"
+                                f"{' ...' if len(bad) > 8 else ''}; record an exciting trajectory (plan_excitation) "
+                                "or leave them out (bodies, friction)")
+    return Wb
+
+
+def _wls(Wb, y, n):
+    """(beta, covariance, sigma_joint, weights per row) of IDIM-WLS (module docstring)."""
+    N = len(y) // n
+    r = Wb.shape[1]
+    beta0 = np.linalg.lstsq(Wb, y, rcond=None)[0]
+    res = (y - Wb @ beta0).reshape(N, n)
+    dof = max(N - r / n, 1.0)
+    sigma = np.sqrt(np.sum(res ** 2, axis=0) / dof)
+    sigma = np.where(sigma > 0, sigma, max(np.max(sigma), 1e-12))
+    w = np.tile(1.0 / sigma, N)
+    Ww, yw = Wb * w[:, None], y * w
+    beta = np.linalg.lstsq(Ww, yw, rcond=None)[0]
+    rho = yw - Ww @ beta
+    s2 = float(rho @ rho) / max(len(y) - r, 1)
+    cov = s2 * np.linalg.pinv(Ww.T @ Ww)
+    return beta, cov, sigma, w
+
+
+def estimate(base: BaseParameters, obs: Observations, *, consistent=False) -> Estimate:
+    """IDIM-WLS of the base parameters from :func:`observations` (module docstring); InvalidInputError
+    for too few samples or base parameters the log does not excite (named). ``consistent``: the
+    standard parameters by :func:`~.consistent.consistent_standard` (cvxpy; positive masses, positive
+    semi-definite pseudo-inertias, non-negative friction), beta their base combination."""
+    n = obs.tau.shape[1]
+    Wb = _check_observations(base, obs, n)
+    beta, cov, sigma, w = _wls(Wb, obs.y, n)
+    if consistent:
+        from .consistent import consistent_standard
+
+        pi = consistent_standard(base.params, obs.W, obs.y, w)
+        beta = base.from_standard(pi)
+    else:
+        pi = base.to_standard(beta)
+    with np.errstate(divide="ignore"):
+        rel = 100.0 * np.sqrt(np.maximum(np.diag(cov), 0.0)) / np.abs(beta)
+    res = (obs.y - Wb @ beta).reshape(-1, n)
+    return Estimate(base=base, beta=beta, covariance=cov, rel_std=rel, sigma_joint=sigma,
+                    residual_rms=np.sqrt(np.mean(res ** 2, axis=0)), condition_number=float(np.linalg.cond(Wb)),
+                    pi=pi, n_samples=len(obs.t), n_total=obs.n_total, excluded_singular=obs.excluded_singular,
+                    consistent=bool(consistent))
