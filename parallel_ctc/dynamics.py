@@ -33,6 +33,7 @@ from .errors import InvalidInputError, SingularityError
 from .validation import bounded_repr, check_configuration
 from .geometry import CLOSURE_TOL, _check_vec, _closed_or_raise, check_closure_tol
 from .hotpath import codes as _codes
+from .hotpath.python import idle as _idle_kernels
 from .hotpath.python.small import solve as _solve
 from .hotpath.python.small import svd_small as _svd_small
 from .kinematics import TYPE1_TOL, KinematicsReport, RANK_TOL, report_from_workspace
@@ -191,7 +192,7 @@ def _complement(robot, known) -> np.ndarray:
     return other
 
 
-def _closed_state(robot, data, q, known, rate, acc, what, closure_tol=CLOSURE_TOL):
+def _closed_state(robot, data, q, known, rate, acc, what, closure_tol=CLOSURE_TOL, v_idle=None):
     """(v, a) with the ``known`` velocity coordinates set to (rate, acc), the others from
     K v = 0 and K a + Kdot v = 0 (one inverse of the other columns of K, condition-checked).
     q must be nq finite numbers (InvalidInputError) and closed to ``closure_tol`` (ClosureError,
@@ -204,6 +205,8 @@ def _closed_state(robot, data, q, known, rate, acc, what, closure_tol=CLOSURE_TO
         _closed_or_raise(robot, r_closure, closure_tol, "configuration q")
     K = ws.K.copy()
     other = _complement(robot, known)
+    if kern.n_idle:
+        return _closed_state_idle(robot, kern, ws, q, K, known, other, rate, acc, what, v_idle)
     Hi = _inverse_checked(K[:, other], what)
     Kk = K[:, known]
     v = np.zeros(robot.model.nv)
@@ -216,7 +219,20 @@ def _closed_state(robot, data, q, known, rate, acc, what, closure_tol=CLOSURE_TO
     return v, a
 
 
-def state_from_platform(robot, data, q, xd, xdd, *, closure_tol=CLOSURE_TOL):
+def _closed_state_idle(robot, kern, ws, q, K, known, other, rate, acc, what, v_idle):
+    """(v, a) of :func:`_closed_state` with idle motions kept (``idle: keep``): minimum-norm rates plus
+    ``v_idle``, idle accelerations from the idle dynamics (hotpath/python/idle.py, ``closed_state``)."""
+    v_idle = None if v_idle is None else _tree_vec(robot, v_idle, "idle velocity v_idle")
+    out = _idle_kernels.closed_state(kern, ws, q, K, known, other, rate, acc, v_idle)
+    if out is None:
+        raise SingularityError(f"{what}: the matrix is singular")
+    if out is False:
+        raise InvalidInputError("v_idle must be a tree velocity along the idle motions (K v_idle = 0 with the "
+                                "actuated and platform parts zero); take it from idle_directions(robot, data, q)")
+    return out
+
+
+def state_from_platform(robot, data, q, xd, xdd, *, closure_tol=CLOSURE_TOL, v_idle=None):
     """Closed velocity and acceleration (v, a) (nv,) from platform rates (xd, xdd) (n,) at closed q.
 
     Solves ``[K_a K_d] [qd_a; qd_d] = -K_x xd`` and the second-order relation
@@ -224,23 +240,28 @@ def state_from_platform(robot, data, q, xd, xdd, *, closure_tol=CLOSURE_TOL):
     Type-2 singularities (only ``[K_a K_d]``, which is singular at Type-1 / leg
     singularities, is inverted). Raises :class:`SingularityError` where ``[K_a K_d]`` is
     singular (condition number above 1 / ``RANK_TOL``).
+
+    With idle motions kept (``idle: keep``) the rates are the minimum-norm ones plus ``v_idle``
+    (nv,), a velocity along the idle motions (default none), and the idle accelerations follow
+    from the idle dynamics ``Z^T (M_t a + h) = 0`` (exact whatever the inertia along them).
     """
     xd = _vec(xd, robot.n, "platform velocity xd")
     xdd = _vec(xdd, robot.n, "platform acceleration xdd")
     return _closed_state(robot, data, q, robot.idx_x, xd, xdd,
-                         "velocity from the platform (Type-1 or leg singularity)", closure_tol)
+                         "velocity from the platform (Type-1 or leg singularity)", closure_tol, v_idle)
 
 
-def state_from_actuated(robot, data, q, qd_a, qdd_a, *, closure_tol=CLOSURE_TOL):
+def state_from_actuated(robot, data, q, qd_a, qdd_a, *, closure_tol=CLOSURE_TOL, v_idle=None):
     """Closed (v, a) (nv,) from actuated rates (qd_a, qdd_a) (n,) at closed q.
 
     Undefined at a Type-2 singularity, where ``[K_d K_x]`` is singular: raises
-    :class:`SingularityError` (condition number above 1 / ``RANK_TOL``).
+    :class:`SingularityError` (condition number above 1 / ``RANK_TOL``). ``v_idle``: see
+    :func:`state_from_platform`.
     """
     qd_a = _vec(qd_a, robot.n, "actuated velocity qd_a")
     qdd_a = _vec(qdd_a, robot.n, "actuated acceleration qdd_a")
     return _closed_state(robot, data, q, robot.idx_a, qd_a, qdd_a,
-                         "velocity from the actuators (Type-2 singularity)", closure_tol)
+                         "velocity from the actuators (Type-2 singularity)", closure_tol, v_idle)
 
 
 def _check_regular(kin: KinematicsReport, what: str) -> None:
@@ -399,7 +420,11 @@ def general_model(robot, data, q, qd_a=None, *, v=None, kin=None, terms: TreeTer
     if v is None:
         # v = W qd_a first (the admissible-velocity basis, one solve), then the model at that v
         qd_a = _vec(qd_a, n, "actuated velocity qd_a")
-        Wdx = _solve_square(np.hstack((kin.K_d, kin.K_x)), -kin.K_a, "admissible velocities (Type-2 singularity)")
+        H = np.hstack((kin.K_d, kin.K_x))
+        if H.shape[0] < H.shape[1]:  # idle motions kept: the minimum-norm rates (no idle velocity)
+            Wdx = -np.linalg.lstsq(H, kin.K_a, rcond=RANK_TOL)[0]
+        else:
+            Wdx = _solve_square(H, -kin.K_a, "admissible velocities (Type-2 singularity)")
         W = np.zeros((robot.model.nv, n))
         W[robot.idx_a, :] = np.eye(n)
         W[np.concatenate([robot.idx_d, robot.idx_x])] = Wdx

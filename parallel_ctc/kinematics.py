@@ -75,7 +75,7 @@ from .hotpath.python import analysis as _an
 from .validation import check_configuration, check_vector
 
 __all__ = ["KinematicsReport", "analyze", "forward_geometry", "assembly_mode", "split_jacobian", "left_null_space", "type1_proximity",
-           "locked_motions", "coordinate_weakness", "has_angle_chain", "platform_speed", "RANK_TOL", "TYPE1_TOL",
+           "locked_motions", "idle_directions", "coordinate_weakness", "has_angle_chain", "platform_speed", "RANK_TOL", "TYPE1_TOL",
            "COORDINATE_WEAKNESS_TOL", "CLOSURE_TOL", "STATUSES"]
 
 #: every value of ``KinematicsReport.singularity``
@@ -231,6 +231,24 @@ def locked_motions(robot, K, k):
     """
     kern = robot.python_kernels
     return _an.locked_motions(kern, np.asarray(K, dtype=float)[:, kern.dx_cols], int(k))
+
+
+def idle_directions(robot, data, q) -> np.ndarray:
+    """Orthonormal basis (nv, k) of the idle motions kept at q (``idle: keep``; k = 0 otherwise).
+
+    The null space of K_d (the passive rates that move neither the actuated joints nor the
+    platform) embedded in the tree velocity, from the SVD of K_d at q (rad/s or m/s per unit);
+    a velocity ``Z @ s`` can be passed as ``v_idle`` to the dynamics' state functions.
+    """
+    q = check_configuration(robot, q, "configuration q")
+    k = robot.python_kernels.n_idle
+    Z = np.zeros((robot.model.nv, k))
+    if k:
+        ws = robot.python_workspace(data)
+        robot.python_kernels.jacobian_only(ws, q)
+        _, _, Vt = np.linalg.svd(ws.K[:, robot.idx_d])
+        Z[robot.idx_d] = Vt[robot.m - k:].T
+    return Z
 
 
 def has_angle_chain(robot) -> bool:

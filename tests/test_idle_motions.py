@@ -207,16 +207,26 @@ def test_a_motion_idle_only_in_the_plane_is_not_locked():
     assert "at some" in msg and "but not at others" in msg
 
 
-def test_idle_keep_is_refused_with_the_reason(tmp_path):
+def test_idle_keep_carries_the_rod_spins_and_gives_the_planar_kinematics_and_torques(tmp_path):
+    """idle: keep locks nothing: the rod spins stay in the tree (nc = m + n - k) and, the rods carrying
+    no inertia about their axis, J_inv and the torques are those of the planar description."""
     text = (CAD / "rod_fivebar.yaml").read_text() + "idle: keep\nurdf: " + str(CAD / "rod_fivebar.urdf") + "\n"
     (tmp_path / "r.yaml").write_text(text)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        with pytest.raises(pc.DescriptionError) as info:
-            pc.load_robot(tmp_path / "r.yaml")
-    msg = str(info.value)
-    assert "idle: keep is not supported yet" in msg and "b1_x" in msg and "idle: lock" in msg
-    assert "add closures or rows" not in msg
+        r = pc.load_robot(tmp_path / "r.yaml", backend="python")
+    assert [m.kept for m in r.idle_motions] == [True, True] and "b1_x" in r.model.names
+    assert (r.n, r.m, r.nc) == (2, 6, 6)
+    assert "kept" in r.idle_motions[0].describe()
+    p = load("rod_fivebar_planar.yaml")
+    x = POSES[1]
+    q, d = closed_at(r, x)
+    qp, dp = closed_at(p, x)
+    assert_allclose(pc.analyze(r, d, q).J_inv, pc.analyze(p, dp, qp).J_inv, rtol=1e-9, atol=1e-9)
+    v, a = state_from_platform(r, d, q, [0.1, -0.2], [1.0, 0.5])
+    vp, ap = state_from_platform(p, dp, qp, [0.1, -0.2], [1.0, 0.5])
+    tau_p = inverse_dynamics(p, dp, qp, vp, ap) - friction_forces(p, vp)[p.idx_a]
+    assert_allclose(inverse_dynamics(r, d, q, v, a), tau_p, rtol=1e-9, atol=1e-10)
 
 
 def test_idle_policy_is_validated(tmp_path):

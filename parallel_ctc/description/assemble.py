@@ -8,6 +8,7 @@ its reference configuration closed.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +17,7 @@ import pinocchio as pin
 from ..errors import DescriptionError, MobilityError, UnknownNameError
 from ..validation import bounded_repr
 from .closures import _closure_specs, _make_closures
-from .idle import _find_idle, _lock_spherical_spins
+from .idle import _find_idle, _lock_spherical_spins, measure_idle, warn_if_not_negligible
 from .mobility import _check_reference, _close_reference
 from .model import FRAME_ROWS, POINT_ROWS, ParallelRobot
 from .schema import VIRTUAL_COORDS, _as_list, _names, _options, _printable, _text
@@ -196,13 +197,10 @@ def _lock_idle(robot: ParallelRobot, ypath: Path, specs: list[dict], common: dic
     motions, lock_ids, spins = _find_idle(robot, ypath, q_full)
     if not motions:  # pragma: no cover - _find_idle raises when the mobility is too large
         raise MobilityError(f"{ypath.name}: {robot.nc} closure rows for m + n = {robot.m + robot.n} unknowns")
+    motions = measure_idle(robot, q_full, motions)
     if idle_policy == "keep":
-        raise DescriptionError(
-            f"{ypath.name}: idle: keep is not supported yet ({len(motions)} idle motion(s): "
-            + "; ".join(f"[{', '.join(m.joints)}]" for m in motions)
-            + "): carrying them needs a rank-revealing split of K_d through the kinematics and the dynamics; "
-            "use idle: lock (the default), which locks one joint per motion and leaves the dynamics exact"
-        )
+        return _keep_idle(robot, ypath, specs, common, q_full, motions)
+    warn_if_not_negligible(ypath, motions)
     if spins:
         model, q_full, visual = _lock_spherical_spins(model, q_full, spins, common["urdf_path"], urdf_text, visual)
         lock_ids = [model.getJointId(robot.model.names[i]) for i in lock_ids]
@@ -223,6 +221,23 @@ def _lock_idle(robot: ParallelRobot, ypath: Path, specs: list[dict], common: dic
         )
     q_red = _map_configuration(model, q_full, reduced)
     _check_reference(robot, ypath, guess=q_red, verify_samples=True)
+    return robot
+
+
+def _keep_idle(robot: ParallelRobot, ypath: Path, specs: list[dict], common: dict, q_full,
+               motions) -> ParallelRobot:
+    """The robot with its idle motions kept (``idle: keep``): the unlocked tree, nc = m + n - k rows of
+    full rank, mobility n + k, checked at the reference and at closed samples near it."""
+    kept = tuple(dataclasses.replace(m, kept=True) for m in motions)
+    robot = ParallelRobot(robot.name, robot.model, _make_closures(robot.model, specs, list(robot.platform_joints)),
+                          list(robot.actuated_joints), list(robot.platform_joints), idle_motions=kept, **common)
+    if robot.nc != robot.m + robot.n - len(kept):
+        raise MobilityError(
+            f"{ypath.name}: with {len(kept)} idle motion(s) kept the closures keep {robot.nc} rows but "
+            f"m + n - k = {robot.m} + {robot.n} - {len(kept)} = {robot.m + robot.n - len(kept)} are needed; "
+            "some closure rows are redundant: drop them"
+        )
+    _check_reference(robot, ypath, guess=q_full, verify_samples=True, idle=len(kept))
     return robot
 
 

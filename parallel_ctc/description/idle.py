@@ -9,6 +9,8 @@ two revolutes normal to the spin.
 
 from __future__ import annotations
 
+import dataclasses
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +22,17 @@ from ..geometry import closure_jacobian, solve_closure
 from ..validation import bounded_repr
 from .meshes import _rebuild_visual
 from .tree import _map_configuration, _rebuild_model
+
+
+#: relative generalised inertia (z^T M_t z / max diag M_t) above which a locked idle motion is not
+#: negligible: ``idle: lock`` warns (:class:`IdleMotionWarning`) with the figures (1e-5)
+INERTIA_RTOL = 1e-5
+#: fraction of the passive joint forces along an idle motion above which a lock is not negligible (1e-4)
+FORCE_RTOL = 1e-4
+
+
+class IdleMotionWarning(UserWarning):
+    """A locked idle motion carries inertia or joint forces: the locked dynamics is approximate."""
 
 
 @dataclass(frozen=True)
@@ -43,8 +56,34 @@ class IdleMotion:
     locked_value: float
     unit: str = "rad"
     replaced_by: tuple[str, ...] = ()
+    #: generalised inertia z^T M_t z along the unit motion z at the reference (kg m^2 per rad^2, or kg)
+    inertia: float = 0.0
+    #: z^T M_t z over the largest diagonal entry of M_t (dimensionless; :data:`INERTIA_RTOL`)
+    relative_inertia: float = 0.0
+    #: largest |z^T f_d| / |f_d| over the sampled states: the part of the passive joint forces acting
+    #: along the motion, which a lock absorbs (dimensionless; :data:`FORCE_RTOL`)
+    force_fraction: float = 0.0
+    #: smallest |component| of ``locked_joint`` in the unit motion over the sampled workspace poses
+    #: (the lock's margin from a made-up leg singularity; nan for a spherical spin)
+    lock_margin: float = float("nan")
+    #: True with ``idle: keep`` (the motion is carried, nothing is locked; ``locked_joint`` is the
+    #: joint a lock would take)
+    kept: bool = False
+
+    @property
+    def negligible(self) -> bool:
+        """True when the motion carries neither inertia nor force beyond INERTIA_RTOL / FORCE_RTOL."""
+        return self.relative_inertia <= INERTIA_RTOL and self.force_fraction <= FORCE_RTOL
+
+    def figures(self) -> str:
+        """The inertia and force figures in one phrase (units included)."""
+        return (f"z^T M z = {self.inertia:.3g} {'kg m^2' if self.unit == 'rad' else 'kg'} "
+                f"({self.relative_inertia:.2e} of max diag M), {100 * self.force_fraction:.3g} % of the passive "
+                "joint forces along it")
 
     def describe(self) -> str:
+        if self.kept:
+            return f"idle motion of [{', '.join(self.joints)}]: kept ({self.figures()})"
         if self.replaced_by:
             return (f"idle motion of [{', '.join(self.joints)}]: spin of spherical joint {self.locked_joint} locked at "
                     f"its closed orientation (replaced by revolutes {', '.join(self.replaced_by)})")
@@ -183,8 +222,13 @@ def _find_idle(robot, ypath: Path, q_ref: np.ndarray) -> tuple[list[IdleMotion],
     if Zs[0].shape[1] == 0:
         return [], [], []
     R, pivots, spins = _split_motions(robot, ypath, Zs[0])
+    margins = [float("nan")] * len(pivots)
+    if pivots and not spins:
+        far = _workspace_null_spaces(robot, q_ref, Zs[0].shape[1])
+        pivots, margins = _robust_pivots(robot, pivots, Zs + far)
+        R = np.linalg.solve(Zs[0].T[:, pivots], Zs[0].T)  # rows: 1 at their pivot, 0 at the others
     supports = _supports(R, pivots, Zs, robot.passive_joints_v, ypath)
-    motions, lock_ids = _locked_motions(robot, q_ref, R, pivots, supports)
+    motions, lock_ids = _locked_motions(robot, q_ref, R, pivots, supports, margins)
     for jid, w in spins:
         jname = robot.model.names[jid]
         keep = np.abs(w) > 1e-9
@@ -261,8 +305,77 @@ def _supports(R: np.ndarray, pivots: list[int], Zs: list[np.ndarray], names, ypa
     return supports
 
 
+def _workspace_null_spaces(robot, q_ref: np.ndarray, k: int, n: int = 12) -> list[np.ndarray]:
+    """Null-space bases (m, k) of K_d at up to ``n`` closed poses spread over the workspace.
+
+    Each pose is reached from the reference by moving the actuated coordinates by up to 0.8 rad
+    (0.8 L for a prismatic one) in four steps, closing the passive and platform coordinates at each
+    (the assembly mode of the reference). Poses where K_d has another null dimension than ``k``
+    (a leg singularity of the unlocked mechanism) are left out.
+    """
+    data = robot.create_data()
+    rng = np.random.default_rng(20261224)
+    scale = np.where(robot.actuated_is_prismatic, 0.8 * robot.characteristic_length, 0.8)
+    out = []
+    for _ in range(2 * n):
+        if len(out) == n:
+            break
+        step = rng.uniform(-1.0, 1.0, robot.n) * scale * rng.uniform(0.3, 1.0)
+        q = np.array(q_ref)
+        try:
+            for t in (0.25, 0.5, 0.75, 1.0):
+                q = robot.set_actuated(q, robot.actuated(q_ref) + t * step)
+                q = solve_closure(robot, data, q, free="passive_platform", max_iter=60)
+        except ClosureError:
+            continue
+        Z = _null_basis(closure_jacobian(robot, data, q)[:, robot.idx_d])
+        if Z.shape[1] == k:
+            out.append(Z)
+    return out
+
+
+def _pivot_margins(Zs: list[np.ndarray], pivots: list[int]) -> np.ndarray:
+    """Per motion, the smallest component of its pivot in the unit motion over the samples Zs.
+
+    With C = Z^T[:, pivots] (k, k) the motions split on the pivots are the rows of C^-1 Z^T; Z
+    orthonormal makes the norm of row i that of C^-1's, so the pivot's part of unit motion i is
+    1 / |row i of C^-1| (0 where C is singular: the lock would leave the motion free there).
+    """
+    worst = np.full(len(pivots), np.inf)
+    for Z in Zs:
+        C = Z.T[:, pivots]
+        sv = np.linalg.svd(C, compute_uv=False)
+        if sv[-1] < 1e-12 * max(sv[0], 1e-300):
+            return np.zeros(len(pivots))
+        worst = np.minimum(worst, 1.0 / np.linalg.norm(np.linalg.inv(C), axis=1))
+    return worst
+
+
+def _robust_pivots(robot, pivots: list[int], Zs: list[np.ndarray]) -> tuple[list[int], list[float]]:
+    """Joints to lock chosen so that each one's part in its motion stays away from zero over the poses
+    Zs (the reference's first), starting from the largest components at the reference and swapping
+    one pivot at a time for another 1-DoF passive joint while the smallest margin grows."""
+    one_dof = [c for c, i in enumerate(j for j in robot.passive_joint_ids for _ in range(robot.model.joints[j].nv))
+               if robot.model.joints[i].nv == 1]
+    best = list(pivots)
+    score = float(_pivot_margins(Zs, best).min())
+    for _ in range(2):
+        improved = False
+        for i in range(len(best)):
+            for j in one_dof:
+                if j in best:
+                    continue
+                trial = best[:i] + [j] + best[i + 1:]
+                s = float(_pivot_margins(Zs, trial).min())
+                if s > score + 1e-9:
+                    best, score, improved = trial, s, True
+        if not improved:
+            break
+    return best, [float(x) for x in _pivot_margins(Zs, best)]
+
+
 def _locked_motions(robot, q_ref: np.ndarray, R: np.ndarray, pivots: list[int],
-                    supports: list[set[int]]) -> tuple[list[IdleMotion], list[int]]:
+                    supports: list[set[int]], margins=None) -> tuple[list[IdleMotion], list[int]]:
     """One :class:`IdleMotion` per pivot, locked at its value in q_ref, and the joint ids to lock,
     in the order of the passive coordinates."""
     names = robot.passive_joints_v
@@ -276,7 +389,9 @@ def _locked_motions(robot, q_ref: np.ndarray, R: np.ndarray, pivots: list[int],
         qq = q_ref[jm.idx_q : jm.idx_q + jm.nq]
         value = float(np.arctan2(qq[1], qq[0])) if jm.nq == 2 else float(qq[0])  # continuous: (cos, sin)
         unit = "m" if "JointModelP" in jm.shortname() else "rad"
-        motions.append(IdleMotion(tuple(names[j] for j in sup), tuple(float(r[j]) for j in sup), jname, value, unit))
+        margin = float("nan") if margins is None else margins[i]
+        motions.append(IdleMotion(tuple(names[j] for j in sup), tuple(float(r[j]) for j in sup), jname, value, unit,
+                                  lock_margin=margin))
         lock_ids.append(jid)
     order = np.argsort([robot.passive_joints_v.index(m.locked_joint) for m in motions])
     return [motions[i] for i in order], [lock_ids[i] for i in order]
@@ -303,3 +418,73 @@ def _lock_spherical_spins(model, q, spins, upath: Path, text: str | None, visual
     new = _rebuild_model(model, replace)
     q_new = _map_configuration(model, q, new)
     return new, q_new, (_rebuild_visual(new, upath, text) if visual is not None else None)
+
+
+def _motion_rows(robot, motions) -> np.ndarray:
+    """The unit motions (p, m) in the passive velocity coordinates, from their joints and directions."""
+    names = list(robot.passive_joints_v)
+    rows = np.zeros((len(motions), robot.m))
+    for i, mo in enumerate(motions):
+        for j, c in zip(mo.joints, mo.direction):
+            rows[i, names.index(j)] = c
+        rows[i] /= np.linalg.norm(rows[i])
+    return rows
+
+
+def _state_forces(robot, data, q: np.ndarray, xd: np.ndarray, xdd: np.ndarray) -> np.ndarray:
+    """Tree forces f (nv,) at q with platform rates (xd, xdd) and the minimum-norm actuated and passive
+    rates of K v = 0, K a + Kdot v = 0 (the idle rates and accelerations zero, as a lock has them)."""
+    K = closure_jacobian(robot, data, q)
+    other = np.concatenate([robot.idx_a, robot.idx_d])
+    Kp = np.linalg.pinv(K[:, other], rcond=1e-10)
+    v, a = np.zeros(robot.model.nv), np.zeros(robot.model.nv)
+    v[robot.idx_x], a[robot.idx_x] = xd, xdd
+    v[other] = -Kp @ (K[:, robot.idx_x] @ xd)
+    gamma = robot.python_kernels.closure_drift(robot.python_workspace(data), q, v)
+    a[other] = -Kp @ (K[:, robot.idx_x] @ xdd + gamma)
+    m = robot.model
+    return pin.rnea(m, data.pin_data, q, v, a) + m.friction * np.sign(v) + m.damping * v
+
+
+def measure_idle(robot, q: np.ndarray, motions) -> list[IdleMotion]:
+    """``motions`` with their inertia and force figures measured on the unlocked ``robot`` at closed q.
+
+    For each unit motion z (nv,; its passive rates, zero elsewhere): ``inertia = z^T M_t z`` (crba
+    at q; kg m^2 for a rotation), ``relative_inertia`` = that over max diag M_t, and
+    ``force_fraction`` = max |z_d^T f_d| / |f_d| over five states at q (gravity alone, then four
+    platform rates of 1 rad/s or L/s per unit, accelerations of 10 per unit, drawn at random):
+    the part of the passive joint forces f_d acting along the motion, which a lock absorbs.
+    """
+    if not motions:
+        return []
+    data = robot.create_data()
+    rows = _motion_rows(robot, motions)
+    Mt = pin.crba(robot.model, data.pin_data, q)
+    Mt = np.triu(Mt) + np.triu(Mt, 1).T
+    Md = Mt[np.ix_(robot.idx_d, robot.idx_d)]
+    inertia = np.einsum("ij,jk,ik->i", rows, Md, rows)
+    top = float(np.max(np.diag(Mt))) if Mt.size else 1.0
+    rng = np.random.default_rng(20261224)
+    scale = np.where(robot.platform_is_rotation, 1.0, robot.characteristic_length)
+    frac = np.zeros(len(motions))
+    for k in range(5):
+        xd = np.zeros(robot.n) if k == 0 else rng.uniform(-1.0, 1.0, robot.n) * scale
+        xdd = np.zeros(robot.n) if k == 0 else 10.0 * rng.uniform(-1.0, 1.0, robot.n) * scale
+        f_d = _state_forces(robot, data, q, xd, xdd)[robot.idx_d]
+        norm = float(np.linalg.norm(f_d))
+        if norm > 0.0:
+            frac = np.maximum(frac, np.abs(rows @ f_d) / norm)
+    return [dataclasses.replace(mo, inertia=float(max(i, 0.0)), relative_inertia=float(max(i, 0.0) / max(top, 1e-300)),
+                                force_fraction=float(fr)) for mo, i, fr in zip(motions, inertia, frac)]
+
+
+def warn_if_not_negligible(ypath: Path, motions) -> None:
+    """With ``idle: lock``: one :class:`IdleMotionWarning` naming every locked motion that carries
+    inertia or joint forces (above INERTIA_RTOL / FORCE_RTOL), with its figures."""
+    bad = [mo for mo in motions if not mo.negligible]
+    if bad:
+        warnings.warn(
+            f"{ypath.name}: locking {len(bad)} idle motion(s) that are not negligible, so the locked dynamics is "
+            "approximate: " + "; ".join(f"[{', '.join(mo.joints)}] locked at {mo.locked_joint}: {mo.figures()}"
+                                        for mo in bad)
+            + "; use 'idle: keep' for the exact dynamics", IdleMotionWarning, stacklevel=3)

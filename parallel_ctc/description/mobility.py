@@ -69,13 +69,15 @@ def _rank(K: np.ndarray) -> int:
     return int(np.sum(sv > tol))
 
 
-def _check_reference(robot: ParallelRobot, ypath: Path, *, guess=None, verify_samples: bool = False) -> None:
+def _check_reference(robot: ParallelRobot, ypath: Path, *, guess=None, verify_samples: bool = False,
+                     idle: int = 0) -> None:
     """Close the reference configuration and check the mobility at it.
 
-    With ``verify_samples`` (after locking idle motions) the rank of K is also checked at
-    two more closed configurations near the reference.
+    With ``verify_samples`` (after locking idle motions, or keeping them) the rank of K is also
+    checked at two more closed configurations near the reference. ``idle``: the number of idle
+    motions kept (``idle: keep``), which the mobility nv - rank(K) = n + idle includes.
     """
-    q = _close_reference(robot, ypath, guess=guess)
+    q = _close_reference(robot, ypath, guess=guess, square=not idle)
     data = robot.create_data()
     K = closure_jacobian(robot, data, q)
     rank = _rank(K)
@@ -92,17 +94,21 @@ def _check_reference(robot: ParallelRobot, ypath: Path, *, guess=None, verify_sa
             f"away from a singularity{hint}"
         )
     mobility = robot.model.nv - rank
-    if mobility != robot.n:
+    if mobility != robot.n + idle:
+        kept = f" + {idle} idle motion(s) kept" if idle else ""
         raise MobilityError(
-            f"{ypath.name}: mobility nv - rank(K) = {robot.model.nv} - {rank} = {mobility} but {robot.n} actuators are declared"
+            f"{ypath.name}: mobility nv - rank(K) = {robot.model.nv} - {rank} = {mobility} but {robot.n} actuators "
+            f"are declared{kept}"
         )
     if verify_samples:
         rng = np.random.default_rng(7)
         for qs in _sample_closed(robot, data, q, 2, "passive_platform", rng):
             r = _rank(closure_jacobian(robot, data, qs))
             if r < robot.nc:
+                what = ("keeping the idle motions" if idle else
+                        f"locking the idle motions ({', '.join(m.locked_joint for m in robot.idle_motions)})")
                 raise MobilityError(
-                    f"{ypath.name}: after locking the idle motions ({', '.join(m.locked_joint for m in robot.idle_motions)}) "
+                    f"{ypath.name}: after {what} "
                     f"the closure Jacobian has rank {r} < {robot.nc} at a closed configuration near the reference: "
                     "a locked joint does not remove its motion everywhere; describe the mechanism without the duplicated joints"
                 )

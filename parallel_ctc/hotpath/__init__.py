@@ -64,7 +64,12 @@ def select(robot, backend: str = "auto", spec: RobotSpec | None = None):
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     spec = spec if spec is not None else build_spec(robot)
     reason = ""
-    if backend in ("auto", "native"):
+    if backend in ("auto", "native") and spec.n_idle:
+        reason = (f"native backend does not cover robot '{spec.name}': it keeps {spec.n_idle} idle motion(s) "
+                  "(idle: keep); use --backend python (backend='python') or idle: lock")
+        if backend == "native":
+            raise BackendUnavailable(reason)
+    elif backend in ("auto", "native"):
         factory, reason = native_status()
         if factory is not None:
             try:

@@ -67,6 +67,7 @@ class RobotSpec:
     friction: np.ndarray  # (nv,) Coulomb friction of the model's joints
     damping: np.ndarray  # (nv,) viscous damping
     body_joint_ids: tuple  # joints whose twists show a locked motion moving a body (legs + platform body)
+    n_idle: int = 0  # idle motions kept (``idle: keep``): K_d has rank m - n_idle, nc = m + n - n_idle
 
 
 def _block_plan(robot):
@@ -102,7 +103,8 @@ def build_spec(robot) -> RobotSpec:
     row_scale = None if np.all(r == 1.0) else r
     point_only = not any(c.kind == "frame" and any(rr >= 3 for rr in c.rows) for c in robot.closures)
     rot = [i for i in robot.platform_joint_ids if model.joints[i].nv == 1 and "JointModelR" in model.joints[i].shortname()]
-    blocks = _block_plan(robot)
+    n_idle = max(int(robot.m) + int(robot.n) - int(robot.nc), 0)
+    blocks = _block_plan(robot) if not n_idle else None
     idx_a = set(int(i) for i in robot.idx_a)
     acts = [sorted(set(c.leg_joints) & idx_a) for c in robot.closures]
     b_mono = bool(blocks is not None and len(blocks) == robot.n and all(len(a) == 1 for a in acts)
@@ -123,5 +125,5 @@ def build_spec(robot) -> RobotSpec:
         row_scale=row_scale, point_only=point_only, has_angle_chain=len(rot) >= 2, kd_blocks=blocks,
         b_monomial=b_mono, s_a=s_a, s_x_inv=s_x_inv,
         friction=np.array(model.friction, dtype=float), damping=np.array(model.damping, dtype=float),
-        body_joint_ids=tuple(int(j) for j in body),
+        body_joint_ids=tuple(int(j) for j in body), n_idle=n_idle,
     )

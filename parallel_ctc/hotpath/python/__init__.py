@@ -103,6 +103,7 @@ class PythonKernels(ClosureKernels, AnalysisKernels, ModelKernels):
             rows = [next(k for k, c in enumerate(spec.closures) if int(v) in c.leg_joints) for v in spec.idx_a]
             self.b_diag = np.array([rows[j] * spec.n + j for j in range(spec.n)], dtype=np.int64)
         self.body_joint_ids = spec.body_joint_ids
+        self.n_idle = spec.n_idle  # idle motions kept: the kernels of hotpath/python/idle.py
         self.s_a, self.s_x_inv = spec.s_a, spec.s_x_inv
         self.s_a_col, self.s_x_row = spec.s_a[:, None].copy(), spec.s_x_inv[None, :].copy()
         self.s_a_list, self.s_x_inv_list = tuple(spec.s_a.tolist()), tuple(spec.s_x_inv.tolist())

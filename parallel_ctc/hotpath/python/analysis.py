@@ -136,8 +136,10 @@ def left_null_space(n, plan, K_d):
     if m == 0:
         return np.eye(nc), False
     U, s, _ = svd_full(K_d)
-    leg_sing = bool(s[-1] <= RANK_TOL * s[0]) if s.size else False
-    return U[:, m:].T.copy(), leg_sing
+    # rank r = nc - n: m, or m - k with k idle motions kept (their null space of K_d is not a loss)
+    r = nc - n
+    leg_sing = bool(r > 0 and s[r - 1] <= RANK_TOL * s[0]) if s.size else False
+    return U[:, r:].T.copy(), leg_sing
 
 
 def _orthonormal_rows(N):
@@ -193,11 +195,30 @@ def lost_direction(Bn, D):
 
 
 def locked_motions(kern, Kdx, k):
-    """The k locked motions (nv, k): right singular vectors of [K_d K_x] (nc, m + n), embedded in v."""
-    _, _, Vt = svd_full(Kdx)
+    """The k locked motions (nv, k): right singular vectors of [K_d K_x] (nc, m + n), embedded in v.
+
+    With idle motions kept (``kern.n_idle``) the idle directions (the null space of K_d) are
+    projected out first: they are motions of the locked mechanism at every configuration, not the
+    motion a singularity adds."""
     Z = np.zeros((kern.nv, k))
+    if getattr(kern, "n_idle", 0):
+        Q = complement_of_idle(Kdx, kern.m, kern.n_idle)
+        _, _, Vt = svd_full(Kdx @ Q)
+        Z[kern.dx_cols] = Q @ Vt[-k:].T
+        return Z
+    _, _, Vt = svd_full(Kdx)
     Z[kern.dx_cols] = Vt[-k:].T
     return Z
+
+
+def complement_of_idle(Kdx, m, k):
+    """Orthonormal basis (m + n, m + n - k) of the [qd_d; xd] space orthogonal to the k idle motions
+    (the null space of K_d = Kdx[:, :m], platform part zero)."""
+    _, _, Vt = np.linalg.svd(Kdx[:, :m])
+    Zi = np.zeros((Kdx.shape[1], k))
+    Zi[:m] = Vt[m - k:].T
+    U, _, _ = np.linalg.svd(Zi)
+    return U[:, k:]
 
 
 def moves_no_body(kern, d, q, Z):

@@ -18,6 +18,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from . import idle as _idle
 from .small import solve, solve_or_none, svd_small
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -116,6 +117,8 @@ class ModelKernels:
         rhs = ws.rhs_g
         rhs[:, :n] = ws.Ka
         rhs[:, n] = ws.gamma
+        if self.n_idle:
+            return self._general_model_idle(ws, rhs)
         sol = solve_or_none(ws.Kp[:, n:], rhs)
         if sol is None or not np.isfinite(sol).all():
             return 1
@@ -132,6 +135,29 @@ class ModelKernels:
         np.matmul(WT, Mt @ a0 + ws.h, out=ws.c)
         return 0
 
+    def _general_model_idle(self, ws, rhs):
+        """(17) with k idle motions kept: H = [K_d K_x] (nc, m + n) has full row rank nc off Type 2;
+        the minimum-norm W and a0, then the idle accelerations from their own dynamics
+        (hotpath/python/idle.py: W <- W - Z (Z^T M_t Z)^+ Z^T M_t W, likewise a0), which is the
+        Schur complement of the idle block of the (n + k)-DoF model."""
+        n = self.n
+        Hp, Zdx, ratio = _idle.null_split(ws.Kp[:, n:], self.nc)
+        if not ratio > 1e-9:  # RANK_TOL: H loses rank beyond the idle motions (Type 2, leg)
+            return 1
+        sol = Hp @ rhs
+        Wp, a0p = ws.Wp, ws.a0p
+        np.negative(sol[:, :n], out=Wp[n:])
+        np.negative(sol[:, n], out=a0p[n:])
+        Z = self.perm_P[:, n:] @ Zdx  # (nv, k) the idle directions in tree order
+        W0, a00 = self.perm_P @ Wp, self.perm_P @ a0p
+        a0, W = _idle.idle_consistent(ws.Mt, ws.h, Z, a00, W0)
+        ws.W[:], ws.a0[:] = W, a0
+        Mt = ws.Mt
+        M = W.T @ Mt @ W
+        np.multiply(M + M.T, 0.5, out=ws.M)
+        np.matmul(W.T, Mt @ a0 + ws.h, out=ws.c)
+        return 0 if np.isfinite(ws.M).all() and np.isfinite(ws.c).all() else 1
+
     # ------------------------------------------------------------------ (21)
     def simplified_model(self, ws, xdd, platform=False):
         """(21) at the state of the last analyze / tree_terms with planned xdd (n,): ws.Mq, ws.cq.
@@ -145,10 +171,18 @@ class ModelKernels:
         a_c[self.idx_x] = xdd
         if self.m:
             Kd, K_a = ws.Kd, ws.Ka
-            Kd_pinv = solve(Kd.T @ Kd, Kd.T)  # (m, nc) left inverse
+            if self.n_idle:  # rank m - k: the truncated pseudo-inverse, idle accelerations from their dynamics
+                Kd_pinv, Zd = _idle.kd_split(Kd, self.n_idle)
+            else:
+                Kd_pinv = solve(Kd.T @ Kd, Kd.T)  # (m, nc) left inverse
             E = ws.E
             E[idx_d, :] = -Kd_pinv @ K_a
             a_c[idx_d] = -Kd_pinv @ (ws.Kx @ xdd + ws.gamma)
+            if self.n_idle:
+                Z = np.zeros((self.nv, self.n_idle))
+                Z[idx_d] = Zd
+                a_new, E_new = _idle.idle_consistent(Mt, ws.h, Z, a_c, E)
+                a_c[:], E[:] = a_new, E_new
             P_d = -K_a.T @ Kd_pinv.T  # (n, m): w_b = f_a + P_d f_d
             MtE = Mt @ E
             f_c = Mt @ a_c + ws.h
@@ -227,7 +261,9 @@ class ModelKernels:
         n, m = self.n, self.m
         lam = ws.lam
         f_d = fp[n:n + m]
-        if m and f_d.any():
+        if m and f_d.any() and self.n_idle:
+            np.matmul(_idle.kd_split(ws.Kd, self.n_idle)[0].T, f_d, out=lam)  # idle part of f_d projected out
+        elif m and f_d.any():
             Kd = ws.Kd
             np.matmul(Kd, solve(Kd.T @ Kd, f_d), out=lam)
         else:
