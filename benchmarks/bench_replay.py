@@ -1,0 +1,95 @@
+"""Benchmark: replay of a 10 s log at 1 kHz through the platform estimator (prints figures, asserts nothing).
+
+Target (issue 22): the replay of a 10 s log sampled at 1 kHz (10,001 samples) takes under 2 s. The
+log: the paper's five-bar crossing (P0 -> Pf -> P0 in 0.8 s, two Type-2 crossings) repeated 12.5
+times (25 crossings), its planned actuated positions quantised to 16-bit encoders (2 pi / 2^16 rad),
+written as CSV and as .npz. Figures, per backend the robot can load (python, and native when it
+is installed): reading the log (read_log), the replay (``replay``: one StreamingEstimator.update
+per sample), their sum and its ratio to the 2 s target, the per-update median and p99 (us), and
+the crossings found (25 expected). Best of 3 runs.
+
+Run: python benchmarks/bench_replay.py
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import parallel_ctc as pc
+from parallel_ctc.logs import read_log, write_log
+from parallel_ctc.planning import paper_trajectory
+from parallel_ctc.replay import replay
+from parallel_ctc.streaming import StreamingEstimator
+
+TARGET_S = 2.0
+DURATION_S = 10.0
+PERIOD_S = 1e-3
+
+
+def ten_second_log(robot):
+    """(t (N,) s, q_a (N, n) rad): the paper's 0.8 s crossing repeated over 10 s, 16-bit encoders."""
+    plan = paper_trajectory(robot)
+    one = plan.sample(np.arange(0.0, 0.8 + 1e-9, PERIOD_S)).q_a[:-1]  # 800 samples, the last = the first
+    t = np.round(np.arange(0.0, DURATION_S + 1e-9, PERIOD_S), 9)
+    q = np.vstack([one] * (len(t) // len(one) + 1))[: len(t)]
+    quantum = 2 * math.pi / 2**16
+    return t, np.round(q / quantum) * quantum
+
+
+def _best(fn, runs=3):
+    best, out = math.inf, None
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def bench(backend, files):
+    robot = pc.load_robot("fivebar", backend=backend)
+    rows = []
+    for path in files:
+        t_read, log = _best(lambda: read_log(path, robot))
+        t_rep, rep = _best(lambda: replay(robot, log))
+        total = t_read + t_rep
+        rows.append((f"{backend}: read {path.suffix} + replay ({log.n_samples} samples)", t_read, t_rep, total,
+                     len(rep.crossings())))
+    est = StreamingEstimator(robot)
+    times = []
+    for tk, qk in zip(log.t, log.q):
+        t0 = time.perf_counter()
+        est.update(tk, qk)
+        times.append(time.perf_counter() - t0)
+    return rows, np.median(times) * 1e6, np.percentile(times, 99) * 1e6
+
+
+def main():
+    from parallel_ctc.hotpath import native
+
+    robot = pc.load_robot("fivebar", backend="python")
+    t, q = ten_second_log(robot)
+    load = os.getloadavg()[0]
+    print(f"load average {load:.2f} on {os.cpu_count()} cores (shared machine: figures inflate with load)")
+    print(f"log: {len(t)} samples over {t[-1]:g} s at {1 / PERIOD_S:g} Hz, the paper's crossing x 12.5, 16-bit encoders")
+    backends = ["python"] + (["native"] if native.load()[0] is not None else [])
+    with tempfile.TemporaryDirectory() as tmp:
+        files = [write_log(Path(tmp) / "run.csv", t, q, joints=robot.actuated_joints, robot=robot),
+                 write_log(Path(tmp) / "run.npz", t, q, joints=robot.actuated_joints, robot=robot)]
+        print(f"{'what':52s} {'read [s]':>9s} {'replay [s]':>10s} {'total [s]':>9s} {'/ 2 s':>6s} {'crossings':>9s}")
+        for b in backends:
+            rows, med, p99 = bench(b, files)
+            for name, tr, tp, tot, nc in rows:
+                print(f"{name:52s} {tr:9.3f} {tp:10.3f} {tot:9.3f} {tot / TARGET_S:6.2f} {nc:9d}")
+            print(f"{b}: StreamingEstimator.update median {med:.1f} us, p99 {p99:.1f} us")
+    if "native" not in backends:
+        print("native backend not installed (pip install ./native): python figures only")
+
+
+if __name__ == "__main__":
+    main()
