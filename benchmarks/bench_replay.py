@@ -8,6 +8,13 @@ is installed): reading the log (read_log), the replay (``replay``: one Streaming
 per sample), their sum and its ratio to the 2 s target, the per-update median and p99 (us), and
 the crossings found (25 expected). Best of 3 runs.
 
+Then the accuracy against the simulation (python backend): the paper's run under (27) on the
+default plant with exact, 20-, 16-, 14- and 12-bit encoders and 16-bit ones with Gaussian noise,
+written as a log and replayed (velocities: backward difference): whether the replayed
+assembly-mode sequence is the plant's, the largest gap between the replayed and the plant's
+crossing instants (ms), whether each plant crossing lies in an interval the replay reports as
+dead-reckoned, the largest platform error where the replay is confident and over all samples (m).
+
 Run: python benchmarks/bench_replay.py
 """
 
@@ -69,6 +76,32 @@ def bench(backend, files):
     return rows, np.median(times) * 1e6, np.percentile(times, 99) * 1e6
 
 
+def accuracy():
+    """The replay against the simulated plant, per encoder setting (module docstring)."""
+    from parallel_ctc.logs import log_from_result
+    from parallel_ctc.viz.plots import crossing_times
+
+    robot = pc.load_robot("fivebar", backend="python")
+    js = paper_trajectory(robot).sample(np.arange(0.0, 0.8 + 1e-9, PERIOD_S))
+    print(f"{'encoders':28s} {'modes ok':>8s} {'crossing gap [ms]':>17s} {'bracketed':>9s} "
+          f"{'err confident [m]':>17s} {'err all [m]':>11s} {'confident':>9s}")
+    for bits, noise in ((None, 0.0), (20, 0.0), (16, 0.0), (14, 0.0), (12, 0.0), (16, 2e-5), (16, 5e-5)):
+        ctrl = pc.make_controller("overconstraint_free", robot, pc.Reference.from_joint_trajectory(js),
+                                  pc.ControllerConfig.critically_damped(robot.n, omega=40.0))
+        cfg = pc.PlantConfig(encoder_resolution=None if bits is None else 2 * math.pi / 2**bits, encoder_noise=noise,
+                             seed=1)
+        res = pc.simulate(robot, ctrl, js, config=cfg)
+        rep = replay(robot, log_from_result(robot, res), velocity="difference")
+        sim_t = crossing_times(res.time, res.delta)
+        rep_t = np.array([c["t"] for c in rep.crossings()])
+        gap = f"{1e3 * np.max(np.abs(rep_t - sim_t)):.2f}" if len(rep_t) == len(sim_t) else "count differs"
+        bracketed = all(any(iv["start"] <= ts <= iv["end"] for iv in rep.lost_confidence()) for ts in sim_t)
+        err = np.max(np.abs(rep.platform - res.platform), axis=1)
+        name = "exact" if bits is None else f"{bits} bit" + (f", noise {noise:g} rad" if noise else "")
+        print(f"{name:28s} {str(rep.mode_sequence() == res.mode_sequence()):>8s} {gap:>17s} {str(bracketed):>9s} "
+              f"{err[rep.confident].max():17.2g} {err.max():11.2g} {rep.confident.mean():9.3f}")
+
+
 def main():
     from parallel_ctc.hotpath import native
 
@@ -89,6 +122,8 @@ def main():
             print(f"{b}: StreamingEstimator.update median {med:.1f} us, p99 {p99:.1f} us")
     if "native" not in backends:
         print("native backend not installed (pip install ./native): python figures only")
+    print()
+    accuracy()
 
 
 if __name__ == "__main__":

@@ -9,9 +9,9 @@ its assembly-mode sequence and its crossing instants. Tolerances, and why:
   encoders, and to a few quanta times ||J_inv^-1|| with 16-bit ones;
 - inside the band the encoders do not determine the platform along t_s (the two assembly modes
   meet), the pose is dead-reckoned and the mode switches when the prediction crosses: the crossing
-  instants are within CROSSING_TOL = 2 ms (two control periods, about 2.4 mm of path at the
-  crossing speed) of the plant's, and the pose within a few mm (the distance of the two FGM
-  branches one or two samples from the fold).
+  instants are within CROSSING_TOL = 2 ms (two control periods) of the plant's, both inside the
+  interval the replay reports as dead-reckoned, and the pose within a few mm (the distance of the
+  two FGM branches one or two samples from the fold).
 """
 
 from __future__ import annotations
@@ -69,6 +69,10 @@ def _check_against_simulation(rep, res, confident_tol, band_tol):
     assert len(rep_t) == len(sim_t) == 2
     assert np.max(np.abs(np.array(rep_t) - sim_t)) < CROSSING_TOL, (rep_t, sim_t)
     assert [(c["from"], c["to"]) for c in rep.crossings()] == [(-1, 1), (1, -1)]
+    # the true crossing lies in an interval where the estimator said it was dead-reckoning, and so does
+    # the replayed one: the encoders bracket what they cannot see
+    for ts, tr in zip(sim_t, rep_t):
+        assert any(iv["start"] <= ts <= iv["end"] and iv["start"] <= tr <= iv["end"] for iv in rep.lost_confidence())
     err = np.max(np.abs(rep.platform - res.platform), axis=1)
     assert rep.confident.mean() > 0.8  # the band is a small part of the run
     assert err[rep.confident].max() < confident_tol
