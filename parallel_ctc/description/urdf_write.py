@@ -125,6 +125,10 @@ def _joint_kind(model, jid: int) -> tuple[str, tuple | None, bool]:
         "supports revolute, prismatic (aligned or not), continuous, spherical, planar and free-flyer joints")
 
 
+def _as_given(filename: str) -> str:
+    return filename
+
+
 def _homogeneous(M: "pin.SE3") -> np.ndarray:
     return np.asarray(M.homogeneous, dtype=float).copy()
 
@@ -139,7 +143,10 @@ def _limit(robot, model, jid: int, kind: str) -> Limit | None:
     if kind not in ("revolute", "prismatic", "continuous"):
         return None
     iv = model.joints[jid].idx_v
-    lim = Limit(effort=_finite(model.upperEffortLimit[iv]), velocity=_finite(model.upperVelocityLimit[iv]))
+    effort, velocity = float(model.upperEffortLimit[iv]), float(model.upperVelocityLimit[iv])
+    if kind == "continuous" and not (math.isfinite(effort) or math.isfinite(velocity)):
+        return None  # a continuous joint needs no <limit>: Pinocchio reads none as infinite effort and velocity
+    lim = Limit(effort=_finite(effort), velocity=_finite(velocity))
     if kind != "continuous":
         lo, hi = robot.position_limits(jid)
         if math.isfinite(lo):
@@ -221,7 +228,8 @@ def urdf_tree(robot, *, mesh_folder: str = MESH_FOLDER, allow_external_meshes: b
     out.meshes = _add_visuals(robot, links, link_el, rob, mesh_folder, allow_external_meshes, out.notes)
     out.spherical = tuple(spherical)
     _notes(robot, out.notes)
-    out.urdf = yourdfpy.URDF(robot=rob, build_scene_graph=False, load_meshes=False)
+    # the file names as given (yourdfpy's default handler would look the meshes up, and rewrite them on writing)
+    out.urdf = yourdfpy.URDF(robot=rob, build_scene_graph=False, load_meshes=False, filename_handler=_as_given)
     errors = []
     out.urdf.validate(validation_fn=lambda errs: errors.extend(e for e in errs if str(e) not in _NO_POSITION_LIMIT) or True)
     if errors:  # pragma: no cover - the object model is built valid; this is yourdfpy's second opinion
@@ -460,6 +468,31 @@ def _check_folder(folder) -> Path:
     return p
 
 
+def _move_all(stage: Path, folder: Path, rels: list[Path]) -> None:
+    """Rename every staged file into ``folder``, all or none: a file it replaces is kept aside in the
+    staging folder until the last rename, and put back (the new ones removed) if one fails."""
+    aside = stage / ".replaced"
+    moved: list[tuple[Path, Path | None]] = []  # (target, its old file kept aside or None)
+    try:
+        for r in rels:
+            target = folder / r
+            target.parent.mkdir(parents=True, exist_ok=True)
+            old = None
+            if target.exists():
+                old = aside / r
+                old.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(target, old)
+            moved.append((target, old))
+            os.replace(stage / r, target)
+    except BaseException:
+        for target, old in reversed(moved):
+            if old is not None and old.exists():
+                os.replace(old, target)
+            elif old is None:
+                target.unlink(missing_ok=True)
+        raise
+
+
 def _stage_and_publish(folder: Path, texts: dict[str, str], meshes: dict[str, Path]) -> list[Path]:
     """Write ``texts`` and copy ``meshes`` into a staging folder beside ``folder``, then move them in:
     a new ``folder`` is the staging folder renamed; into an existing one each file is renamed into
@@ -486,9 +519,7 @@ def _stage_and_publish(folder: Path, texts: dict[str, str], meshes: dict[str, Pa
                     raise InvalidInputError(f"--urdf: '{short_path(folder / sub)}' exists and is not a folder (or is a "
                                             "link); remove it or export to another folder")
             check_target_file(folder / r, "--urdf: file")
-        for r in rels:
-            (folder / r).parent.mkdir(parents=True, exist_ok=True)
-            os.replace(stage / r, folder / r)
+        _move_all(stage, folder, rels)
         return [folder / r for r in rels]
     finally:
         shutil.rmtree(stage, ignore_errors=True)
