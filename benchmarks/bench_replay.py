@@ -31,7 +31,7 @@ import numpy as np
 import parallel_ctc as pc
 from parallel_ctc.logs import read_log, write_log
 from parallel_ctc.planning import paper_trajectory
-from parallel_ctc.replay import replay
+from parallel_ctc.replay import replay_log
 from parallel_ctc.streaming import StreamingEstimator
 
 TARGET_S = 2.0
@@ -63,7 +63,7 @@ def bench(backend, files):
     rows = []
     for path in files:
         t_read, log = _best(lambda: read_log(path, robot))
-        t_rep, rep = _best(lambda: replay(robot, log))
+        t_rep, rep = _best(lambda: replay_log(robot, log))
         total = t_read + t_rep
         rows.append((f"{backend}: read {path.suffix} + replay ({log.n_samples} samples)", t_read, t_rep, total,
                      len(rep.crossings())))
@@ -91,7 +91,7 @@ def accuracy():
         cfg = pc.PlantConfig(encoder_resolution=None if bits is None else 2 * math.pi / 2**bits, encoder_noise=noise,
                              seed=1)
         res = pc.simulate(robot, ctrl, js, config=cfg)
-        rep = replay(robot, log_from_result(robot, res), velocity="difference")
+        rep = replay_log(robot, log_from_result(robot, res), velocity="difference")
         sim_t = crossing_times(res.time, res.delta)
         rep_t = np.array([c["t"] for c in rep.crossings()])
         gap = f"{1e3 * np.max(np.abs(rep_t - sim_t)):.2f}" if len(rep_t) == len(sim_t) else "count differs"

@@ -1,4 +1,4 @@
-"""A recorded run replayed through the platform estimator, offline: :func:`replay`.
+"""A recorded run replayed through the platform estimator, offline: :func:`replay_log`.
 
 The input is what a robot's loop records, the actuated positions q_a (N, n) at the times t (N,)
 (a run log, :mod:`parallel_ctc.logs`, or the two arrays), optionally the drives' velocities qd
@@ -24,7 +24,7 @@ from ._files import write_atomically
 from .errors import InvalidInputError, ParallelCtcError
 from .streaming import StreamingEstimator
 
-__all__ = ["ReplayResult", "replay", "VELOCITY_SOURCES", "UNITS"]
+__all__ = ["ReplayResult", "replay_log", "VELOCITY_SOURCES", "UNITS"]
 
 #: where the replay takes the actuated velocities from: ``"auto"`` (the log's qd when it has them, else
 #: the backward difference of q_a), ``"log"`` (the log's, an error without), ``"difference"``
@@ -213,7 +213,7 @@ def _check_arrays(robot, t, q, qd):
     return t, q, None if qd is None else np.asarray(qd, dtype=float)
 
 
-def replay(robot, log, q_a=None, *, qd=None, velocity="auto", progress=None, **estimator) -> ReplayResult:
+def replay_log(robot, log, q_a=None, *, qd=None, velocity="auto", progress=None, **estimator) -> ReplayResult:
     """Replay a recorded run through the platform estimator (the module docstring).
 
     ``log``: a :class:`~parallel_ctc.logs.RunLog` (its columns matched to the robot's actuated

@@ -28,7 +28,7 @@ from parallel_ctc.cli import main
 from parallel_ctc.dynamics import transition
 from parallel_ctc.errors import ClosureError, InvalidInputError
 from parallel_ctc.geometry import closure_residual, inverse_geometry
-from parallel_ctc.replay import replay
+from parallel_ctc.replay import replay_log
 from parallel_ctc.streaming import StreamingEstimator
 from parallel_ctc.viz.plots import crossing_times
 
@@ -84,14 +84,14 @@ def _check_against_simulation(rep, res, confident_tol, band_tol):
 @pytest.mark.parametrize("velocity", ["log", "difference"])
 def test_replay_gives_back_the_simulated_run(exact_run, velocity):
     res, log = exact_run
-    rep = replay(get_robot("fivebar"), log, velocity=velocity)
+    rep = replay_log(get_robot("fivebar"), log, velocity=velocity)
     assert rep.meta["velocity_source"] == ("log qd" if velocity == "log" else "backward difference of q")
     _check_against_simulation(rep, res, confident_tol=1e-7, band_tol=5e-3)
 
 
 def test_replay_with_quantised_encoders(quantised_run):
     res, log = quantised_run
-    rep = replay(get_robot("fivebar"), log)
+    rep = replay_log(get_robot("fivebar"), log)
     assert np.all(np.abs(log.q / QUANTUM_16 - np.round(log.q / QUANTUM_16)) < 1e-6)  # the log is quantised
     # a quantum of q_a moves the FGM pose by about ||J_inv^-1|| quantum (~1e-5 m here) outside the band
     _check_against_simulation(rep, res, confident_tol=1e-4, band_tol=5e-3)
@@ -101,7 +101,7 @@ def test_replay_of_the_plan_kinematics_gives_the_planned_path():
     # the plan's own actuated positions (no plant, no controller): the replay must return its platform path
     robot = get_robot("fivebar")
     _, js = paper_plan()
-    rep = replay(robot, js.time, js.q_a)
+    rep = replay_log(robot, js.time, js.q_a)
     planned = [int(m) for m in np.sign(js.delta)]
     assert rep.mode_sequence() == pc.SimulationResult.mode_sequence(None, planned) == [-1, 1, -1]
     err = np.max(np.abs(rep.platform - js.x), axis=1)
@@ -113,7 +113,7 @@ def test_replay_of_the_plan_kinematics_gives_the_planned_path():
 def test_streaming_updates_equal_the_batch_replay(quantised_run):
     robot = get_robot("fivebar")
     _, log = quantised_run
-    rep = replay(robot, log)
+    rep = replay_log(robot, log)
     est = StreamingEstimator(robot)
     rows = [est.update(t, q, qd) for t, q, qd in zip(log.t, log.q, log.qd)]
     assert np.array_equal(np.array([e.platform for e in rows]), rep.platform)
@@ -121,7 +121,7 @@ def test_streaming_updates_equal_the_batch_replay(quantised_run):
     for key in ("delta", "sigma", "residual", "observed", "assembly_mode", "confident"):
         assert np.array_equal(np.array([getattr(e, key) for e in rows]), getattr(rep, key)), key
     # causal: a replay of the first half is the first half of the whole replay
-    half = replay(robot, log.t[:400], log.q[:400], qd=log.qd[:400])
+    half = replay_log(robot, log.t[:400], log.q[:400], qd=log.qd[:400])
     assert np.array_equal(half.platform, rep.platform[:400]) and np.array_equal(half.delta, rep.delta[:400])
     # reset starts again from the first sample
     est.reset()
@@ -170,7 +170,7 @@ def test_a_spatial_robot_replays_its_poses():
     for x in X:
         q_prev = inverse_geometry(robot, data, x, q_prev)
         Q.append(robot.actuated(q_prev))
-    rep = replay(robot, t, np.array(Q))
+    rep = replay_log(robot, t, np.array(Q))
     assert rep.units()["platform"] == ["m", "m", "m", "rad", "rad", "rad"]
     assert np.all(rep.confident)
     assert np.max(np.abs(rep.platform - X)) < 1e-8
@@ -184,17 +184,17 @@ def test_bad_samples_are_refused_with_their_row(exact_run):
     t, q = log.t.copy(), log.q.copy()
     q[7, 1] = np.nan
     with pytest.raises(InvalidInputError, match=r"q_a\[7, 1\] \(t = 0.007 s, joint 'q2'\) is nan"):
-        replay(robot, t, q)
+        replay_log(robot, t, q)
     t2 = log.t.copy()
     t2[5] = t2[4]
     with pytest.raises(InvalidInputError, match="sample 5: time 0.004 s does not come after 0.004 s"):
-        replay(robot, t2, log.q)
+        replay_log(robot, t2, log.q)
     with pytest.raises(InvalidInputError, match=r"q_a has shape \(801, 3\), expected \(801, 2\)"):
-        replay(robot, log.t, np.zeros((801, 3)))
+        replay_log(robot, log.t, np.zeros((801, 3)))
     with pytest.raises(InvalidInputError, match="velocity 'log' asks for the log's qd"):
-        replay(robot, log.t, log.q, velocity="log")
+        replay_log(robot, log.t, log.q, velocity="log")
     with pytest.raises(InvalidInputError, match="velocity = 'measured'"):
-        replay(robot, log, velocity="measured")
+        replay_log(robot, log, velocity="measured")
 
 
 def test_streaming_refuses_time_going_back_and_keeps_its_state(exact_run):
@@ -219,7 +219,7 @@ def test_encoders_that_do_not_fit_the_robot_stop_the_replay_at_their_sample(exac
     q = log.q.copy()
     q[400:] += [1.0, -1.0]  # a jump of 1 rad on each motor: no closed configuration near the prediction
     with pytest.raises(ClosureError, match=r"replay: sample 400: at t = 0.4 s: the measured actuated positions"):
-        replay(robot, log.t, q)
+        replay_log(robot, log.t, q)
 
 
 # ------------------------------------------------------------------ the command

@@ -66,7 +66,7 @@ def _lines(res) -> list[str]:
 def _replay(args) -> int:
     from .. import load_robot
     from ..logs import read_log
-    from ..replay import replay
+    from ..replay import replay_log
 
     out = check_output_dir(args.out) if args.out else None  # before any work
     robot = load_robot(args.robot, backend=args.backend)
@@ -77,7 +77,7 @@ def _replay(args) -> int:
 
         progress = Progress(log.n_samples, "replay", unit="sample")
     try:
-        res = replay(robot, log, velocity=args.velocity, assembly_mode=args.assembly_mode, progress=progress)
+        res = replay_log(robot, log, velocity=args.velocity, assembly_mode=args.assembly_mode, progress=progress)
     finally:
         if progress is not None:
             progress.close()
