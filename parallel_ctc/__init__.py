@@ -14,6 +14,7 @@ Assembly Mode Changing". The whole pipeline is here, one import away::
     ctrl = pc.make_controller("overconstraint_free", robot, pc.Reference.from_joint_trajectory(js),
                               pc.ControllerConfig.critically_damped(robot.n))   # control: (20)-(27)
     res = pc.simulate(robot, ctrl, js)                # simulation: the closed loop on the plant
+    rep = pc.replay_log(robot, pc.read_log("run.csv", robot))  # logs in: a recorded run through the estimator
     camp = pc.run_campaign(robot="fivebar", runs=8)   # campaign: Monte Carlo on Dask (imported lazily)
 
 Algorithms follow Pinocchio's convention ``algo(robot, data, ...)``. The subpackages hold the rest:
@@ -43,6 +44,8 @@ from .kinematics import KinematicsReport, analyze
 from .logs import RunLog, read_log, write_log
 from .planning import CrossingPlan, JointTrajectory, Waypoint, paper_trajectory, plan_crossing
 from .simulation import Plant, PlantConfig, SimulationResult, simulate
+from .replay import ReplayResult, replay_log
+from .streaming import Estimate, StreamingEstimator
 
 #: names imported on first use (the campaign needs Dask, slow to import)
 _LAZY = {"run_campaign": "campaign", "Perturbation": "campaign", "CampaignResult": "campaign"}
@@ -59,6 +62,8 @@ __all__ = [
     "CrossingPlan", "JointTrajectory", "Waypoint", "paper_trajectory", "plan_crossing",
     "CONTROLLERS", "ControllerConfig", "Reference", "make_controller",
     "Plant", "PlantConfig", "SimulationResult", "simulate",
+    # logs in: the estimator over recorded encoders, streaming and offline
+    "Estimate", "StreamingEstimator", "replay_log", "ReplayResult",
     # run logs (real or simulated)
     "RunLog", "read_log", "write_log",
     "run_campaign", "Perturbation", "CampaignResult",
