@@ -18,11 +18,20 @@ from .. import codes
 from ..results import Estimate
 from .analysis import COORDINATE_WEAKNESS_TOL, coordinate_weakness
 from .models import transition
+from . import idle as _idle
 from .small import solve, svd_small
 
 _integrate = pin.integrate
 _difference = pin.difference
 
+
+
+def _passive_solve(kern, Kd, rhs):
+    """K_d^+ rhs (m,): least squares, truncated at rank m - k with k idle motions kept (the idle rates
+    zero: the estimator measures no idle motion)."""
+    if kern.n_idle:
+        return _idle.kd_split(Kd, kern.n_idle)[0] @ rhs
+    return solve(Kd.T @ Kd, Kd.T @ rhs)
 
 class Estimator:
     """Closed tree state (q, v) from the actuated measurements (control.PlatformEstimator).
@@ -92,7 +101,7 @@ class Estimator:
         out[kern.idx_x] = xd
         if kern.m:
             Kd = ws.Kd
-            out[kern.idx_d] = -solve(Kd.T @ Kd, Kd.T @ (ws.Ka @ qd_a + ws.Kx @ xd))
+            out[kern.idx_d] = -_passive_solve(kern, Kd, ws.Ka @ qd_a + ws.Kx @ xd)
         return out
 
     # ------------------------------------------------------------------ estimate
@@ -149,7 +158,7 @@ class Estimator:
             corr[kern.idx_x] = dx
             if kern.m:  # passive joints moved with the platform at fixed q_a (first order)
                 Kd = ws.Kd
-                corr[kern.idx_d] = -solve(Kd.T @ Kd, Kd.T @ (ws.Kx @ dx))
+                corr[kern.idx_d] = -_passive_solve(kern, Kd, ws.Kx @ dx)
             self.q_track = _integrate(model, q, corr)
             self.observed = float(g[-1])
         self.v_track = v_pred

@@ -17,6 +17,7 @@ carrying no inertia is left as it is). The correction is exact whatever the iner
 from __future__ import annotations
 
 import numpy as np
+from pinocchio import crba as pin_crba
 
 #: eigenvalues of Z^T M_t Z below this fraction of max diag M_t count as no inertia
 IDLE_INERTIA_TOL = 1e-12
@@ -87,3 +88,39 @@ def closed_state(kern, ws, q, K, known, other, rate, acc, v_idle=None, rank_tol=
     a[other] = Hp @ (-Kk @ acc - gamma)
     kern.tree_terms(ws, q, v)
     return v, idle_consistent(ws.Mt, ws.h, Z, a)
+
+
+def drop_massless_idle(kern, model, pdata, q, K, v):
+    """v (nv,) without its part along the kept idle motions that carry no inertia (the plant).
+
+    Such a motion has no kinetic energy: its rate is undetermined by the dynamics and rounding
+    forces along it would accelerate it without bound; it is held at zero rate (which changes no
+    other coordinate's motion, nothing being coupled to it through M_t). Motions with inertia keep theirs.
+    """
+    Zm = _massless_directions(kern, model, pdata, q, K)
+    return v - Zm @ (Zm.T @ v) if Zm.shape[1] else v
+
+
+def _massless_directions(kern, model, pdata, q, K):
+    """The kept idle directions (nv, j) at q that carry no inertia (z^T M_t z <= 1e-9 max diag M_t)."""
+    _, _, Vt = np.linalg.svd(K[:, kern.idx_d])
+    Z = np.zeros((kern.nv, kern.n_idle))
+    Z[kern.idx_d] = Vt[kern.m - kern.n_idle:].T
+    Mt = pin_crba(model, pdata, q)
+    Mt = np.triu(Mt) + np.triu(Mt, 1).T
+    w, V = np.linalg.eigh(Z.T @ Mt @ Z)
+    return Z @ V[:, w <= 1e-9 * max(float(np.max(np.diag(Mt))), 1e-300)]
+
+
+def massless_idle_armature(kern, model, pdata, q, armature, value=1e-9):
+    """The plant's armature (nv,) with at least ``value`` (kg m^2 or kg) on the joints of the kept idle
+    motions that carry no inertia, so that the constrained dynamics stays defined along them (the
+    regularisation simulation.PlantConfig.armature gives joints without inertia)."""
+    ws = kern.workspace()
+    kern.jacobian_only(ws, q)
+    Zm = _massless_directions(kern, model, pdata, q, ws.K)
+    arm = np.array(armature, dtype=float)
+    if Zm.shape[1]:
+        moving = np.abs(Zm).max(axis=1) > 1e-9
+        arm[moving] = np.maximum(arm[moving], value)
+    return arm

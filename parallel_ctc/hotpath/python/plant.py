@@ -16,6 +16,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from . import idle as _idle
 from .small import solve
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -122,6 +123,8 @@ class PlantKernel:
             self.q = _integrate(self.model, self.q, dq)
             kern.jacobian_only(ws, self.q)  # K at the projected q (its residual is not used)
         self.v = self.v - K.T @ solve(K @ K.T, K @ self.v)
+        if kern.n_idle:
+            self.v = _idle.drop_massless_idle(kern, self.model, self.pdata, self.q, K, self.v)
 
     # ------------------------------------------------------------------ periods
     def period(self, tau_applied):
@@ -135,6 +138,10 @@ class PlantKernel:
         tau_motor[self.kern.idx_a] = tau_applied
         passive = self.passive
         q, v = self.q, self.v
+        if self.kern.n_idle and not getattr(self, "_idle_armature", False):
+            self.arm0 = _idle.massless_idle_armature(self.kern, model, self.pdata, q, self.arm0)
+            self.arm = self.arm0.copy()
+            self._idle_armature = True
         if not self.fric:
             model.armature = self.arm0
         for _ in range(self.nsub):
