@@ -1,7 +1,8 @@
 """Loading a robot: :func:`load_robot` by built-in name or path, and the built-in robots' folder.
 
-The argument is resolved to a closure YAML (beside a URDF, :mod:`.urdf`) or to an MJCF file
-(with the YAML beside it, :mod:`.mjcf_sidecar`); both end in :func:`.assemble._assemble`.
+The argument is resolved to a closure YAML (beside a URDF, :mod:`.urdf`), to an MJCF file
+(with the YAML beside it, :mod:`.mjcf_sidecar`) or to an SDF file (with the YAML beside it,
+:mod:`.sdf_sidecar`); all end in :func:`.assemble._assemble`.
 """
 
 from __future__ import annotations
@@ -15,9 +16,14 @@ from ..errors import DescriptionError, InvalidInputError, RobotNotFoundError
 from ..validation import bounded_repr, check_bool
 from .mjcf_sidecar import _load_mjcf
 from .model import ParallelRobot, _check_backend
+from .sdf_sidecar import _load_sdf
 from .urdf import _load_urdf
 
-__all__ = ["load_robot", "builtin_robots", "robots_dir"]
+__all__ = ["load_robot", "builtin_robots", "robots_dir", "OPTIONAL_ROBOTS"]
+
+#: built-in robots whose description is read from an optional package (their YAML in robots/<name>/,
+#: the package that holds the model file, the pip extra that installs it)
+OPTIONAL_ROBOTS = {"cassie_leg": ("example-robot-data", "robots")}
 
 
 def robots_dir() -> Path:
@@ -45,9 +51,23 @@ def robots_dir() -> Path:
         ) from exc
 
 
-def builtin_robots() -> list[str]:
-    """Names of the built-in robots (closure files in ``robots/urdf/``)."""
-    return sorted(p.stem for p in (robots_dir() / "urdf").glob("*.yaml"))
+def builtin_robots(optional: bool = False) -> list[str]:
+    """Names of the built-in robots: those the package ships whole (closure files in ``robots/urdf/``).
+
+    ``optional=True`` adds those read from an optional package (:data:`OPTIONAL_ROBOTS`: ``cassie_leg``
+    from example-robot-data), listed whether it is installed or not: ``load_robot`` of one whose
+    package is missing raises a :class:`~parallel_ctc.errors.MissingDependencyError` naming the
+    ``pip install``. The default list is what the every-robot tests iterate, which must not need
+    an optional package.
+    """
+    names = sorted(p.stem for p in (robots_dir() / "urdf").glob("*.yaml"))
+    return names + sorted(OPTIONAL_ROBOTS) if optional else names
+
+
+def _builtin_text() -> str:
+    """The built-in robots for an error message: those shipped, then the optional ones and their package."""
+    extra = "; ".join(f"{n} with {pkg} installed" for n, (pkg, _) in sorted(OPTIONAL_ROBOTS.items()))
+    return ", ".join(builtin_robots()) + (f"; {extra}" if extra else "")
 
 
 def _resolve(name_or_path: str | Path) -> Path:
@@ -60,6 +80,10 @@ def _resolve(name_or_path: str | Path) -> Path:
     if p.suffix == ".xml":  # a MuJoCo model (its YAML beside it is optional)
         if not p.is_file():
             raise RobotNotFoundError(f"MJCF file '{p}' does not exist; give the path of an existing .xml file")
+        return p
+    if p.suffix == ".sdf":  # an SDFormat model (its YAML beside it is required: sdf_sidecar)
+        if not p.is_file():
+            raise RobotNotFoundError(f"SDF file '{p}' does not exist; give the path of an existing .sdf file")
         return p
     if p.suffix == ".urdf":
         y = p.with_suffix(".yaml")
@@ -76,9 +100,11 @@ def _resolve(name_or_path: str | Path) -> Path:
     y = robots_dir() / "urdf" / f"{name_or_path}.yaml"
     if y.is_file():
         return y
+    if name_or_path in OPTIONAL_ROBOTS:
+        return robots_dir() / str(name_or_path) / f"{name_or_path}.yaml"
     raise RobotNotFoundError(
-        f"unknown robot '{name_or_path}': not a built-in robot ({', '.join(builtin_robots())}) "
-        "and not a path to a .yaml, .urdf or MJCF .xml file"
+        f"unknown robot '{name_or_path}': not a built-in robot ({_builtin_text()}) "
+        "and not a path to a .yaml, .urdf, MJCF .xml or .sdf file"
     )
 
 
@@ -103,6 +129,11 @@ def load_robot(name_or_path: str | Path, *, check: bool = True, allow_external_m
     YAML's, symbolic links followed, ``package://`` paths included) unless
     ``allow_external_meshes``; the others are never opened, left out of the visual model
     with one ``UserWarning`` naming them and the flag (listed in ``robot.external_meshes``).
+
+    An SDFormat model (``robot.sdf`` with ``robot.yaml`` beside it, or a YAML with an ``sdf`` key) is
+    read by :func:`~parallel_ctc.description.sdf_sidecar._load_sdf` (docs/robot-format.md, "SDF import"):
+    its cycle-closing joints are the closures. ``"cassie_leg"`` reads example-robot-data's Cassie
+    (a MissingDependencyError naming ``pip install "parallel_ctc[robots]"`` when it is absent).
 
     A MuJoCo model (``robot.xml``, or a YAML with an ``mjcf`` key) is read by
     :func:`~parallel_ctc.description.mjcf_sidecar._load_mjcf` (docs/mujoco.md): its
@@ -129,8 +160,8 @@ def _load(name_or_path, check, allow_external_meshes, platform) -> ParallelRobot
                                 f"{type(name_or_path).__name__} {bounded_repr(name_or_path)}")
     if isinstance(name_or_path, str) and not name_or_path.strip():  # Path('') would be the current folder
         raise InvalidInputError(f"load_robot: the robot name is empty ({bounded_repr(name_or_path)}); give a built-in "
-                                f"robot ({', '.join(builtin_robots())}) or the path of a closure .yaml, a .urdf with "
-                                "its .yaml beside it, a MuJoCo .xml or a folder holding one closure .yaml "
+                                f"robot ({_builtin_text()}) or the path of a closure .yaml, a .urdf "
+                                "with its .yaml beside it, a MuJoCo .xml, an .sdf with its .yaml beside it or a folder holding one closure .yaml "
                                 "(docs/robot-format.md)")
     try:
         ypath = _resolve(name_or_path)
@@ -142,11 +173,15 @@ def _load(name_or_path, check, allow_external_meshes, platform) -> ParallelRobot
         raise RobotNotFoundError(f"robot path '{shown}' cannot be used: {exc.strerror or type(exc).__name__}") from None
     if ypath.suffix == ".xml":
         return _load_mjcf(ypath, None, check=check, platform=platform, allow_external_meshes=allow_external_meshes)
-    raw = read_yaml(ypath)
+    if ypath.suffix == ".sdf" and platform is None:
+        return _load_sdf(ypath, None, check=check, allow_external_meshes=allow_external_meshes)
+    raw = read_yaml(ypath) if ypath.suffix != ".sdf" else {}
     if not isinstance(raw, dict):
         raise DescriptionError(f"{ypath.name}: the closure file must be a YAML mapping, got {type(raw).__name__}")
     if "mjcf" in raw:  # the YAML beside a MuJoCo model
         return _load_mjcf(None, ypath, check=check, platform=platform, allow_external_meshes=allow_external_meshes)
     if platform is not None:
         raise InvalidInputError(f"load_robot: platform= is for MJCF files; {ypath.name} names its platform itself")
+    if "sdf" in raw:  # the YAML beside an SDF model
+        return _load_sdf(None, ypath, check=check, allow_external_meshes=allow_external_meshes)
     return _load_urdf(ypath, raw, check=check, allow_external_meshes=allow_external_meshes)
