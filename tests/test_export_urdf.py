@@ -41,9 +41,11 @@ def _rel(a, b) -> float:
 
 
 def _unique_frames(model) -> dict[str, int]:
-    """name -> frame id of the frames whose name no other frame has (an MJCF body and site may share one)."""
+    """name -> frame id of the body-fixed frames whose name no other frame has (an MJCF body and site may
+    share one). Joint frames are left out: they sit where the joint is before it moves, and an SDF file's
+    joints are 0 at the reference (so they differ there while every body is in the same place)."""
     names = [f.name for f in model.frames]
-    return {nm: i for i, nm in enumerate(names) if names.count(nm) == 1}
+    return {nm: i for i, nm in enumerate(names) if names.count(nm) == 1 and model.frames[i].type != pin.FrameType.JOINT}
 
 
 def same_robot(a, b, rtol=RTOL, *, frames=True) -> dict:

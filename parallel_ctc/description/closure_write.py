@@ -87,7 +87,7 @@ def closure_yaml(robot, urdf_name: str, *, spherical=(), virtual=None) -> str:
     """:func:`closure_mapping` as YAML text, with a header saying where it comes from."""
     data = closure_mapping(robot, urdf_name, spherical=spherical, virtual=virtual)
     source = robot.yaml_path.name if robot.yaml_path is not None else "memory"
-    head = [f"# written by parallel_ctc (parallel-ctc export --urdf) from {source}: the loop closures of {urdf_name}",
+    head = [f"# written by parallel_ctc (the export command, urdf format) from {source}: the loop closures of {urdf_name}",
             "# (docs/robot-format.md). Rows are explicit; the reference seeds every 1-DoF joint at full precision."]
     if robot.idle_motions and robot.options.get("idle") != "keep":
         head.append(f"# {len(robot.idle_motions)} idle motion(s) were locked at load: "

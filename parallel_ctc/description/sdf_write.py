@@ -21,12 +21,17 @@ both links at those poses, so the poses must close every loop):
   ``revolute`` about the one free axis of a frame closure keeping x y z and two rotation rows.
   Rows that vanish identically (the out-of-plane rows of a planar loop) are not written: an SDF
   reader finds them as the loader does for MJCF and Gepetto's files;
+- a free-flyer joint from the base (the Gough-Stewart platform's): SDF has no floating joint inside a
+  model, so its link is written without one, tied to the legs by the closing joints only (a reader
+  mounts it on one of them); a free-flyer platform becomes a platform frame with coordinates
+  ``[x, y, z, rx, ry, rz]`` in the YAML (position, and X-Y-Z angles: R = Rx Ry Rz), whose velocities
+  equal the free-flyer's where the platform is level (R = I: the built-in reference);
 - visuals: boxes, cylinders and spheres of ``robot.visual_model`` (no meshes, no collisions).
 
 The YAML beside the file (:func:`sdf_sidecar`) says what SDF cannot: the actuated joints, the
 platform, the reference, thresholds and limits. Refused with a DescriptionError naming the
-joint or the closure: a free-flyer or planar joint (SDF has no such joint type inside a model),
-universal, composite or helical joints, a closure whose kept rows none of ball, fixed or
+joint or the closure: a planar joint or a free-flyer below another joint (SDF has no such joint
+type), universal, composite or helical joints, a closure whose kept rows none of ball, fixed or
 revolute gives.
 """
 
@@ -45,7 +50,7 @@ from ..errors import DescriptionError, InvalidInputError
 from ..validation import short_path
 from .closures import _identically_zero_rows
 from .model import FRAME_ROWS, POINT_ROWS
-from .urdf_write import _main_links, virtual_platform
+from .urdf_write import _main_links, clean_inertia, virtual_platform
 
 __all__ = ["sdf_text", "export_sdf", "SDF_VERSION"]
 
@@ -79,8 +84,8 @@ def _sdf_joint_kind(model, jid: int) -> tuple[str, tuple | None]:
         return unaligned[s], tuple(axis / np.linalg.norm(axis))
     if s == "JointModelSpherical":
         return "ball", None
-    what = {"JointModelFreeFlyer": "a free-flyer (SDF has no floating joint inside a model; describe the platform by "
-                                   "a frame and coordinates, platform: {frame, coordinates})",
+    what = {"JointModelFreeFlyer": "a free-flyer below another joint (SDF has no floating joint; only a link free "
+                                   "in the model frame can float)",
             "JointModelPlanar": "a planar joint (SDF has none; write it as two prismatic joints and a revolute)"}
     raise DescriptionError(f"joint '{model.names[jid]}' is {what.get(s, f'a {s}, which SDF cannot express')}; "
                            "SDF export supports revolute, continuous, prismatic and ball joints")
@@ -90,10 +95,10 @@ def _inertial(link: ET.Element, I: "pin.Inertia") -> None:
     inert = ET.SubElement(link, "inertial")
     _pose(inert, pin.SE3(np.eye(3), np.asarray(I.lever, dtype=float)))
     ET.SubElement(inert, "mass").text = _fmt(I.mass)
-    I3 = np.asarray(I.inertia, dtype=float)
+    I3 = clean_inertia(I.inertia)
     tensor = ET.SubElement(inert, "inertia")
     for key, (a, b) in (("ixx", (0, 0)), ("ixy", (0, 1)), ("ixz", (0, 2)), ("iyy", (1, 1)), ("iyz", (1, 2)), ("izz", (2, 2))):
-        ET.SubElement(tensor, key).text = _fmt(0.5 * (I3[a, b] + I3[b, a]))
+        ET.SubElement(tensor, key).text = _fmt(I3[a, b])
 
 
 def _closure_joint(robot, c) -> tuple[str, np.ndarray | None]:
@@ -123,6 +128,10 @@ class _Writer:
         self.robot, self.model = robot, robot.model
         self.virtual = virtual_platform(robot)
         self.skip = {robot.joint_id(j) for j in robot.platform_joints} if self.virtual else set()
+        # free-flyer joints from the base (a platform's): their links are written without a joint, tied by the closures
+        self.free = {j for j in range(1, self.model.njoints) if self.model.joints[j].shortname() == "JointModelFreeFlyer"
+                     and int(self.model.parents[j]) == 0 and j not in self.skip}
+        _free_platform(robot)
         self.links, self.main_frames = _main_links(self.model, self.skip)
         self.data = self.model.createData()
         pin.framesForwardKinematics(self.model, self.data, robot.q_ref)
@@ -139,7 +148,7 @@ class _Writer:
         ET.SubElement(fix, "parent").text = "world"
         ET.SubElement(fix, "child").text = self.links[0]
         for jid in range(1, model.njoints):
-            if jid not in self.skip:
+            if jid not in self.skip and jid not in self.free:
                 self._tree_joint(jid)
         self._frames()
         for c in self.robot.closures:
@@ -252,6 +261,27 @@ class _Writer:
                     ET.SubElement(mat, key).text = " ".join(f"{v:.6g}" for v in rgba)
 
 
+def _free_platform(robot) -> int | None:
+    """The joint id of a free-flyer platform joint (SDF has no floating joint inside a model: its link is
+    written without a joint, tied to the legs by the closing joints), else None."""
+    ids = robot.platform_joint_ids
+    if len(ids) == 1 and robot.model.joints[ids[0]].shortname() == "JointModelFreeFlyer":
+        if int(robot.model.parents[ids[0]]) != 0:
+            raise DescriptionError(f"platform joint '{robot.platform_joints[0]}' is a free-flyer that does not hang "
+                                   "from the base; SDF export needs the platform free in the model frame")
+        return int(ids[0])
+    return None
+
+
+def _euler_xyz(R: np.ndarray) -> list[float]:
+    """Angles (rx, ry, rz) (rad) with R = Rx(rx) Ry(ry) Rz(rz): the coordinates of a virtual platform
+    ``[x, y, z, rx, ry, rz]`` (its rotation joints chained in that order)."""
+    ry = math.asin(max(-1.0, min(1.0, float(R[0, 2]))))
+    rx = math.atan2(-float(R[1, 2]), float(R[2, 2]))
+    rz = math.atan2(-float(R[0, 1]), float(R[0, 0]))
+    return [rx, ry, rz]
+
+
 def _unique_name(name: str, model) -> str:
     taken = set(model.names) | {f.name for f in model.frames}
     base, k = name, 1
@@ -265,7 +295,7 @@ def sdf_text(robot) -> str:
     """``robot`` as an SDFormat 1.7 document (text), at its closed reference configuration."""
     root = _Writer(robot).write()
     ET.indent(root, space="  ")
-    head = (f"<!-- written by parallel_ctc (parallel-ctc export --sdf) from robot '{robot.name}' at its closed "
+    head = (f"<!-- written by parallel_ctc (the export command, sdf format) from robot '{robot.name}' at its closed "
             "reference configuration (joint values 0 there); loop closures are joints; the actuated joints and the "
             "platform are in the YAML of the same stem -->\n")
     return '<?xml version="1.0"?>\n' + head + ET.tostring(root, encoding="unicode") + "\n"
@@ -276,9 +306,17 @@ def sdf_sidecar(robot, sdf_name: str) -> dict:
     thresholds, limits, workspace), in the SDF file's coordinates (tree joint values 0 at ``q_ref``:
     the platform joints' reference and workspace box are shifted by their values there)."""
     virtual = virtual_platform(robot)
+    free = _free_platform(robot)
     out: dict = {"sdf": sdf_name, "name": str(robot.name), "actuated": list(robot.actuated_joints)}
     x_ref = np.asarray(robot.platform_coordinates(robot.q_ref), dtype=float)
     shift = np.zeros_like(x_ref) if virtual else x_ref
+    if free is not None:  # the free platform's pose as a virtual platform: position and X-Y-Z angles
+        links, _ = _main_links(robot.model, set())
+        data = robot.model.createData()
+        pin.forwardKinematics(robot.model, data, robot.q_ref)
+        oM = data.oMi[free]
+        virtual = (links[free], ["x", "y", "z", "rx", "ry", "rz"])
+        x_ref, shift = np.concatenate([oM.translation, _euler_xyz(oM.rotation)]), np.zeros(6)
     out["platform"] = ({"frame": virtual[0], "coordinates": list(virtual[1])} if virtual
                        else {"joints": list(robot.platform_joints)})
     out["reference"] = {"platform": [float(v) for v in x_ref - shift],
@@ -286,7 +324,9 @@ def sdf_sidecar(robot, sdf_name: str) -> dict:
     out["singularity"] = {"eps": float(robot.eps), "alpha": float(robot.alpha)}
     if robot.actuator_limits is not None:
         out["actuator_limits"] = [float(v) for v in robot.actuator_limits]
-    if robot.workspace_lower is not None:
+    if robot.options.get("idle") == "keep":
+        out["idle"] = "keep"
+    if robot.workspace_lower is not None and free is None:  # (a free-flyer's box is in roll-pitch-yaw: left out)
         out["workspace"] = {"lower": [float(v) for v in robot.workspace_lower - shift],
                             "upper": [float(v) for v in robot.workspace_upper - shift]}
     return out

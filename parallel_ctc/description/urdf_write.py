@@ -169,7 +169,16 @@ def _inertial(I: "pin.Inertia") -> Inertial | None:
         return None
     origin = np.eye(4)
     origin[:3, 3] = lever
-    return Inertial(origin=origin, mass=mass, inertia=0.5 * (I3 + I3.T))
+    return Inertial(origin=origin, mass=mass, inertia=clean_inertia(I3))
+
+
+def clean_inertia(I3: np.ndarray) -> np.ndarray:
+    """The rotational inertia (3, 3) kg m^2 as written: symmetric, its entries below 1e-14 of the largest
+    set to 0 (the roundoff of a rotation, e.g. -7e-18 beside 0.0137, would make a positive semi-definite
+    inertia indefinite for the next reader; 1e-14 relative is far below every tolerance of the round trips)."""
+    I3 = 0.5 * (np.asarray(I3, dtype=float) + np.asarray(I3, dtype=float).T)
+    I3[np.abs(I3) < 1e-14 * np.abs(I3).max(initial=0.0)] = 0.0
+    return I3
 
 
 def _main_links(model, skip: set) -> tuple[dict[int, str], set[int]]:
@@ -438,7 +447,7 @@ def urdf_text_of(urdf: yourdfpy.URDF) -> str:
     urdf.write_xml().write(buf, xml_declaration=True, pretty_print=True, encoding="utf-8")
     text = buf.getvalue().decode("utf-8")
     decl, _, body = text.partition("\n")
-    return (decl + "\n<!-- written by parallel_ctc (parallel-ctc export --urdf): the virtual tree of the robot; its "
+    return (decl + "\n<!-- written by parallel_ctc (the export command, urdf format): the virtual tree of the robot; its "
             "loop closures are in the YAML of the same stem -->\n" + body)
 
 
