@@ -81,13 +81,31 @@ def _platform_box(robot, workspace=True):
     return np.array(lo), np.array(hi)
 
 
+def _rotation_slots(robot, ids):
+    """The joints of ``ids`` that :func:`_seeds` draws as rotations: ``(idx_q, kind)`` with kind
+    ``"angle"`` for an unbounded revolute (Pinocchio's continuous joint, (cos, sin) of its angle)
+    and ``"quaternion"`` for a spherical joint."""
+    out = []
+    for jid in ids:
+        j = robot.model.joints[jid]
+        name = j.shortname()
+        if j.nq == 2 and j.nv == 1:  # JointModelRUBX..., RevoluteUnboundedUnaligned
+            out.append((j.idx_q, "angle"))
+        elif name == "JointModelSpherical":
+            out.append((j.idx_q, "quaternion"))
+    return out
+
+
 def _seeds(robot, n_seeds, rng, which):
     """Random seed configurations: passive (and actuated, or platform) coordinates drawn
-    uniformly in their ranges (:func:`joint_range`, :func:`_platform_box`)."""
+    uniformly in their ranges (:func:`joint_range`, :func:`_platform_box`): every 1-DoF
+    joint over its range, an unbounded (continuous) revolute over [-pi, pi], a spherical
+    joint over all orientations (a uniform random unit quaternion)."""
     model = robot.model
     base = robot.q_ref if robot.q_ref is not None else robot.neutral()
     ids = robot.passive_joint_ids + (robot.actuated_joint_ids if which == "igm" else ())
     ranges = [(model.joints[jid].idx_q, *joint_range(robot, jid)) for jid in ids if model.joints[jid].nq == 1]
+    rotations = _rotation_slots(robot, ids)
     # platform seeds alternate between the workspace box and the wider joint ranges (modes
     # outside the workspace, e.g. the mirror image of a Gough-Stewart platform below its base)
     boxes = [_platform_box(robot), _platform_box(robot, workspace=False)] if which == "fgm" else [(None, None)]
@@ -96,6 +114,13 @@ def _seeds(robot, n_seeds, rng, which):
         q = np.array(base)
         for iq, a, b in ranges:
             q[iq] = rng.uniform(a, b)
+        for iq, kind in rotations:
+            if kind == "angle":
+                t = rng.uniform(-math.pi, math.pi)
+                q[iq:iq + 2] = (math.cos(t), math.sin(t))
+            else:
+                u = rng.normal(size=4)
+                q[iq:iq + 4] = u / np.linalg.norm(u)
         lo, hi = boxes[k % len(boxes)]
         if lo is not None:
             q = robot.set_platform(q, rng.uniform(lo, hi))
