@@ -75,7 +75,13 @@ def _block_plan(robot):
     pos = {int(v): k for k, v in enumerate(robot.idx_d)}
     used = set()
     plan = []
+    model = robot.model
     for c, rows in zip(robot.closures, robot.closure_rows):
+        # a frame2 moved by a passive joint (a loop cut between two legs, as SDF and MJCF write them)
+        # puts that joint's column in this closure's rows too: K_d is not block diagonal by closure
+        for i in model.supports[model.frames[c.frame2_id].parentJoint]:
+            if any(v in pos for v in range(model.joints[i].idx_v, model.joints[i].idx_v + model.joints[i].nv)):
+                return None
         cols = [pos[v] for v in c.leg_joints if v in pos]
         if any(k in used for k in cols) or len(rows) != len(cols) + 1 or len(rows) not in (1, 2, 3):
             return None
