@@ -471,7 +471,8 @@ class ParallelRobot:
         if self.joint_conversions:
             lines.append("  joint conversions: " + ", ".join(f"{j} -> {t}" for j, t in self.joint_conversions))
         if self.idle_motions:
-            lines.append(f"  idle motions ({len(self.idle_motions)}, one joint locked each):")
+            how = "kept (idle: keep)" if self.idle_motions[0].kept else "one joint locked each"
+            lines.append(f"  idle motions ({len(self.idle_motions)}, {how}):")
             lines.extend(f"    {m.describe()}" for m in self.idle_motions)
         if self.missing_meshes:
             lines.append(f"  missing meshes ({len(self.missing_meshes)}, not shown): "
