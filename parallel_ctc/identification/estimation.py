@@ -2,17 +2,34 @@
 
 Data processing (Gautier's IDIM with parallel decimation), for a log sampled at ``fs = 1 / dt``:
 
-1. zero-phase low-pass of the actuated positions q_a and of the torques tau alike: a Butterworth
-   filter of order ``order`` (default 4) and cut-off ``cutoff`` (Hz; default 20 Hz, at most 0.4 fs)
-   applied forward and backward (``scipy.signal.butter`` + ``filtfilt``: no phase lag, squared
-   magnitude response);
+0. the torques realigned with the positions: a torque logged at t_k and held over [t_k, t_k + dt)
+   (a controller's command, zero-order hold) is what accelerates the robot around t_k + dt/2, so
+   the torque at t_k is taken as ``(1 - s) tau_k + s tau_(k-1)`` with ``s = torque_lag`` (default
+   0.5, the hold; 0 for torques sampled at t_k, e.g. measured currents). On the simulated five-bar
+   this divides the true model's torque residual by ten (5e-3 to 5e-4 N m);
+1. zero-phase low-pass of the actuated positions q_a: a Butterworth filter of order ``order``
+   (default 4) and cut-off ``cutoff`` (Hz; default 20 Hz, at most 0.4 fs) applied forward and
+   backward (``scipy.signal.butter`` + ``filtfilt``: no phase lag, squared magnitude response).
+   The torques go through the same filter (``filter_torque``, default True; Gautier's parallel
+   filtering), and so do the Coulomb columns ``sign(qd_a)`` of the actuated joints, computed at
+   the full rate: they are the only columns with jumps (the others are smooth functions of the
+   filtered motion), and a torque filtered against an unfiltered sign biases fs towards fv (4 % on
+   the five-bar). Without ``filter_torque`` the raw torques are used: unbiased, but the torque
+   content above the cut-off (the controller's reaction to encoder noise) stays in the residual;
 2. qd_a and qdd_a by second-order central differences of the filtered q_a (``numpy.gradient``);
-3. decimation: every ``decimation``-th sample kept (default ``round(fs / (10 cutoff))``, at least 1),
+3. decimation: every ``decimation``-th sample kept (default ``round(fs / (2.5 cutoff))``, at least 1:
+   the kept rate 2.5 x the cut-off, just above its Nyquist rate, so that the filtered errors of
+   consecutive kept samples are nearly uncorrelated, as the covariance below assumes; at 10 x the
+   cut-off the %sigma came out about 3 times too small on the five-bar),
    the first and last ``2 decimation + 2`` samples dropped (filter and difference edges);
 4. the closed states from the forward geometric model along the log (continuation from the
    configuration nearest the reference, so the assembly mode is followed through Type-2
    crossings), v and a from the actuated rates (16);
-5. samples in the switching band of a Type-2 singularity, ``|delta| < band`` (default the robot's
+5. with Coulomb friction identified, samples where an actuated joint moves slower than ``min_speed``
+   (default 10 %) of its peak speed in the log are excluded and counted (``excluded_slow``): near a
+   velocity reversal or at rest the sign of the filtered velocity is not that of the true one and
+   the friction is static (anywhere in [-fs, fs]), not ``fs sign(qd)``;
+6. samples in the switching band of a Type-2 singularity, ``|delta| < band`` (default the robot's
    eps: where the controllers use the simplified model only and (6) grows like 1/|delta|), are
    excluded and counted (``excluded_singular``).
 
@@ -43,13 +60,17 @@ __all__ = ["FilterConfig", "Observations", "observations", "Estimate", "estimate
 
 @dataclass(frozen=True)
 class FilterConfig:
-    """Zero-phase filter and decimation settings (module docstring): cut-off Hz, order, decimation
-    factor (None: automatic), Type-2 band on |delta| (None: the robot's eps)."""
+    """Data processing settings (module docstring): cut-off Hz, Butterworth order, decimation factor
+    (None: automatic), Type-2 band on |delta| (None: the robot's eps), slow-sample share
+    ``min_speed``, whether the torques are filtered too, the torque lag in sample periods."""
 
     cutoff: float = 20.0
     order: int = 4
     decimation: int | None = None
     band: float | None = None
+    min_speed: float = 0.1
+    filter_torque: bool = True
+    torque_lag: float = 0.5
 
     def __post_init__(self):
         if not (np.isfinite(self.cutoff) and self.cutoff > 0):
@@ -60,10 +81,16 @@ class FilterConfig:
             raise InvalidInputError(f"decimation = {self.decimation!r}: an integer >= 1, or None for automatic")
         if self.band is not None and not (np.isfinite(self.band) and self.band >= 0):
             raise InvalidInputError(f"band = {self.band!r}: a |delta| threshold >= 0, or None for the robot's eps")
+        if not (np.isfinite(self.torque_lag) and 0 <= self.torque_lag <= 1):
+            raise InvalidInputError(f"torque_lag = {self.torque_lag!r}: a share of the sample period in [0, 1], "
+                                    "0.5 for torques held over each period (zero-order hold), 0 for sampled ones")
+        if not (np.isfinite(self.min_speed) and 0 <= self.min_speed < 1):
+            raise InvalidInputError(f"min_speed = {self.min_speed!r}: a share of each joint's peak speed in [0, 1), e.g. 0.02")
 
 
 def filter_log(t, q_a, tau, config: FilterConfig):
-    """(t, q_a, qd_a, qdd_a, tau) filtered, differentiated and decimated (steps 1-3), arrays (N', n)."""
+    """(t, q_a, qd_a, qdd_a, tau, sign(qd_a)) filtered, differentiated and decimated (steps 1-3), arrays
+    (N', n); the sign filtered like the torque."""
     t = np.asarray(t, dtype=float)
     dt = float(np.median(np.diff(t)))
     fs = 1.0 / dt
@@ -80,11 +107,18 @@ def filter_log(t, q_a, tau, config: FilterConfig):
     qf = scipy.signal.filtfilt(b, a, q_a, axis=0)
     qd = np.gradient(qf, dt, axis=0)
     qdd = np.gradient(qd, dt, axis=0)
-    tf = None if tau is None else scipy.signal.filtfilt(b, a, tau, axis=0)
-    dec = config.decimation or max(1, int(round(fs / (10.0 * cutoff))))
+    sgn = np.sign(qd)
+    tf = tau
+    if tau is not None and config.torque_lag:
+        s = config.torque_lag
+        tf = np.vstack([tau[:1], (1.0 - s) * tau[1:] + s * tau[:-1]])
+    if config.filter_torque:
+        tf = None if tf is None else scipy.signal.filtfilt(b, a, tf, axis=0)
+        sgn = scipy.signal.filtfilt(b, a, sgn, axis=0)
+    dec = config.decimation or max(1, int(round(fs / (2.5 * cutoff))))
     edge = 2 * dec + 2
     keep = np.arange(edge, len(t) - edge, dec)
-    return t[keep], qf[keep], qd[keep], qdd[keep], (None if tf is None else tf[keep])
+    return t[keep], qf[keep], qd[keep], qdd[keep], (None if tf is None else tf[keep]), sgn[keep]
 
 
 @dataclass
@@ -104,6 +138,7 @@ class Observations:
     n_total: int
     excluded_singular: int
     band: float
+    excluded_slow: int = 0
     filter: FilterConfig = field(default_factory=FilterConfig)
 
 
@@ -115,6 +150,15 @@ def _start_configuration(robot, data, q_a0, q0):
     except ClosureError:
         raise InvalidInputError(f"the log's first actuated positions {np.round(q_a0, 4).tolist()} have no closed "
                                 "configuration near the reference one; check the joint order and units") from None
+
+
+def _coulomb_columns(robot, params):
+    """(actuator index, column) of the Coulomb parameters of the actuated joints (S e_i = e_i there)."""
+    if "coulomb" not in params.friction:
+        return []
+    o = 10 * len(params.bodies) + params.friction.index("coulomb") * len(params.friction_dofs)
+    pos = {int(i): k for k, i in enumerate(robot.idx_a)}
+    return [(pos[i], o + c) for c, i in enumerate(params.friction_dofs) if i in pos]
 
 
 def track(robot, data, q_a, start, *, tol=1e-10):
@@ -149,16 +193,22 @@ def track(robot, data, q_a, start, *, tol=1e-10):
 
 
 def observations(robot, t, q_a, tau, params, *, config: FilterConfig = FilterConfig(), q0=None, data=None) -> Observations:
-    """Steps 1-5 of the module docstring on a log (t (N,) s, q_a (N, n), tau (N, n)): the
+    """Steps 1-6 of the module docstring on a log (t (N,) s, q_a (N, n), tau (N, n)): the
     observation matrix of the standard parameters ``params`` (:func:`~.regressor.parameter_set`)."""
     data = robot.create_data() if data is None else data
-    tk, qa, qd, qdd, tf = filter_log(t, q_a, tau, config)
+    tk, qa, qd, qdd, tf, sgn = filter_log(t, q_a, tau, config)
+    coul = _coulomb_columns(robot, params)
     band = robot.eps if config.band is None else config.band
     start = _start_configuration(robot, data, qa[0], q0)
     Q, solved = track(robot, data, qa, start)
     rows, ys, known, keep, V, A = [], [], [], [], [], []
     excluded = 0
+    slow = np.zeros(len(tk), dtype=bool)
+    if "coulomb" in params.friction and config.min_speed > 0:
+        slow = np.any(np.abs(qd) < config.min_speed * np.max(np.abs(qd), axis=0), axis=1)
     for k in range(len(tk)):
+        if slow[k]:
+            continue
         if not solved[k]:
             excluded += 1
             continue
@@ -169,6 +219,9 @@ def observations(robot, t, q_a, tau, params, *, config: FilterConfig = FilterCon
                 continue
             v, a = state_from_actuated(robot, data, Q[k], qd[k], qdd[k])
             Y, t_known = closed_loop_regressor(robot, data, Q[k], v, a, params, kin=kin)
+            for joint, col in coul:  # the Coulomb columns of the actuators, filtered like the torques
+                Y[:, col] = 0.0
+                Y[joint, col] = sgn[k, joint]
         except SingularityError:
             excluded += 1
             continue
@@ -183,7 +236,7 @@ def observations(robot, t, q_a, tau, params, *, config: FilterConfig = FilterCon
     return Observations(W=W, y=np.concatenate(ys) if ys else np.zeros(0), t=tk[keep], q=Q[keep],
                         v=np.array(V).reshape(-1, robot.model.nv), a=np.array(A).reshape(-1, robot.model.nv),
                         tau=tf[keep], tau_known=np.array(known).reshape(-1, robot.n), n_total=len(tk),
-                        excluded_singular=excluded, band=band, filter=config)
+                        excluded_singular=excluded, band=band, excluded_slow=int(np.count_nonzero(slow)), filter=config)
 
 
 @dataclass(frozen=True)
@@ -205,6 +258,7 @@ class Estimate:
     n_total: int
     excluded_singular: int
     consistent: bool
+    excluded_slow: int = 0
 
 
 def _unexcited(base, Wb):
@@ -268,4 +322,4 @@ def estimate(base: BaseParameters, obs: Observations, *, consistent=False) -> Es
     return Estimate(base=base, beta=beta, covariance=cov, rel_std=rel, sigma_joint=sigma,
                     residual_rms=np.sqrt(np.mean(res ** 2, axis=0)), condition_number=float(np.linalg.cond(Wb)),
                     pi=pi, n_samples=len(obs.t), n_total=obs.n_total, excluded_singular=obs.excluded_singular,
-                    consistent=bool(consistent))
+                    consistent=bool(consistent), excluded_slow=obs.excluded_slow)

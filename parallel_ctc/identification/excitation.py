@@ -1,9 +1,10 @@
 """Excitation trajectories: platform waypoints optimised for the condition number of the observation matrix.
 
 The trajectory is the planner's spline (:class:`~parallel_ctc.planning.splines.SplineTrajectory`,
-degree 7): it starts and ends at rest at the reference pose and passes through ``n_waypoints``
-interior platform poses at equally spaced times (an interpolating B-spline with zero first three
-derivatives at both ends). The waypoints ``x_i = x_ref + box * tanh(z_i)`` (box: ``amplitude`` times
+degree 7): it starts and ends at rest at the reference pose and passes ``round(duration / period)``
+times through the same ``n_waypoints`` platform poses and back through the reference pose, at
+equally spaced times (an interpolating B-spline with zero first three derivatives at both ends): a
+periodic excitation, so that the estimate averages over the repetitions. The waypoints ``x_i = x_ref + box * tanh(z_i)`` (box: ``amplitude`` times
 half the workspace box, or 0.05 m / 0.2 rad without one) are the unknowns z (n_waypoints n values),
 optimised by ``scipy.optimize.minimize`` (Powell, derivative-free, ``max_evaluations``) for
 
@@ -12,7 +13,7 @@ optimised by ``scipy.optimize.minimize`` (Powell, derivative-free, ``max_evaluat
 
 plus a penalty ``1e6 (1 + violation)`` wherever a constraint fails at a sample: the IGM fails; the
 Type-2 margin ``|delta| >= delta_margin`` (default alpha eps: outside the controllers' switching band); the Type-1 margin ``beta >=
-beta_margin`` (default 0.05); joint position limits (URDF) of every joint; actuated velocity limits
+beta_margin`` (default 0.15); joint position limits (URDF) of every joint; actuated velocity limits
 (URDF) and efforts (the nominal inverse dynamics (6)) within ``limit_fraction`` of the limits.
 """
 
@@ -47,10 +48,11 @@ def normalized_condition(Wb) -> float:
     return float(np.linalg.cond(Wb / norms))
 
 
-def excitation_spline(robot, waypoints, duration) -> SplineTrajectory:
-    """The degree-7 spline from rest at the reference pose through ``waypoints`` (K, n) back to rest."""
+def excitation_spline(robot, waypoints, duration, periods=1) -> SplineTrajectory:
+    """The degree-7 spline from rest at the reference pose through ``waypoints`` (K, n), back through the
+    reference pose, ``periods`` times, ending at rest there (``duration`` s in all)."""
     x0 = robot.platform_coordinates(robot.q_ref)
-    X = np.vstack([x0, np.atleast_2d(waypoints), x0])
+    X = np.vstack([x0] + [np.vstack([np.atleast_2d(waypoints), x0]) for _ in range(int(periods))])
     times = np.linspace(0.0, float(duration), len(X))
     rest = [(d, np.zeros(robot.n)) for d in (1, 2, 3)]
     spl = scipy.interpolate.make_interp_spline(times, X, k=DEGREE, bc_type=(rest, rest))
@@ -91,11 +93,12 @@ def _igm_path(robot, data, X):
 
 
 class _Cost:
-    def __init__(self, robot, base, duration, n_wp, n_samples, box, delta_margin, beta_margin, fraction):
-        self.robot, self.base, self.duration, self.n_wp = robot, base, duration, n_wp
+    def __init__(self, robot, base, duration, periods, n_wp, n_samples, box, delta_margin, beta_margin, fraction):
+        self.robot, self.base, self.duration, self.n_wp, self.periods = robot, base, duration, n_wp, periods
         self.box, self.delta_margin, self.beta_margin, self.fraction = box, delta_margin, beta_margin, fraction
         self.data = robot.create_data()
-        self.ts = np.linspace(0.0, duration, n_samples + 2)[1:-1]
+        # the first two periods (the first is shaped by the start at rest, the others alike)
+        self.ts = np.linspace(0.0, duration * min(2, periods) / periods, n_samples + 2)[1:-1]
         self.x0 = robot.platform_coordinates(robot.q_ref)
         model = robot.model
         self.vlim = np.asarray(model.velocityLimit)[robot.idx_a]
@@ -111,7 +114,7 @@ class _Cost:
         """(cost, cond, margins)."""
         self.evaluations += 1
         robot, data = self.robot, self.data
-        traj = excitation_spline(robot, self.waypoints(z), self.duration)
+        traj = excitation_spline(robot, self.waypoints(z), self.duration, self.periods)
         X = traj.evaluate(self.ts, order=2)
         Q, viol = _igm_path(robot, data, X[:, 0, :])
         rows = []
@@ -152,13 +155,14 @@ def _fmt(m):
     return ", ".join(f"{k} {v:.3g}" for k, v in m.items())
 
 
-def plan_excitation(robot, *, duration=10.0, n_waypoints=4, friction=("coulomb", "viscous"), bodies="massive",
-                    amplitude=0.2, n_samples=60, max_evaluations=300, delta_margin=None, beta_margin=0.05,
+def plan_excitation(robot, *, duration=10.0, period=2.0, n_waypoints=4, friction=("coulomb", "viscous"), bodies="massive",
+                    amplitude=0.2, n_samples=60, max_evaluations=300, delta_margin=None, beta_margin=0.15,
                     limit_fraction=0.8, seed=0, base=None) -> ExcitationPlan:
     """Optimise an excitation trajectory for ``robot`` (module docstring) and return it.
 
-    ``duration`` s; ``n_waypoints`` interior poses (n_waypoints n unknowns: keep it small, each cost
-    evaluation samples ``n_samples`` states); ``base``: the base parameters to excite (default those of
+    ``duration`` s, made of ``round(duration / period)`` repetitions of one period (s) through
+    ``n_waypoints`` poses (n_waypoints n unknowns: keep it small; each cost evaluation samples
+    ``n_samples`` states over the first two periods); ``base``: the base parameters to excite (default those of
     :func:`~.regressor.parameter_set` with ``friction`` and ``bodies``). The start is the best of a few
     random waypoint sets (``seed``; the penalty, growing with the violation, leads an infeasible start
     back inside). InvalidInputError when the result still violates a margin.
@@ -174,7 +178,10 @@ def plan_excitation(robot, *, duration=10.0, n_waypoints=4, friction=("coulomb",
     else:
         half = np.where(robot.platform_is_rotation, 0.2, 0.05)
     dm = robot.alpha * robot.eps if delta_margin is None else float(delta_margin)
-    cost = _Cost(robot, base, float(duration), n_waypoints, int(n_samples), amplitude * half, dm, beta_margin,
+    if not (np.isfinite(period) and 0.2 <= period <= duration):
+        raise InvalidInputError(f"period = {period!r} s: between 0.2 s and the duration {duration:g} s, e.g. 2")
+    periods = max(1, int(round(duration / period)))
+    cost = _Cost(robot, base, float(duration), periods, n_waypoints, int(n_samples), amplitude * half, dm, beta_margin,
                  limit_fraction)
     rng = np.random.default_rng(seed)
     best = None
@@ -193,10 +200,10 @@ def plan_excitation(robot, *, duration=10.0, n_waypoints=4, friction=("coulomb",
                                 f"(|delta| >= {dm:g}, beta >= {beta_margin:g}, {limit_fraction:g} of the velocity and "
                                 f"effort limits; reached {_fmt(margins)}); lower amplitude or lengthen the duration")
     wp = cost.waypoints(z)
-    traj = excitation_spline(robot, wp, duration)
+    traj = excitation_spline(robot, wp, duration, periods)
     times = traj.times
-    plan = CrossingPlan(robot=robot, trajectory=traj, waypoints=[Waypoint(float(t), x) for t, x in
-                                                                zip(times, np.vstack([cost.x0, wp, cost.x0]))],
+    poses = np.vstack([cost.x0] + [np.vstack([wp, cost.x0]) for _ in range(periods)])
+    plan = CrossingPlan(robot=robot, trajectory=traj, waypoints=[Waypoint(float(t), x) for t, x in zip(times, poses)],
                         crossing_times=[], criterion_mode="none", q0=np.array(robot.q_ref, dtype=float))
     return ExcitationPlan(plan=plan, waypoints=wp, condition_number=c, initial_condition_number=c0,
                           margins=margins, evaluations=cost.evaluations, base=base)
