@@ -292,3 +292,46 @@ def test_replay_command_bad_input(tmp_path, capsys, exact_run, case, expected):
     assert len(err) == 1 and err[0].startswith("parallel-ctc replay: error:") and expected in err[0], err
     assert sorted(f.name for f in out_dir.iterdir()) == ["replay.csv"]  # nothing written, the old file kept
     assert (out_dir / "replay.csv").read_text() == "old"
+
+
+def _kinematic_run(name, amplitude, duration=0.05):
+    """(robot, t, q_a, x): a small smooth platform motion from the reference pose, closed by the IGM."""
+    robot = get_robot(name)
+    data = robot.create_data()
+    x0 = robot.platform_coordinates(robot.q_ref)
+    t = np.arange(0.0, duration, 1e-3)
+    X = x0 + np.outer(np.sin(2 * np.pi * t / duration), amplitude)
+    q_prev, Q = robot.q_ref, []
+    for x in X:
+        q_prev = inverse_geometry(robot, data, x, q_prev)
+        Q.append(robot.actuated(q_prev))
+    return robot, t, np.array(Q), X
+
+
+def test_the_path_plot_shows_the_locus_crossings_and_lost_confidence(exact_run):
+    _, log = exact_run
+    fivebar = get_robot("fivebar")
+    rep = replay_log(fivebar, log)
+    labels = rep.plot_path(fivebar).axes[0].get_legend_handles_labels()[1]
+    assert {"Type-2 locus", "crossing", "estimator lost confidence", "assembly mode +1", "assembly mode -1"} <= set(labels)
+    labels = rep.plot_delta().axes[0].get_legend_handles_labels()[1]
+    assert {"crossing", "estimator lost confidence", "delta (estimated)"} <= set(labels)
+
+
+def test_plots_of_a_planar_robot_with_an_angle_and_of_a_spatial_one(tmp_path):
+    from parallel_ctc.viz.locus import _cached_locus  # the plot's own (memoised) locus
+
+    for name, amp in (("3rrr", [0.01, -0.01, 0.05]), ("gough_stewart", [0.01, 0.0, 0.0, 0.0, 0.0, 0.02])):
+        robot, t, q, X = _kinematic_run(name, amp)
+        rep = replay_log(robot, t, q)
+        assert np.max(np.abs(rep.platform - X)) < 1e-8
+        rot = [bool(r) for r in robot.platform_is_rotation]
+        assert rep.units()["platform"] == ["rad" if r else "m" for r in rot]
+        fig = rep.plot_path(robot, tmp_path / f"{name}_path.png")
+        labels = fig.axes[0].get_legend_handles_labels()[1]
+        # a planar robot's locus is that of the slice through its first pose (the 3-RRR's at theta = 0 has
+        # none in its box); a spatial robot's path is drawn without one
+        has_locus = name == "3rrr" and bool(_cached_locus(robot, X[0], 61))
+        assert ("Type-2 locus" in labels) == has_locus and "crossing" not in labels, labels
+        rep.plot_delta(tmp_path / f"{name}_delta.png")
+        assert (tmp_path / f"{name}_path.png").stat().st_size > 0 and (tmp_path / f"{name}_delta.png").stat().st_size > 0
