@@ -335,3 +335,13 @@ def test_plots_of_a_planar_robot_with_an_angle_and_of_a_spatial_one(tmp_path):
         assert ("Type-2 locus" in labels) == has_locus and "crossing" not in labels, labels
         rep.plot_delta(tmp_path / f"{name}_delta.png")
         assert (tmp_path / f"{name}_path.png").stat().st_size > 0 and (tmp_path / f"{name}_delta.png").stat().st_size > 0
+
+
+def test_replay_command_refuses_an_npz_log_of_unequal_lengths(tmp_path, capsys, exact_run):
+    _, log = exact_run
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, t=log.t, **{"q:q1": log.q[:, 0], "q:q2": log.q[:-1, 1]})
+    assert main(["replay", "fivebar", "--log", str(bad), "--json"]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and "different lengths" in err[0] and captured.out == ""
