@@ -55,7 +55,7 @@ from .sdf_xml import (CUT_KINDS, MODEL, _aligned, _axis, _err, _Frames, _inertia
 __all__ = ["SdfContent", "read_sdf", "TREE_ORDER"]
 
 #: the order in which the spanning tree takes the joints (0 first); the joints taken last are cut first
-TREE_ORDER = {"fixed": 0, "actuated": 1, "prismatic": 2, "revolute": 3, "continuous": 3, "universal": 4, "as_ball": 5,
+TREE_ORDER = {"fixed": 0, "actuated": 1, "prismatic": 2, "revolute": 3, "continuous": 3, "universal": 4, "tilting": 5,
               "ball": 6}
 #: closure rows of a cut revolute (its frames' z along the axis: the rotation about z is free)
 REVOLUTE_ROWS = ["x", "y", "z", "rx", "ry"]
@@ -73,15 +73,17 @@ class SdfContent:
     efforts: dict  # moving tree joint -> effort limit (N m or N) or None
     reversed: list = field(default_factory=list)  # tree joints mounted from their child link
     base: str = ""  # the link fixed to the world when no joint has the world as parent ("" otherwise)
+    tilting: list = field(default_factory=list)  # hinges that also tilt (tilting_hinges)
 
 
-def read_sdf(path: Path, *, links=None, rigid=(), actuated=(), ball_joints=()) -> SdfContent:
+def read_sdf(path: Path, *, links=None, rigid=(), actuated=(), tilting_hinges=()) -> SdfContent:
     """Read the SDF model ``path`` (see the module docstring for the mapping).
 
     ``links``: the links kept (None: all; the joints to dropped links are dropped); ``rigid``: joints
     held at 0 (mounted as fixed); ``actuated``: joints the spanning tree must keep (never cut);
-    ``ball_joints``: hinges read as ball joints (a rod between a hinge and a ball in a loop of parallel
-    hinges: its out-of-plane constraint is redundant; with two balls its spin is idle). Unknown names raise :class:`~parallel_ctc.errors.UnknownNameError` naming them.
+    ``tilting_hinges``: hinges at the end of a rod that also tilt about the normal to their axis and
+    the rod (:func:`_tilt_axis`): a rod between such a hinge and a ball joint constrains a distance
+    only, as a rod with two ball ends, without the idle spin. Unknown names raise :class:`~parallel_ctc.errors.UnknownNameError` naming them.
     """
     path = Path(path)
     model_el = _model_element(_parse(path), path)
@@ -93,19 +95,19 @@ def read_sdf(path: Path, *, links=None, rigid=(), actuated=(), ball_joints=()) -
                                    f"{bounded_repr(sorted(all_links), 300)}")
     kept = set(keep)
     joints = {n: j for n, j in all_joints.items() if (j.parent == "world" or j.parent in kept) and j.child in kept}
-    for key, names in (("held rigid", rigid), ("actuated", actuated), ("ball_joints", ball_joints)):
+    for key, names in (("held rigid", rigid), ("actuated", actuated), ("tilting_hinges", tilting_hinges)):
         for n in names:
             if n not in joints:
                 where = "is not between two kept links" if n in all_joints else "does not exist"
                 raise UnknownNameError(f"{path.name}: the {key} joint {bounded_repr(n)} {where}; joints: "
                                        f"{bounded_repr(sorted(joints), 300)}")
-    for n in ball_joints:
-        if joints[n].type not in ("revolute", "continuous", "universal") or n in rigid or n in actuated:
-            raise _err(path, f"ball_joints: joint '{n}' is a {joints[n].type} joint"
-                             + (" held rigid or actuated" if n in rigid or n in actuated else "")
-                             + "; only passive revolute, continuous or universal joints are read as balls")
-        joints[n] = replace(joints[n], type="ball", as_ball=True)
     frames = _Frames(model_el, all_links, all_joints, path)
+    for n in tilting_hinges:
+        if joints[n].type not in ("revolute", "continuous") or n in rigid or n in actuated:
+            raise _err(path, f"tilting_hinges: joint '{n}' is a {joints[n].type} joint"
+                             + (" held rigid or actuated" if n in rigid or n in actuated else "")
+                             + "; only passive revolute or continuous joints tilt")
+        joints[n] = replace(joints[n], tilt=_tilt_axis(path, joints[n], joints, frames))
     link_names = [n for n in all_links if n in kept]
     tree, cuts, base = _spanning_tree(path, model_el, link_names, joints, set(rigid), set(actuated))
     b = _Builder(path, frames, all_links, set(rigid), model_el)
@@ -114,7 +116,23 @@ def read_sdf(path: Path, *, links=None, rigid=(), actuated=(), ball_joints=()) -
     b.add_sdf_frames(model_el, kept)
     b.finish()
     return SdfContent(b.model, closures, model_el.get("name") or path.stem, [j.name for j in sorted(cuts, key=lambda j: j.index)],
-                      b.mounted, b.efforts, b.reversed, base or "")
+                      b.mounted, b.efforts, b.reversed, base or "", list(tilting_hinges))
+
+
+def _tilt_axis(path: Path, j: _Joint, joints: dict, frames: _Frames) -> np.ndarray:
+    """The tilt axis of a tilting hinge, in its joint frame: normal to its axis and to its rod, the line
+    from the joint to the other joint of its child link (which must have exactly one other joint)."""
+    others = [k for k in joints.values() if k.name != j.name and j.child in (k.parent, k.child)]
+    if len(others) != 1:
+        raise _err(path, f"tilting_hinges: the child link '{j.child}' of joint '{j.name}' is not a rod: it has "
+                         f"{len(others)} other joints {bounded_repr([k.name for k in others], 200)}, a rod has one")
+    J = frames.of(j.name, f"<joint name='{j.name}'>")
+    d = J.actInv(frames.of(others[0].name, f"<joint name='{others[0].name}'>").translation)
+    axis, _ = _axis(j, "axis", frames, path)
+    t = np.cross(axis, d)
+    if np.linalg.norm(t) < 1e-9 * max(np.linalg.norm(d), 1e-300):
+        raise _err(path, f"tilting_hinges: the rod of joint '{j.name}' (to joint '{others[0].name}') lies along its axis")
+    return t / np.linalg.norm(t)
 
 
 def _spanning_tree(path: Path, model_el, link_names: list, joints: dict, rigid: set, actuated: set):
@@ -139,7 +157,7 @@ def _spanning_tree(path: Path, model_el, link_names: list, joints: dict, rigid: 
             return TREE_ORDER["fixed"]
         if j.name in actuated:
             return TREE_ORDER["actuated"]
-        return TREE_ORDER["as_ball" if j.as_ball else j.type]
+        return TREE_ORDER["tilting" if j.tilt is not None else j.type]
 
     tree, cuts = [], []
     for j in sorted(joints.values(), key=lambda j: (rank(j), j.index)):
@@ -155,7 +173,7 @@ def _spanning_tree(path: Path, model_el, link_names: list, joints: dict, rigid: 
                          f"({'link ' + repr(base) if base else 'the world'}) by joints; keep only connected links "
                          "(the 'links' key of the YAML) or add the joints")
     for j in cuts:
-        kind = "fixed" if j.name in rigid else j.type
+        kind = "fixed" if j.name in rigid else "tilting hinge" if j.tilt is not None else j.type
         if kind not in CUT_KINDS:
             raise _err(path, f"<joint name='{j.name}'> ({kind}) closes a cycle between links '{j.parent}' and "
                              f"'{j.child}', and a {kind} joint cannot be a loop closure here (its rows are not world "
@@ -225,12 +243,11 @@ class _Builder:
         s = 1.0 if forward else -1.0
         pid, T, fa = self.placed[a]
         J = self.frames.of(j.name, f"<joint name='{j.name}'>")
-        if j.as_ball:  # the hinge (its SDF coordinate) then two tilts about the normals to its axis
+        if j.tilt is not None:  # the hinge (its SDF coordinate), then the tilt about the normal to it and the rod
             axis, ax = _axis(j, "axis", self.frames, self.path)
-            M = J * pin.SE3(_aligned(s * axis), np.zeros(3))
-            chain = [(j.name, pin.JointModelRZ(), M, ax), (f"{j.name}_tx", pin.JointModelRX(), M, None),
-                     (f"{j.name}_ty", pin.JointModelRY(), M, None)]
-            chain = chain if forward else chain[1:] + chain[:1]
+            chain = [(j.name, pin.JointModelRZ(), J * pin.SE3(_aligned(s * axis), np.zeros(3)), ax),
+                     (f"{j.name}_tilt", pin.JointModelRZ(), J * pin.SE3(_aligned(s * j.tilt), np.zeros(3)), None)]
+            chain = chain if forward else chain[::-1]
         elif j.type == "ball":
             chain = [(j.name, pin.JointModelSpherical(), J, None)]
         elif j.type == "universal":

@@ -3,7 +3,7 @@
 The SDF file gives the links, joints, poses, limits and loops (:func:`.sdf_read.read_sdf`); the
 YAML (its ``sdf`` key names the file) gives what SDF cannot say: ``actuated`` and ``platform``
 (required), and optionally ``links`` (the links kept), ``rigid`` (joints held at 0),
-``ball_joints`` (hinges read as ball joints), ``reference``, ``singularity``, ``workspace``,
+``tilting_hinges`` (rod hinges that also tilt), ``reference``, ``singularity``, ``workspace``,
 ``actuator_limits`` (default: the actuated joints' SDF effort limits, when all have one), ``idle``,
 ``name``, ``description``. ``sdf`` is a path relative to the YAML, or ``{package: DIST, path: FILE}``:
 the file ``FILE`` among the installed files of the Python distribution ``DIST``
@@ -26,7 +26,7 @@ from .sdf_read import SdfContent, read_sdf
 __all__ = ["SDF_SIDECAR_KEYS", "package_file"]
 
 #: keys of the YAML beside an SDF file
-SDF_SIDECAR_KEYS = ("sdf", "name", "actuated", "platform", "links", "rigid", "ball_joints", "reference",
+SDF_SIDECAR_KEYS = ("sdf", "name", "actuated", "platform", "links", "rigid", "tilting_hinges", "reference",
                     "singularity", "workspace", "description", "actuator_limits", "idle")
 #: the optional dependencies a built-in robot's ``sdf: {package: ...}`` may name, and their pip extra
 EXTRAS = {"example-robot-data": "robots"}
@@ -62,8 +62,8 @@ def _load_sdf(spath: Path | None, ypath: Path | None, *, check: bool, allow_exte
     spath, ypath, side = _read_sidecar(spath, ypath)
     actuated = _names(side.get("actuated", []), "actuated", ypath)
     sdf = read_sdf(spath, links=_optional_names(side, "links", ypath), rigid=_optional_names(side, "rigid", ypath) or (),
-                   actuated=actuated, ball_joints=_optional_names(side, "ball_joints", ypath) or ())
-    raw = {k: v for k, v in side.items() if k not in ("sdf", "links", "rigid", "ball_joints")}
+                   actuated=actuated, tilting_hinges=_optional_names(side, "tilting_hinges", ypath) or ())
+    raw = {k: v for k, v in side.items() if k not in ("sdf", "links", "rigid", "tilting_hinges")}
     raw["closures"] = list(sdf.closures)
     raw["actuator_limits"] = _actuator_limits(side, sdf, actuated, spath)
     idle_policy = _idle_policy(raw, ypath)
@@ -75,7 +75,7 @@ def _load_sdf(spath: Path | None, ypath: Path | None, *, check: bool, allow_exte
             raise
         raise MobilityError(f"{exc} (SDF loops closed at {bounded_repr(sdf.cuts, 200)}: a loop of parallel hinges closed "
                             "by one ball joint keeps a redundant out-of-plane row, and a loop of hinges that are not "
-                            "parallel cannot move; read one hinge of the rod as a ball (ball_joints) or free a joint "
+                            "parallel cannot move; let the rod's hinge tilt (tilting_hinges) or free a joint "
                             "held rigid, docs/robot-format.md 'SDF import')") from None
     robot.yaml_path = ypath  # what load_robot reads back (campaign workers)
     return robot

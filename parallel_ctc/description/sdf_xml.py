@@ -38,7 +38,7 @@ class _Joint:
     child: str
     el: ET.Element
     index: int
-    as_ball: bool = False  # a hinge read as a ball joint (the YAML's ball_joints)
+    tilt: object = None  # tilting hinge (the YAML's tilting_hinges): its tilt axis in the joint frame
 
 
 def _err(path: Path, text: str) -> DescriptionError:

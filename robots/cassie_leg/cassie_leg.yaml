@@ -7,10 +7,11 @@ links: [pelvis, left-hip-roll, left-hip-yaw, left-hip-pitch, left-achilles-rod, 
         left-tarsus, left-heel-spring, left-foot-crank, left-plantar-rod, left-foot]
 # the shin and heel springs (spring_stiffness 1500 and 1250 N m/rad) held rigid at their rest angle 0
 rigid: [left-knee-shin-joint, left-tarsus-spring-joint]
-# the hinge end of each rod read as a ball (Cassie's rods have two ball ends): with the springs rigid,
-# the achilles loop of three hinges (one tilted 4.3 deg) and a ball cannot move, and the plantar loop
-# of parallel hinges and a ball keeps a redundant out-of-plane row; each rod's idle spin is locked
-ball_joints: [left-achilles-spring-joint, left-crank-rod-joint]
+# the hinge end of each rod also tilts (about the normal to the hinge and the rod), so that each rod
+# constrains a distance only, as a rod with two ball ends: with the springs rigid, the SDF's achilles
+# loop of three hinges (one tilted 4.3 deg) and a ball cannot move, and its plantar loop of parallel
+# hinges and a ball keeps a redundant out-of-plane row
+tilting_hinges: [left-achilles-spring-joint, left-crank-rod-joint]
 # the 5 motors (hip roll, yaw, pitch, knee, toe), in this order
 actuated: [left-roll-op, left-yaw-op, left-pitch-op, left-knee-op, left-foot-op]
 # the foot: its origin (m) and the direction of its x axis (ry, rz: Ry(ry) Rz(rz), rad); the spin
