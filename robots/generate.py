@@ -15,10 +15,12 @@ kg m^2, N m, N).
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 
 import numpy as np
+import yourdfpy
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "urdf"
@@ -571,9 +573,30 @@ workspace:
 ROBOTS = {"fivebar": fivebar, "3rrr": rrr3, "gough_stewart": gough_stewart, "delta": delta}
 
 
+def validate(name: str, urdf: str) -> str:
+    """``urdf`` if yourdfpy reads it and finds it valid (every link and joint complete, limits on every
+    revolute and prismatic joint), else ValueError naming the robot and the errors.
+
+    The text itself is written by :class:`Urdf` above, not through yourdfpy's object model: yourdfpy
+    writes an origin's rotation as the rpy it recomputes from the rotation matrix, which turns the
+    delta's third motor yaw 4.18879020479 (4 pi / 3) into -2.0943951023895866, a rotation one ulp
+    (2.2e-16) away, and the reference results of tests/test_hotpath.py on the delta move by 0.02 for
+    it (a tie broken the other way); every other number would be kept.
+    """
+    doc = yourdfpy.URDF.load(io.BytesIO(urdf.encode("utf-8")), build_scene_graph=False, load_meshes=False,
+                             filename_handler=lambda f: f)
+    if not doc.validate(validation_fn=lambda errors: not errors):
+        raise ValueError(f"robots/urdf/{name}.urdf is not a valid URDF: {'; '.join(map(str, doc._errors[:3]))}")
+    return urdf
+
+
 def generate(out: Path = OUT) -> dict[str, tuple[str, str]]:
-    """Return {name: (urdf_text, yaml_text)} for every built-in robot."""
-    return {name: fn() for name, fn in ROBOTS.items()}
+    """Return {name: (urdf_text, yaml_text)} for every built-in robot, each URDF validated by yourdfpy."""
+    out = {}
+    for name, fn in ROBOTS.items():
+        urdf, yaml = fn()
+        out[name] = (validate(name, urdf), yaml)
+    return out
 
 
 def main() -> None:

@@ -294,3 +294,19 @@ def test_joint_types_urdf_cannot_express_are_refused():
     fake.model = model
     with pytest.raises(DescriptionError, match="joint 'u' is a JointModelUniversal, which URDF cannot express"):
         urdf_tree(fake)
+
+
+def test_the_builtin_urdfs_are_validated_by_yourdfpy():
+    """robots/generate.py has every URDF it writes read and validated by yourdfpy (a joint without its
+    <limit> is refused, naming the file)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("generate", Path(__file__).parents[1] / "robots" / "generate.py")
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    urdf, _ = gen.fivebar()
+    assert gen.validate("fivebar", urdf) == urdf
+    broken = urdf.replace('<limit lower="-6.28318530718" upper="6.28318530718" effort="8" velocity="100"/>', "", 1)
+    assert broken != urdf
+    with pytest.raises(ValueError, match=r"fivebar.urdf is not a valid URDF: .*<limit> of a \(prismatic, revolute\) joint is missing"):
+        gen.validate("fivebar", broken)
