@@ -14,6 +14,7 @@ import shutil
 import warnings
 from pathlib import Path
 
+import coal
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -310,3 +311,31 @@ def test_the_builtin_urdfs_are_validated_by_yourdfpy():
     assert broken != urdf
     with pytest.raises(ValueError, match=r"fivebar.urdf is not a valid URDF: .*<limit> of a \(prismatic, revolute\) joint is missing"):
         gen.validate("fivebar", broken)
+
+
+def test_a_collada_mesh_is_copied_with_its_images(tmp_path):
+    """The images a Collada mesh names (<init_from>) are copied beside it, at the same relative place;
+    one outside the description's folder is refused unless allowed."""
+    robot = _load("fivebar")
+    desc = Path(robot.yaml_path).parent
+    src = tmp_path / "desc"
+    shutil.copytree(desc, src, ignore=shutil.ignore_patterns("*.py", "__pycache__"))
+    (src / "m").mkdir()
+    (src / "m" / "tex").mkdir()
+    (src / "m" / "tex" / "skin.png").write_bytes(b"png")
+    (src / "m" / "arm.dae").write_text('<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema"><library_images>'
+                                       '<image id="i"><init_from>tex/skin.png</init_from></image></library_images></COLLADA>')
+    robot = _load(src / "fivebar.yaml")
+    visual = pin.GeometryModel(robot.visual_model)
+    go = pin.GeometryObject("arm_mesh", robot.joint_id("q1"), pin.SE3.Identity(), coal.Ellipsoid(0.1, 0.1, 0.1))
+    go.meshPath = str(src / "m" / "arm.dae")
+    visual.addGeometryObject(go)
+    robot.visual_model = visual
+    out = export_urdf(robot, tmp_path / "x")
+    names = sorted(p.relative_to(tmp_path / "x").as_posix() for p in out.meshes)
+    assert names == ["meshes/m/arm.dae", "meshes/m/tex/skin.png"]
+    assert 'filename="meshes/m/arm.dae"' in out.urdf.read_text()
+    (src / "m" / "arm.dae").write_text('<COLLADA><image><init_from>/etc/hostname</init_from></image></COLLADA>')
+    with pytest.raises(InvalidInputError, match="image '/etc/hostname' of the Collada mesh 'arm.dae'"):
+        export_urdf(robot, tmp_path / "y")
+    assert not (tmp_path / "y").exists()
