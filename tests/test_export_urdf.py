@@ -339,3 +339,15 @@ def test_a_collada_mesh_is_copied_with_its_images(tmp_path):
     with pytest.raises(InvalidInputError, match="image '/etc/hostname' of the Collada mesh 'arm.dae'"):
         export_urdf(robot, tmp_path / "y")
     assert not (tmp_path / "y").exists()
+
+
+def test_a_writable_folder_in_a_read_only_one_is_exported_into(tmp_path, monkeypatch):
+    """DIR writable, its parent not: the staging folder goes inside DIR (and is gone afterwards)."""
+    out = tmp_path / "ro" / "out"
+    out.mkdir(parents=True)
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: False if Path(p) == out.parent.absolute() else real(p, mode))
+    res = export_urdf(_load("fivebar"), out)
+    monkeypatch.undo()
+    assert sorted(p.name for p in out.iterdir()) == ["fivebar.urdf", "fivebar.yaml"] and res.yaml.is_file()
+    assert sorted(p.name for p in out.parent.iterdir()) == ["out"]

@@ -505,12 +505,12 @@ def _move_all(stage: Path, folder: Path, rels: list[Path]) -> None:
 def _stage_and_publish(folder: Path, texts: dict[str, str], meshes: dict[str, Path]) -> list[Path]:
     """Write ``texts`` and copy ``meshes`` into a staging folder beside ``folder``, then move them in:
     a new ``folder`` is the staging folder renamed; into an existing one each file is renamed into
-    place (after every target was checked: no link, no special file). Nothing is left on failure."""
-    from .._files import check_target_file
-
+    place (after every target was checked: no link, no special file); when only ``folder`` is writable
+    (not its parent) the staging folder is inside it. Nothing is left on failure."""
     parent = folder.absolute().parent
     parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{folder.name}.export-", dir=parent))
+    inside = folder.is_dir() and not os.access(parent, os.W_OK | os.X_OK)  # DIR writable, its folder not
+    stage = Path(tempfile.mkdtemp(prefix=f".{folder.name}.export-", dir=folder if inside else parent))
     try:
         for name, text in texts.items():
             (stage / name).write_text(text, encoding="utf-8")
@@ -519,16 +519,27 @@ def _stage_and_publish(folder: Path, texts: dict[str, str], meshes: dict[str, Pa
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(src, dst)  # the file's content (a link inside the description is read, never kept)
         rels = sorted(p.relative_to(stage) for p in stage.rglob("*") if p.is_file())
+        if inside:
+            _check_and_move(stage, folder, rels)
+            return [folder / r for r in rels]
         if not folder.exists():
             os.rename(stage, folder)
             return [folder / r for r in rels]
-        for r in rels:  # every target checked before anything moves
-            for sub in list(reversed(r.parents))[1:]:
-                if (folder / sub).is_symlink() or ((folder / sub).exists() and not (folder / sub).is_dir()):
-                    raise InvalidInputError(f"--urdf: '{short_path(folder / sub)}' exists and is not a folder (or is a "
-                                            "link); remove it or export to another folder")
-            check_target_file(folder / r, "--urdf: file")
-        _move_all(stage, folder, rels)
+        _check_and_move(stage, folder, rels)
         return [folder / r for r in rels]
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+
+
+def _check_and_move(stage: Path, folder: Path, rels: list[Path]) -> None:
+    """Every target in ``folder`` checked (no link, no special file, no file where a folder goes), then
+    every staged file renamed into place, all or none (:func:`_move_all`)."""
+    from .._files import check_target_file
+
+    for r in rels:
+        for sub in list(reversed(r.parents))[1:]:
+            if (folder / sub).is_symlink() or ((folder / sub).exists() and not (folder / sub).is_dir()):
+                raise InvalidInputError(f"--urdf: '{short_path(folder / sub)}' exists and is not a folder (or is a "
+                                        "link); remove it or export to another folder")
+        check_target_file(folder / r, "--urdf: file")
+    _move_all(stage, folder, rels)
