@@ -29,7 +29,7 @@ import pinocchio as pin
 from .._files import write_texts_atomically
 from ..errors import InvalidInputError
 
-__all__ = ["identified_model", "write_identified", "physically_consistent"]
+__all__ = ["identified_model", "identified_texts", "write_identified", "copy_meshes", "physically_consistent", "body_inertia"]
 
 
 def body_inertia(p10) -> pin.Inertia:
@@ -148,41 +148,52 @@ def _yaml_text(robot, name, urdf_name):
     return "\n".join(head + kept) + "\n"
 
 
-def _meshes(root, src_dir, out_dir):
-    """(source, target) of every relative mesh file the URDF names (copied beside the new URDF)."""
+def _meshes(root, src_dir):
+    """(source, relative path) of every relative mesh file the URDF names (copied beside the new URDF)."""
     pairs = []
     for el in root.iter("mesh"):
         fn = el.get("filename", "")
-        if fn and "://" not in fn and not Path(fn).is_absolute():
+        if fn and "://" not in fn and not Path(fn).is_absolute() and ".." not in Path(fn).parts:
             src = (src_dir / fn).resolve()
             if src.is_file():
-                pairs.append((src, out_dir / fn))
+                pairs.append((src, Path(fn)))
     return pairs
 
 
-def write_identified(robot, params, pi, out_dir) -> tuple[Path, Path]:
-    """Write ``out_dir/<robot>_identified.urdf`` and ``.yaml`` (module docstring); returns their paths.
-    Both files are written or neither (atomically)."""
-    if robot.urdf_path is None or robot.yaml_path is None or str(robot.urdf_path).endswith(".xml"):
+def identified_texts(robot, params, pi):
+    """(urdf name, URDF text, yaml name, YAML text, [(mesh source, relative target)]) of the identified model."""
+    if robot.urdf_path is None or robot.yaml_path is None or Path(str(robot.urdf_path)).suffix.lower() != ".urdf":
         raise InvalidInputError(f"robot '{robot.name}' is not described by a URDF + closure YAML; the identified "
-                                "model is written as one (convert it first)")
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InvalidInputError(f"--out '{out}' exists and is not a folder; give a folder")
+                                "model is written as one (export it with 'parallel-ctc export ROBOT --urdf' first)")
     tree = ET.parse(robot.urdf_path)
     root = tree.getroot()
     _edit_urdf(robot, params, pi, root)
     name = f"{robot.name}_identified"
-    urdf_name = f"{name}.urdf"
     root.set("name", name)
     ET.indent(tree)
     urdf_text = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    meshes = _meshes(root, Path(robot.urdf_path).parent)
+    return f"{name}.urdf", urdf_text, f"{name}.yaml", _yaml_text(robot, name, f"{name}.urdf"), meshes
+
+
+def write_identified(robot, params, pi, out_dir) -> tuple[Path, Path]:
+    """Write ``out_dir/<robot>_identified.urdf`` and ``.yaml`` (module docstring); returns their paths.
+    Both files are written or neither (atomically); relative meshes are copied first."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InvalidInputError(f"--out '{out}' exists and is not a folder; give a folder")
+    urdf_name, urdf_text, yaml_name, yaml_text, meshes = identified_texts(robot, params, pi)
     out.mkdir(parents=True, exist_ok=True)
-    for src, dst in _meshes(root, Path(robot.urdf_path).parent, out):
+    copy_meshes(meshes, out)
+    paths = (out / urdf_name, out / yaml_name)
+    write_texts_atomically([(paths[0], urdf_text), (paths[1], yaml_text)], "identified model")
+    return paths
+
+
+def copy_meshes(meshes, out) -> None:
+    """Copy each (source, relative path) mesh under ``out``."""
+    for src, rel in meshes:
+        dst = Path(out) / rel
         if src != dst.resolve():
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(src, dst)
-    paths = (out / urdf_name, out / f"{name}.yaml")
-    write_texts_atomically([(paths[0], urdf_text), (paths[1], _yaml_text(robot, name, urdf_name))], "identified model")
-    return paths
-

@@ -1,0 +1,46 @@
+"""Figures of an identification: measured vs predicted torques, and the residuals."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["plot_identification"]
+
+
+def plot_identification(ident, path) -> None:
+    """Two columns per actuated joint row: measured and predicted torque against time (the validation
+    log when there is one, else the identification log) and their difference. Writes a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    robot = ident.robot
+    if ident.validation is not None:
+        v = ident.validation
+        t, meas, pred, title = v.t, v.measured, v.predicted, "validation log"
+    else:
+        obs = ident.observations
+        t, meas = obs.t, obs.tau
+        pred = (ident.base.columns(obs.W) @ ident.estimate.beta).reshape(-1, robot.n) + obs.tau_known
+        title = "identification log"
+    n = robot.n
+    fig, axes = plt.subplots(n, 2, figsize=(11, 2.2 * n + 0.6), squeeze=False, sharex=True)
+    for j, name in enumerate(robot.actuated_joints):
+        unit = "N" if robot.actuated_is_prismatic[j] else "N m"
+        ax = axes[j, 0]
+        ax.plot(t, meas[:, j], ".", ms=2, label="measured (filtered)")
+        ax.plot(t, pred[:, j], "-", lw=0.8, label="identified model")
+        ax.set_ylabel(f"{name} [{unit}]")
+        ax = axes[j, 1]
+        ax.plot(t, meas[:, j] - pred[:, j], ".", ms=2, color="C3")
+        rms = float(np.sqrt(np.mean((meas[:, j] - pred[:, j]) ** 2)))
+        ax.set_ylabel(f"residual [{unit}]")
+        ax.set_title(f"RMS {rms:.3g} {unit}", fontsize=8)
+    axes[0, 0].legend(fontsize=7)
+    axes[0, 0].set_title(f"{robot.name}: torques on the {title}", fontsize=9)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
