@@ -25,7 +25,7 @@ from .common import COMMANDS, EXIT_BAD_INPUT, EXIT_ENGINE_FAILED, EXIT_INTERNAL,
 # ------------------------------------------------------------------------------ main
 def build_parser() -> argparse.ArgumentParser:
     # importing the command modules registers their commands (in this order in --help)
-    from . import campaign, export, native, queries, replay, runs, viewer, workspace  # noqa: F401
+    from . import campaign, export, identify, native, queries, replay, runs, viewer, workspace  # noqa: F401
 
     parser = CliParser(
         prog="parallel-ctc",
