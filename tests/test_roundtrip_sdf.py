@@ -72,6 +72,12 @@ def test_cassie_leg_sdf_to_urdf_and_back_to_sdf(tmp_path):
     assert "frame: left-foot" in text  # the platform frame and its coordinates, the virtual closure left to the loader
     export_sdf(back, tmp_path / "again.sdf")
     same_robot(leg, _load(tmp_path / "again.sdf"))
+    # MJCF has no weld with a free rotation: the foot's five coordinates [x y z ry rz] cannot go there
+    from parallel_ctc.mjcf import export_mjcf
+
+    with pytest.raises(DescriptionError, match="closure 'virtual_platform'.*drops rows \\['rx'\\]"):
+        export_mjcf(back, tmp_path / "leg.xml")
+    assert not (tmp_path / "leg.xml").exists()
 
 
 def _poses(root):
