@@ -277,3 +277,46 @@ def test_fixtures_are_what_the_generator_writes():
     spec.loader.exec_module(gen)
     for name, text in gen.FILES.items():
         assert (DATA / name).read_text() == text, f"{name} differs from tests/data/idle/generate.py's output"
+
+
+# ------------------------------------------------------------------------ simulation
+def _crossing_run(robot):
+    """A planned 0.6 s crossing of the five-bar's Type-2 line under (27), planned on ``robot`` itself."""
+    waypoints = [(0.0, [0.0, 0.15], "rest"), (0.4, [0.0, 0.085], "cross"), (0.6, [0.0, 0.02], "rest")]
+    js = pc.plan_crossing(robot, waypoints, criterion="wrench").sample(np.arange(0.0, 0.6 + 1e-9, 1e-3))
+    ctrl = pc.make_controller("overconstraint_free", robot, pc.Reference.from_joint_trajectory(js),
+                              pc.ControllerConfig.critically_damped(robot.n, omega=40.0))
+    return pc.simulate(robot, ctrl, js, config=pc.PlantConfig())
+
+
+def load_cad(name: str, policy: str) -> pc.ParallelRobot:
+    key = ("cad", name, policy)
+    if key not in _CACHE:
+        cad = Path(__file__).resolve().parent / "data" / "cad"
+        folder = Path(tempfile.mkdtemp(prefix="idle_keep_"))
+        (folder / name).write_text((cad / name).read_text() + f"idle: {policy}\nurdf: {cad / name.replace('.yaml', '.urdf')}\n")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # the rods' missing meshes
+            _CACHE[key] = pc.load_robot(folder / name, backend="python")
+    return _CACHE[key]
+
+
+def test_a_kept_massless_spin_simulates_as_the_locked_robot():
+    """The rod five-bar's spins carry no inertia: kept (held at zero rate by the plant) or locked, the
+    closed-loop crossing is the same run (actuated angles and torques to 1e-9)."""
+    runs = [_crossing_run(load_cad("rod_fivebar.yaml", p)) for p in ("lock", "keep")]
+    for res in runs:
+        s = res.summary()
+        assert s["crossed"] and s["assembly_modes"] == [-1, 1], s
+    assert_allclose(runs[1].q_a, runs[0].q_a, atol=1e-9)
+    assert_allclose(runs[1].tau_applied, runs[0].tau_applied, atol=1e-7)
+
+
+def test_kept_inertia_changes_the_closed_loop_run():
+    """The welded five-bar with inertia on its end bodies: the kept and the locked robots are
+    different plants; both cross, with different torques (the lock's a wrong model of the robot)."""
+    runs = [_crossing_run(load("weld_inertia_fivebar", p)) for p in ("lock", "keep")]
+    for res in runs:
+        assert res.summary()["crossed"]
+    peak = [float(np.abs(res.tau_applied).max()) for res in runs]
+    assert abs(peak[0] - peak[1]) > 0.1 * peak[1], peak
