@@ -151,3 +151,17 @@ def test_sdf_refusals(tmp_path, capsys):
     assert main(["export", "fivebar", "--sdf", str(tmp_path / "g.sdf")]) == 0
     assert "wrote" in capsys.readouterr().out
     same_robot(_load("fivebar"), _load(tmp_path / "g.sdf"))
+
+
+@pytest.mark.parametrize("name", ["sdf/fivebar.yaml", "sdf/rod_leg.yaml", "sdf/cassie_leg.yaml"])
+def test_the_sdf_fixtures_go_to_urdf_and_back(name, tmp_path):
+    """The SDF import's fixtures (an SDF five-bar, a rod-driven leg with its tilting hinges, the Cassie leg
+    as URDF + closures) written as URDF + YAML and as SDF and read back."""
+    path = DATA / name
+    if not path.is_file():
+        pytest.skip(f"no fixture {name} in this tree")
+    robot = _load(path)
+    back = _load(export_urdf(robot, tmp_path / "u").yaml)
+    same_robot(robot, back)
+    export_sdf(robot, tmp_path / "s.sdf")
+    same_robot(robot, _load(tmp_path / "s.sdf"))
