@@ -12,12 +12,14 @@ from __future__ import annotations
 import os
 import shutil
 import warnings
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import coal
 import numpy as np
 import pinocchio as pin
 import pytest
+import yourdfpy
 
 import parallel_ctc as pc
 from parallel_ctc.description.urdf_write import export_urdf, urdf_tree
@@ -109,6 +111,9 @@ def test_builtin_robots_come_back_the_same(name, tmp_path):
     back, out = _trip(robot, tmp_path / "x")
     same_joints(robot, back)
     same_robot(robot, back)
+    ET.parse(out.urdf)  # well-formed for a strict XML parser (no '--' in a comment)
+    doc = yourdfpy.URDF.load(str(out.urdf), build_scene_graph=True, load_meshes=False)
+    assert doc.base_link == "base" and len(doc.robot.joints) >= robot.model.njoints - 1
     assert not back.idle_motions  # the delta's six spins were locked: the tree written is the reduced one
     assert [c.rows for c in back.closures] == [c.rows for c in robot.closures]
     assert back.options["singularity"] == robot.options["singularity"]
