@@ -94,7 +94,7 @@ def test_the_sdf_file_closes_every_loop_at_its_poses(tmp_path):
     are closed at the poses of the file), the masses are the model's, every link has an inertial."""
     for name in BUILTIN:
         robot = _load(name)
-        root = ET.fromstring(sdf_text(robot).split("\n", 2)[2])
+        root = ET.fromstring(sdf_text(robot))
         assert root.get("version") == "1.7"
         links = _poses(root)
         assert all(link.find("inertial/mass") is not None for link in root.iter("link"))
@@ -116,14 +116,14 @@ def test_the_sdf_file_closes_every_loop_at_its_poses(tmp_path):
 
 def test_sdf_limits_are_relative_to_the_reference(tmp_path):
     robot = _load("delta")
-    root = ET.fromstring(sdf_text(robot).split("\n", 2)[2])
+    root = ET.fromstring(sdf_text(robot))
     j = next(j for j in root.iter("joint") if j.get("name") == "theta1")
     lo, hi = robot.position_limits("theta1")
     q0 = robot.q_ref[robot.model.joints[robot.joint_id("theta1")].idx_q]
     assert float(j.find("axis/limit/lower").text) == pytest.approx(lo - q0, abs=1e-15)
     assert float(j.find("axis/limit/upper").text) == pytest.approx(hi - q0, abs=1e-15)
     free = _load(DATA / "kin/fivebar_nolimits.yaml")
-    root = ET.fromstring(sdf_text(free).split("\n", 2)[2])
+    root = ET.fromstring(sdf_text(free))
     unlimited = [n for n in free.model.names[1:] if not math.isfinite(free.position_limits(n)[0])]
     assert unlimited and all(j.find("axis/limit/lower") is None for j in root.iter("joint") if j.get("name") in unlimited)
 
