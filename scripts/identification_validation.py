@@ -1,0 +1,127 @@
+"""Validation of the dynamic identification on simulated robots (issue 21): prints the figures.
+
+    python scripts/identification_validation.py [--robots fivebar,3rrr,gough_stewart] [--duration 10]
+
+Per robot: a true robot (the plant with every body's mass and inertia and every motor's friction
+scaled by its own factor in [0.7, 1.3], 16-bit encoders, 1 % torque noise;
+identification.simulated), an identification log along an optimised excitation
+(plan_excitation, seed 0) and a validation log along another one (seed 1), both tracked by the
+computed-torque controller on the nominal model at 1 kHz. Printed:
+
+- the base parameters: estimate, true value (the base combination of the true model), %sigma and
+  z = (estimate - true) / sigma; how many are within 3 sigma;
+- the validation torque error: RMS of (identified model - true applied torque, filtered alike)
+  relative to the RMS of the true torque, per joint (the noise-free log; and the noisy one);
+- the controller (27) (overconstraint_free) on the identified model (written as URDF + YAML and
+  loaded back) on the robot's reference crossing (the five-bar: the paper's experiment), the true
+  robot as the plant: whether it crosses and returns (the planned assembly-mode sequence), its
+  maximum tracking error, and the same for the nominal model;
+- the identification time (s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+
+import numpy as np
+
+import parallel_ctc as pc
+from parallel_ctc.experiments import load_reference, reference_config, reference_plan
+from parallel_ctc.identification import identify, plan_excitation, validate, write_identified
+from parallel_ctc.identification.simulated import simulated_log, true_plant_config, true_robot
+from parallel_ctc.identification.regressor import parameter_set
+from parallel_ctc.logs import log_from_result
+from parallel_ctc.simulation import PlantConfig
+
+EXCITATION = {  # duration per period (s), waypoints per period, optimiser budget
+    "fivebar": (1.0, 4, 150),
+    "3rrr": (1.0, 4, 150),
+    "gough_stewart": (2.0, 3, 80),
+}
+
+
+def _crossing(robot_ctrl, robot_true, name):
+    """(crossed and returned, max error, modes) of (27) on robot_ctrl's model, the true robot as the plant."""
+    if name == "fivebar":
+        plan = pc.paper_trajectory(robot_ctrl)
+        js = plan.sample(np.arange(0.0, 0.8 + 1e-9, 1e-3))
+        cfg = pc.ControllerConfig.critically_damped(robot_ctrl.n, omega=40.0)
+        planned = [-1, 1, -1]
+    else:
+        ref = load_reference(name)
+        plan = reference_plan(robot_ctrl, ref)
+        js = plan.sample(np.arange(0.0, plan.trajectory.times[-1] + 1e-9, ref.control_period))
+        cfg = reference_config(robot_ctrl, ref)
+        planned = None
+    ctrl = pc.make_controller("overconstraint_free", robot_ctrl, pc.Reference.from_joint_trajectory(js), cfg)
+    plant = PlantConfig(inertia_scale=1.0, friction_scale=1.0)
+    res = pc.simulate(robot_true, ctrl, js, config=plant)
+    s = res.summary()
+    modes = list(s["assembly_modes"])
+    ok = bool(s["crossed"]) and res.failure is None and (planned is None or modes == planned)
+    return ok, float(s["max_error"]), s["max_error_unit"], modes
+
+
+def run(name, duration, seed=0):
+    robot = pc.load_robot(name)
+    period, n_wp, budget = EXCITATION[name]
+    cfg = true_plant_config(robot, spread=0.3, bits=16, seed=seed)
+    truth = true_robot(robot, cfg)
+    t0 = time.time()
+    ex_id = plan_excitation(robot, duration=duration, period=period, n_waypoints=n_wp, max_evaluations=budget, seed=0)
+    ex_va = plan_excitation(robot, duration=duration, period=period, n_waypoints=n_wp, max_evaluations=budget, seed=1,
+                            base=ex_id.base)
+    t_plan = time.time() - t0
+    ts = np.arange(0.0, duration + 1e-9, 1e-3)
+    log_id, res_id = simulated_log(robot, ex_id.plan.sample(ts), cfg, seed=seed)
+    log_va, res_va = simulated_log(robot, ex_va.plan.sample(ts), cfg, seed=seed + 1)
+    for res in (res_id, res_va):
+        if res.failure:
+            raise SystemExit(f"{name}: the excitation run failed: {res.failure}")
+    t0 = time.time()
+    ident = identify(robot, log_id, validation_log=log_va)
+    t_ident = time.time() - t0
+    base, est = ident.base, ident.estimate
+    beta_true = base.from_standard(parameter_set(truth).nominal)
+    sigma = est.rel_std / 100.0 * np.abs(est.beta)
+    z = (est.beta - beta_true) / sigma
+    print(f"\n== {name}: {base.rank} base parameters of {base.params.size} standard; excitation cond "
+          f"{ex_id.initial_condition_number:.3g} -> {ex_id.condition_number:.3g} (planned in {t_plan:.1f} s); "
+          f"log cond {ident.condition_number:.3g}")
+    print(f"samples used {est.n_samples} of {est.n_total} (Type-2 band {est.excluded_singular}, slow {est.excluded_slow})")
+    print(f"  {'base parameter':48s} {'estimate':>12s} {'true':>12s} {'%sigma':>8s} {'z':>7s}")
+    for nm, b, bt, rs, zz in zip(base.names, est.beta, beta_true, est.rel_std, z):
+        nm = nm if len(nm) <= 48 else nm[:45] + "..."
+        print(f"  {nm:48s} {b:12.5g} {bt:12.5g} {rs:8.3g} {zz:7.2f}")
+    within = int(np.sum(np.abs(z) <= 3.0))
+    print(f"within 3 sigma: {within} of {base.rank} (max |z| {np.max(np.abs(z)):.2f})")
+    clean = validate(robot, base, est.beta, log_from_result(robot, res_va))
+    print("validation torque error vs the true torque (RMS %): "
+          + ", ".join(f"{j} {v:.2f}" for j, v in zip(robot.actuated_joints, clean.relative_rms))
+          + "; vs the noisy log: " + ", ".join(f"{v:.2f}" for v in ident.validation.relative_rms))
+    print(f"identification time {t_ident:.1f} s for {duration:g} s at 1 kHz")
+    with tempfile.TemporaryDirectory() as d:
+        _, yaml = write_identified(robot, base.params, est.pi, d)
+        robot_id = pc.load_robot(yaml)
+        ok_id, err_id, unit, modes_id = _crossing(robot_id, truth, name)
+    ok_nom, err_nom, _, modes_nom = _crossing(robot, truth, name)
+    print(f"controller (27) on the identified model: crossed and returned {ok_id} (modes {modes_id}), max error "
+          f"{err_id:.4g} {unit}; on the nominal model: {ok_nom} (modes {modes_nom}), max error {err_nom:.4g} {unit}")
+    return dict(robot=name, within=within, rank=base.rank, max_z=float(np.max(np.abs(z))),
+                validation_rms=clean.relative_rms.tolist(), crossed_identified=ok_id, time=t_ident)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robots", default="fivebar,3rrr,gough_stewart")
+    ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    for name in args.robots.split(","):
+        run(name.strip(), args.duration, args.seed)
+
+
+if __name__ == "__main__":
+    main()
