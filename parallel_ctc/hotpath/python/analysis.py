@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import codes
+from . import idle as _idle
 from ..results import Analysis
 from .small import det_sign, solve, sv2, svd2, svd_full, svd_small, svd_values
 
@@ -278,7 +279,9 @@ class AnalysisKernels:
         np.dot(ws.K, self.perm_P, out=ws.Kp)
         K_a, K_d, K_x = ws.Ka, ws.Kd, ws.Kx
         orthonormal = N is None
-        if orthonormal:
+        if orthonormal and self.n_idle:
+            N, leg = _idle.left_null_space_idle(ws, K_d, self.n, self.n_idle)
+        elif orthonormal:
             N, leg = left_null_space(self.n, self.nplan, K_d)
         else:
             N, leg = np.asarray(N, dtype=float), False

@@ -32,6 +32,26 @@ def kd_split(K_d: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     return pinv, Vt[r:].T.copy()
 
 
+def kd_split_cached(ws, K_d: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`kd_split` of K_d, reused from the workspace while K_d is the same (analyze stores it)."""
+    cached = getattr(ws, "kd_split", None)
+    if cached is not None and np.array_equal(cached[0], K_d):
+        return cached[1], cached[2]
+    pinv, Z = kd_split(K_d, k)
+    ws.kd_split = (K_d.copy(), pinv, Z)
+    return pinv, Z
+
+
+def left_null_space_idle(ws, K_d: np.ndarray, n: int, k: int) -> tuple[np.ndarray, bool]:
+    """(N (n, nc), leg) of K_d of rank m - k from one SVD, whose split is kept for the models."""
+    nc, m = K_d.shape
+    U, s, Vt = np.linalg.svd(K_d, full_matrices=True)
+    r = m - k
+    ws.kd_split = (K_d.copy(), (Vt[:r].T / s[:r]) @ U[:, :r].T, Vt[r:].T.copy())
+    leg = bool(r > 0 and s[r - 1] <= 1e-9 * s[0])
+    return U[:, nc - n:].T.copy(), leg
+
+
 def null_split(H: np.ndarray, rank: int) -> tuple[np.ndarray, np.ndarray, float]:
     """(H^+ (cols, rows) truncated at ``rank``, the null basis (cols, cols - rank), s_rank / s_max)."""
     U, s, Vt = np.linalg.svd(H, full_matrices=True)

@@ -172,7 +172,7 @@ class ModelKernels:
         if self.m:
             Kd, K_a = ws.Kd, ws.Ka
             if self.n_idle:  # rank m - k: the truncated pseudo-inverse, idle accelerations from their dynamics
-                Kd_pinv, Zd = _idle.kd_split(Kd, self.n_idle)
+                Kd_pinv, Zd = _idle.kd_split_cached(ws, Kd, self.n_idle)
             else:
                 Kd_pinv = solve(Kd.T @ Kd, Kd.T)  # (m, nc) left inverse
             E = ws.E
@@ -262,7 +262,7 @@ class ModelKernels:
         lam = ws.lam
         f_d = fp[n:n + m]
         if m and f_d.any() and self.n_idle:
-            np.matmul(_idle.kd_split(ws.Kd, self.n_idle)[0].T, f_d, out=lam)  # idle part of f_d projected out
+            np.matmul(_idle.kd_split_cached(ws, ws.Kd, self.n_idle)[0].T, f_d, out=lam)  # idle part of f_d out
         elif m and f_d.any():
             Kd = ws.Kd
             np.matmul(Kd, solve(Kd.T @ Kd, f_d), out=lam)
