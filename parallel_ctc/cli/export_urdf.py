@@ -6,7 +6,8 @@ from ..description.urdf_write import export_urdf
 
 
 def add_arguments(p):
-    g = p.add_argument_group("URDF (--urdf) and SDF (--sdf)")
+    g = p.add_argument_group("URDF (--urdf) and SDF (--sdf)",
+                             "--no-sidecar (above) also leaves out the YAML beside an .sdf file")
     g.add_argument("--allow-external-meshes", action="store_true",
                    help="read and copy meshes outside the description's folder (they are refused otherwise)")
 
