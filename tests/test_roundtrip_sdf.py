@@ -151,6 +151,8 @@ def test_sdf_refusals(tmp_path, capsys):
     assert main(["export", "fivebar", "--sdf", str(tmp_path / "g.sdf")]) == 0
     assert "wrote" in capsys.readouterr().out
     same_robot(_load("fivebar"), _load(tmp_path / "g.sdf"))
+    assert main(["export", "fivebar", "--sdf", str(tmp_path / "h.sdf"), "--no-sidecar"]) == 0
+    assert (tmp_path / "h.sdf").is_file() and not (tmp_path / "h.yaml").exists()
 
 
 @pytest.mark.parametrize("name", ["sdf/fivebar.yaml", "sdf/rod_leg.yaml", "sdf/cassie_leg.yaml"])
