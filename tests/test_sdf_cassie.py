@@ -104,7 +104,11 @@ def test_cassie_leg_agrees_with_the_urdf_closure_description():
     rng = np.random.default_rng(2)
     zero = pc.forward_geometry(s, ds, np.zeros(5), assembly_mode=None, guess=pin.neutral(s.model))
     assert np.abs(zero[:-5]).max() < 1e-9  # the SDF's zero pose is closed (its loops are drawn closed)
-    for q in _samples(s) + [zero]:
+    qa = s.q_ref[s.idx_qa].copy()
+    qa[4] = -0.944  # the toe near a Type-2 singularity (delta ~ 0.01, near_type2)
+    near = pc.forward_geometry(s, ds, qa, assembly_mode=None, guess=s.q_ref)
+    assert pc.analyze(s, ds, near).singularity == "near_type2"
+    for q in _samples(s) + [zero, near]:
         qu = q.copy()
         qu_full = pin.neutral(u.model)
         qu_full[iq] = qu
