@@ -320,3 +320,13 @@ def test_kept_inertia_changes_the_closed_loop_run():
         assert res.summary()["crossed"]
     peak = [float(np.abs(res.tau_applied).max()) for res in runs]
     assert abs(peak[0] - peak[1]) > 0.1 * peak[1], peak
+
+
+def test_a_lock_with_a_small_margin_is_warned(monkeypatch):
+    """rod_leg's best locks keep 0.5 and 0.71 of their motions; with the threshold raised above 0.5
+    the loader names the first motion, its best joint and its margin."""
+    import parallel_ctc.description.idle as idle
+
+    monkeypatch.setattr(idle, "LOCK_MARGIN_TOL", 0.6)
+    with pytest.warns(IdleMotionWarning, match=r"\(best c_x: 0\.5\) keeps a part above 0\.6 .* leg singularity"):
+        pc.load_robot(DATA / "rod_leg.yaml")

@@ -29,6 +29,9 @@ from .tree import _map_configuration, _rebuild_model
 INERTIA_RTOL = 1e-5
 #: fraction of the passive joint forces along an idle motion above which a lock is not negligible (1e-4)
 FORCE_RTOL = 1e-4
+#: smallest part of a locked joint in its unit motion over the sampled workspace poses below which
+#: ``idle: lock`` warns that the lock makes up a leg singularity nearby (0.05)
+LOCK_MARGIN_TOL = 0.05
 
 
 class IdleMotionWarning(UserWarning):
@@ -480,7 +483,16 @@ def measure_idle(robot, q: np.ndarray, motions) -> list[IdleMotion]:
 
 def warn_if_not_negligible(ypath: Path, motions) -> None:
     """With ``idle: lock``: one :class:`IdleMotionWarning` naming every locked motion that carries
-    inertia or joint forces (above INERTIA_RTOL / FORCE_RTOL), with its figures."""
+    inertia or joint forces (above INERTIA_RTOL / FORCE_RTOL), with its figures, and one naming the
+    motions whose locked joint's part falls below LOCK_MARGIN_TOL somewhere in the workspace."""
+    weak = [mo for mo in motions if mo.lock_margin < LOCK_MARGIN_TOL]  # nan (spherical spins) compares False
+    if weak:
+        warnings.warn(
+            f"{ypath.name}: no joint of idle motion(s) "
+            + "; ".join(f"[{', '.join(mo.joints)}] (best {mo.locked_joint}: {mo.lock_margin:.2g})" for mo in weak)
+            + f" keeps a part above {LOCK_MARGIN_TOL} of the motion at every sampled workspace pose: the locked "
+            "tree has a leg singularity there that the mechanism has not; use 'idle: keep'",
+            IdleMotionWarning, stacklevel=3)
     bad = [mo for mo in motions if not mo.negligible]
     if bad:
         warnings.warn(
