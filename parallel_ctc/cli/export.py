@@ -19,6 +19,8 @@ _FORMATS = {
              "(docs/robot-format.md, Export)"),
     "sdf": (".export_sdf", "FILE", "SDF file to write (.sdf, poses at the reference configuration, closures as joints); "
             "actuated joints and platform go to FILE's stem + .yaml"),
+    "native": (".export_native", "FILE", "robot file of the C++ API (model, closures, settings, experiment; "
+               "docs/native-backend.md)"),
 }
 
 
