@@ -39,7 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     for name, (setup, fn, help) in COMMANDS.items():
         p = sub.add_parser(name, help=help, description=help)
         setup(p)
-        if name != "build-native":
+        if name not in ("build-native", "native-prefix"):
             native.add_backend_arg(p)  # --backend auto|python|native on every command (docs/native-backend.md)
         p.set_defaults(_fn=fn)
     return parser
