@@ -34,6 +34,9 @@ SDF_CASES = {
     "entity": (TEXT.replace("<sdf", '<!DOCTYPE sdf [<!ENTITY a "b">]>\n<sdf', 1), DescriptionError, "ENTITY"),
     "not sdf": (TEXT.replace("<sdf version", "<robot version").replace("</sdf>", "</robot>"), DescriptionError,
                 "root element is <robot>, not <sdf>"),
+    "old version": (TEXT.replace('<sdf version="1.6">', '<sdf version="1.4">'), DescriptionError,
+                    "SDF 1.4 is not read .before 1.5 joint axes were in the model frame"),
+    "no version": (TEXT.replace('<sdf version="1.6">', "<sdf>"), DescriptionError, "<sdf version=''> is not a version"),
     "world": (TEXT.replace('<model name="fivebar_sdf">', '<world name="w"><model name="fivebar_sdf">')
               .replace("</model>", "</model></world>"), DescriptionError, "<world 'w'> is not supported"),
     "include": (TEXT.replace("    <link name=\"base\">", "    <include><uri>model://arm</uri></include>\n"

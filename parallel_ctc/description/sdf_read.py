@@ -10,31 +10,38 @@ import"):
   default, mass 1 kg and unit inertia.
 - poses: ``<pose>`` (m, rad; ``degrees="true"``; ``rotation_format="quat_xyzw"``) relative to the
   model frame for a link, to the child link for a joint, to ``attached_to`` for a ``<frame>``,
-  or to the frame named by ``relative_to`` (SDF 1.7+; SDF 1.4-1.6's ``frame`` attribute is read
+  or to the frame named by ``relative_to`` (SDF 1.7+; SDF 1.5-1.6's ``frame`` attribute is read
   the same way). The joint values are 0 at the poses the file gives.
 - ``<joint>``: revolute and continuous (one revolute about ``<axis><xyz>``), prismatic, ball
   (spherical), fixed (the child merged into the parent body), universal (two revolutes about
   ``axis`` then ``axis2``, named ``<joint>_1`` and ``<joint>_2``); ``<limit>`` lower/upper
   (rad or m), effort (N m or N), velocity; ``<dynamics>`` damping and friction. Axes are in the
-  joint frame unless ``expressed_in`` (1.7+) or ``use_parent_model_frame`` (1.4-1.6) says otherwise.
+  joint frame unless ``expressed_in`` (1.7+) or ``use_parent_model_frame`` (1.5-1.6) says otherwise.
 - the spanning tree (deterministic): the joints are taken in the order fixed (and held rigid),
-  actuated, prismatic, revolute, universal, ball, ties in document order, and each joint that
-  would close a cycle among those already taken (Kruskal) is a **cut**; the tree joints are then
-  mounted from the base, depth first in document order. A tree joint met from its child link is
-  mounted reversed with its axis negated, so its coordinate is the SDF one (a reversed ball
+  actuated, prismatic, revolute, universal, tilting hinge, ball, ties in document order, and each
+  joint that would close a cycle among those already taken (Kruskal) is a **cut**; the tree joints
+  are then mounted from the base, depth first in document order. A tree joint met from its child
+  link is mounted reversed with its axis negated, so its coordinate is the SDF one (a reversed ball
   joint's rotation is the inverse). The base is the link a joint ties to ``world``, else the
-  model's canonical link (its first link), fixed to the world at its pose.
+  model's canonical link (its first link), fixed to the world at its pose. Revolute and prismatic
+  joints are Pinocchio RZ/PZ joints in a frame whose z is the SDF axis (:func:`.sdf_xml._aligned`).
+- a tilting hinge (the YAML's ``tilting_hinges``): the hinge, then a revolute ``<joint>_tilt`` about
+  t = axis x d / |axis x d|, d the line from the joint to the other joint of its child link (a rod).
+  A rod between a tilting hinge and a ball constrains a distance, as a rod with two ball ends,
+  without the idle spin: the cure for a loop of hinges closed by one ball, which keeps a redundant
+  out-of-plane row when the hinges are parallel and cannot move when they are not.
 - each cut becomes a closure between the frames ``<joint>_child`` (on its child link) and
   ``<joint>_parent`` (on its parent link), both at the joint frame (z along a revolute's axis):
   a ball joint a ``point`` closure, a fixed joint a ``frame`` closure, a revolute a ``frame``
   closure without the rotation about its axis (rows x y z rx ry); rows that vanish at every
   configuration (the out-of-plane rows of a planar loop) are dropped as for MJCF.
 
-Refused with a :class:`~parallel_ctc.errors.DescriptionError` naming the element: malformed XML,
+Refused with a :class:`~parallel_ctc.errors.DescriptionError` naming the element: malformed XML, SDF
+before 1.5,
 entity declarations, files over :data:`MAX_BYTES`, ``<include>``, nested ``<model>``, ``<world>``,
 joint types other than those above (revolute2, screw, gearbox, ...), a parent or child link that
-does not exist, a joint from a link to itself, a prismatic or universal joint that would close a
-cycle (its closure rows cannot be written in world axes), links not connected to the base,
+does not exist, a joint from a link to itself, a prismatic, universal or tilting joint that would
+close a cycle (its closure rows cannot be written as the package's rows), links not connected to the base,
 unknown or cyclic ``relative_to`` frames. Visual and collision geometry is not read.
 """
 

@@ -64,6 +64,14 @@ def _parse(path: Path) -> ET.Element:
         raise _err(path, f"malformed XML at line {line}, column {col}: {bounded_repr(str(exc), 120)}") from None
     if root.tag != "sdf":
         raise _err(path, f"the root element is <{root.tag}>, not <sdf>: not an SDFormat file")
+    version = (root.get("version") or "").strip()
+    try:
+        major, minor = (int(v) for v in version.split(".")[:2])
+    except ValueError:
+        raise _err(path, f"<sdf version={bounded_repr(version)}> is not a version such as 1.7") from None
+    if (major, minor) < (1, 5):
+        raise _err(path, f"SDF {version} is not read (before 1.5 joint axes were in the model frame): convert it "
+                         "with gz sdf -p (or ign sdf -p) to a newer version")
     return root
 
 
