@@ -21,7 +21,8 @@ Data processing (Gautier's IDIM with parallel decimation), for a log sampled at 
    the kept rate 2.5 x the cut-off, just above its Nyquist rate, so that the filtered errors of
    consecutive kept samples are nearly uncorrelated, as the covariance below assumes; at 10 x the
    cut-off the %sigma came out about 3 times too small on the five-bar),
-   the first and last ``2 decimation + 2`` samples dropped (filter and difference edges);
+   the first and last ``2 decimation`` samples and 2 / cutoff s dropped (the edge transients of the
+   forward-backward filter and of the differences);
 4. the closed states from the forward geometric model along the log (continuation from the
    configuration nearest the reference, so the assembly mode is followed through Type-2
    crossings), v and a from the actuated rates (16);
@@ -55,7 +56,10 @@ from ..kinematics import analyze
 from .base import BaseParameters, rank_split
 from .regressor import closed_loop_regressor
 
-__all__ = ["FilterConfig", "Observations", "observations", "Estimate", "estimate", "filter_log"]
+#: a filtered speed below this (rad/s or m/s) is a joint at rest: its Coulomb column is 0, not the sign of rounding noise
+STILL_SPEED = 1e-8
+
+__all__ = ["STILL_SPEED", "FilterConfig", "Observations", "observations", "Estimate", "estimate", "filter_log"]
 
 
 @dataclass(frozen=True)
@@ -107,7 +111,7 @@ def filter_log(t, q_a, tau, config: FilterConfig):
     qf = scipy.signal.filtfilt(b, a, q_a, axis=0)
     qd = np.gradient(qf, dt, axis=0)
     qdd = np.gradient(qd, dt, axis=0)
-    sgn = np.sign(qd)
+    sgn = np.sign(np.where(np.abs(qd) < STILL_SPEED, 0.0, qd))  # a still joint's rounding noise has no sign
     tf = tau
     if tau is not None and config.torque_lag:
         s = config.torque_lag
@@ -116,8 +120,12 @@ def filter_log(t, q_a, tau, config: FilterConfig):
         tf = None if tf is None else scipy.signal.filtfilt(b, a, tf, axis=0)
         sgn = scipy.signal.filtfilt(b, a, sgn, axis=0)
     dec = config.decimation or max(1, int(round(fs / (2.5 * cutoff))))
-    edge = 2 * dec + 2
+    edge = 2 * dec + int(np.ceil(2.0 * fs / cutoff))
     keep = np.arange(edge, len(t) - edge, dec)
+    if len(keep) < 2:
+        raise InvalidInputError(f"the log is too short: {len(t)} samples ({t[-1] - t[0]:.3g} s) leave {len(keep)} after "
+                                f"the filter's edges ({edge * dt:.3g} s at each end) and the decimation by {dec}; "
+                                "record a longer run")
     return t[keep], qf[keep], qd[keep], qdd[keep], (None if tf is None else tf[keep]), sgn[keep]
 
 
@@ -263,7 +271,7 @@ class Estimate:
 
 def _unexcited(base, Wb):
     """The base parameters a (rank-deficient) base observation matrix does not determine."""
-    perm, _, r, _ = rank_split(Wb / np.maximum(np.linalg.norm(Wb, axis=0), 1e-300))
+    perm, _, r, _ = rank_split(Wb)
     return [base.names[i] for i in perm[r:]]
 
 

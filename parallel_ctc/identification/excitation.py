@@ -63,7 +63,8 @@ def excitation_spline(robot, waypoints, duration, periods=1) -> SplineTrajectory
 class ExcitationPlan:
     """An optimised excitation trajectory: the :class:`~parallel_ctc.planning.CrossingPlan` (no crossing;
     ``plan.sample(t)`` gives the states for :func:`~parallel_ctc.simulate`), the waypoints (K, n), the
-    condition number (with unit-norm columns) at the start and the end of the optimisation, the
+    condition number (with unit-norm columns) at the start and the end of the optimisation (whether the
+    start met the margins: ``initial_feasible``), the
     margins reached (min |delta|, min beta, max share of velocity and effort limits) and the count
     of cost evaluations."""
 
@@ -74,6 +75,7 @@ class ExcitationPlan:
     margins: dict
     evaluations: int
     base: BaseParameters
+    initial_feasible: bool = True
 
 
 def _igm_path(robot, data, X):
@@ -165,7 +167,8 @@ def plan_excitation(robot, *, duration=10.0, period=2.0, n_waypoints=4, friction
     ``n_samples`` states over the first two periods); ``base``: the base parameters to excite (default those of
     :func:`~.regressor.parameter_set` with ``friction`` and ``bodies``). The start is the best of a few
     random waypoint sets (``seed``; the penalty, growing with the violation, leads an infeasible start
-    back inside). InvalidInputError when the result still violates a margin.
+    back inside); a result that still violates a margin is drawn towards the reference pose (waypoint
+    offsets times 0.7, up to 8 times). InvalidInputError when even that fails.
     """
     if not (np.isfinite(duration) and 0.5 <= duration <= 600):
         raise InvalidInputError(f"duration = {duration!r} s: between 0.5 and 600 s, e.g. 10")
@@ -186,15 +189,21 @@ def plan_excitation(robot, *, duration=10.0, period=2.0, n_waypoints=4, friction
     rng = np.random.default_rng(seed)
     best = None
     for _ in range(12):
-        z = rng.uniform(-1.0, 1.0, n_waypoints * robot.n)
+        z = rng.uniform(-0.6, 0.6, n_waypoints * robot.n)
         val = cost(z)
         if best is None or val < best[0]:
             best = (val, z)
     c0 = cost.evaluate(best[1])[1]
+    feasible0 = bool(best[0] < _PENALTY)
     res = scipy.optimize.minimize(cost, best[1], method="Powell",
                                   options=dict(maxfev=int(max_evaluations), xtol=1e-3, ftol=1e-4))
     z = res.x if res.fun <= best[0] else best[1]
     val, c, margins = cost.evaluate(z)
+    for _ in range(8):  # still infeasible: the waypoints drawn towards the reference pose until the margins hold
+        if val < _PENALTY:
+            break
+        z = np.arctanh(0.7 * np.tanh(z))
+        val, c, margins = cost.evaluate(z)
     if val >= _PENALTY:
         raise InvalidInputError(f"plan_excitation: no trajectory of '{robot.name}' found within the margins "
                                 f"(|delta| >= {dm:g}, beta >= {beta_margin:g}, {limit_fraction:g} of the velocity and "
@@ -206,4 +215,4 @@ def plan_excitation(robot, *, duration=10.0, period=2.0, n_waypoints=4, friction
     plan = CrossingPlan(robot=robot, trajectory=traj, waypoints=[Waypoint(float(t), x) for t, x in zip(times, poses)],
                         crossing_times=[], criterion_mode="none", q0=np.array(robot.q_ref, dtype=float))
     return ExcitationPlan(plan=plan, waypoints=wp, condition_number=c, initial_condition_number=c0,
-                          margins=margins, evaluations=cost.evaluations, base=base)
+                          margins=margins, evaluations=cost.evaluations, base=base, initial_feasible=feasible0)
