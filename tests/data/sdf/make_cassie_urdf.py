@@ -73,6 +73,30 @@ def origin(T: np.ndarray) -> dict:
     return {"xyz": " ".join(repr(float(v)) for v in T[:3, 3]), "rpy": f"{r!r} {p!r} {y!r}"}
 
 
+def _link(robot, name, src=None):
+    """A URDF link, with the SDF link src's inertial."""
+    el = ET.SubElement(robot, "link", name=name)
+    ine = src.find("inertial") if src is not None else None
+    if ine is not None:
+        i = ET.SubElement(el, "inertial")
+        ET.SubElement(i, "origin", **origin(pose(ine)))
+        ET.SubElement(i, "mass", value=ine.findtext("mass").strip())
+        g = {k: ine.find("inertia").findtext(k).strip() for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+        ET.SubElement(i, "inertia", **g)
+
+def _joint(robot, name, jtype, parent, child, T, axis=None, lim=None, dyn=None):
+    """A URDF joint at the 4x4 transform T from its parent link."""
+    el = ET.SubElement(robot, "joint", name=name, type=jtype)
+    ET.SubElement(el, "parent", link=parent)
+    ET.SubElement(el, "child", link=child)
+    ET.SubElement(el, "origin", **origin(T))
+    if axis is not None:
+        ET.SubElement(el, "axis", xyz=" ".join(repr(float(v)) for v in axis))
+        ET.SubElement(el, "limit", lower=lim[0], upper=lim[1], effort="0", velocity="0")
+        if dyn is not None:
+            ET.SubElement(el, "dynamics", damping=dyn, friction="0")
+
+
 def build(sdf: Path) -> tuple[str, str]:
     """(URDF text, YAML text) of the left leg of ``sdf``."""
     model = ET.parse(sdf).getroot().find("model")
@@ -82,30 +106,9 @@ def build(sdf: Path) -> tuple[str, str]:
     robot = ET.Element("robot", name="cassie_leg")
     ET.SubElement(robot, "link", name="world_root")
 
-    def link(name, src=None):
-        el = ET.SubElement(robot, "link", name=name)
-        ine = src.find("inertial") if src is not None else None
-        if ine is not None:
-            i = ET.SubElement(el, "inertial")
-            ET.SubElement(i, "origin", **origin(pose(ine)))
-            ET.SubElement(i, "mass", value=ine.findtext("mass").strip())
-            g = {k: ine.find("inertia").findtext(k).strip() for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
-            ET.SubElement(i, "inertia", **g)
-
-    def joint(name, jtype, parent, child, T, axis=None, lim=None, dyn=None):
-        el = ET.SubElement(robot, "joint", name=name, type=jtype)
-        ET.SubElement(el, "parent", link=parent)
-        ET.SubElement(el, "child", link=child)
-        ET.SubElement(el, "origin", **origin(T))
-        if axis is not None:
-            ET.SubElement(el, "axis", xyz=" ".join(repr(float(v)) for v in axis))
-            ET.SubElement(el, "limit", lower=lim[0], upper=lim[1], effort="0", velocity="0")
-            if dyn is not None:
-                ET.SubElement(el, "dynamics", damping=dyn, friction="0")
-
     for name in LINKS:
-        link(name, links_el[name])
-    joint("pelvis_weld", "fixed", "world_root", "pelvis", X["pelvis"])
+        _link(robot, name, links_el[name])
+    _joint(robot, "pelvis_weld", "fixed", "world_root", "pelvis", X["pelvis"])
     for j in model.findall("joint"):
         name, parent, child = j.get("name"), j.findtext("parent").strip(), j.findtext("child").strip()
         if parent not in X or child not in X:
@@ -113,11 +116,11 @@ def build(sdf: Path) -> tuple[str, str]:
         J = X[child] @ pose(j)
         if name in CUTS:
             for side, lk in (("child", child), ("parent", parent)):
-                link(f"{name}_{side}")
-                joint(f"{name}_{side}_weld", "fixed", lk, f"{name}_{side}", np.linalg.inv(X[lk]) @ J)
+                _link(robot, f"{name}_{side}")
+                _joint(robot, f"{name}_{side}_weld", "fixed", lk, f"{name}_{side}", np.linalg.inv(X[lk]) @ J)
             continue
         if name in RIGID:
-            joint(name, "fixed", parent, child, np.linalg.inv(X[parent]) @ X[child])
+            _joint(robot, name, "fixed", parent, child, np.linalg.inv(X[parent]) @ X[child])
             continue
         a = np.array([float(t) for t in j.find("axis/xyz").text.split()])
         a /= np.linalg.norm(a)
@@ -130,16 +133,16 @@ def build(sdf: Path) -> tuple[str, str]:
             other = joints_el[TILTING[name]]
             d = (np.linalg.inv(J) @ X[other.findtext("child").strip()] @ pose(other))[:3, 3]
             t = np.cross(a, d)
-            link(f"{name}__1")
-            joint(name, "revolute", parent, f"{name}__1", np.linalg.inv(X[parent]) @ J, a, lim,
+            _link(robot, f"{name}__1")
+            _joint(robot, name, "revolute", parent, f"{name}__1", np.linalg.inv(X[parent]) @ J, a, lim,
                   damping.strip() if damping else None)
-            link(carrier)
-            joint(f"{name}_tilt", "revolute", f"{name}__1", carrier, np.eye(4), t / np.linalg.norm(t), ("-" + BIG, BIG))
+            _link(robot, carrier)
+            _joint(robot, f"{name}_tilt", "revolute", f"{name}__1", carrier, np.eye(4), t / np.linalg.norm(t), ("-" + BIG, BIG))
         else:
-            link(carrier)
-            joint(name, "revolute", parent, carrier, np.linalg.inv(X[parent]) @ J, a, lim,
+            _link(robot, carrier)
+            _joint(robot, name, "revolute", parent, carrier, np.linalg.inv(X[parent]) @ J, a, lim,
                   damping.strip() if damping else None)
-        joint(f"{child}_weld", "fixed", carrier, child, np.linalg.inv(J) @ X[child])
+        _joint(robot, f"{child}_weld", "fixed", carrier, child, np.linalg.inv(J) @ X[child])
     ET.indent(robot)
     urdf = ("<?xml version=\"1.0\"?>\n<!-- Generated by tests/data/sdf/make_cassie_urdf.py from example-robot-data's "
             "cassie_v2.sdf: edit the generator, not this file. -->\n" + ET.tostring(robot, encoding="unicode") + "\n")
