@@ -84,6 +84,7 @@ def _link(robot, name, src=None):
         g = {k: ine.find("inertia").findtext(k).strip() for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
         ET.SubElement(i, "inertia", **g)
 
+
 def _joint(robot, name, jtype, parent, child, T, axis=None, lim=None, dyn=None):
     """A URDF joint at the 4x4 transform T from its parent link."""
     el = ET.SubElement(robot, "joint", name=name, type=jtype)
