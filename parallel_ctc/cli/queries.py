@@ -83,8 +83,8 @@ def _print_fields(out, units, skip=()):
 
 # ------------------------------------------------------------------------------ check
 def _setup_check(p):
-    p.add_argument("robot", help="built-in robot name (fivebar, 3rrr, gough_stewart, delta) or path to a closure "
-                                 ".yaml / .urdf / MuJoCo .xml")
+    p.add_argument("robot", help="built-in robot name (fivebar, 3rrr, gough_stewart, delta; cassie_leg with "
+                                 "example-robot-data) or path to a closure .yaml / .urdf / MuJoCo .xml / SDF .sdf")
     p.add_argument("--platform-joints", nargs="+", metavar="J", default=None,
                    help="MJCF robot without a YAML beside it: the joints that carry the platform (docs/mujoco.md)")
     p.add_argument("--json", action="store_true", help="print JSON")
