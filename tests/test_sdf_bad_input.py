@@ -23,7 +23,10 @@ ROD = (SDF / "rod_leg.sdf").read_text()
 
 
 def _case(tmp_path, text=TEXT, yaml=YAML, name="fivebar"):
-    (tmp_path / f"{name}.sdf").write_text(text)
+    if isinstance(text, bytes):
+        (tmp_path / f"{name}.sdf").write_bytes(text)
+    else:
+        (tmp_path / f"{name}.sdf").write_text(text)
     if yaml is not None:
         (tmp_path / f"{name}.yaml").write_text(yaml.replace("fivebar.sdf", f"{name}.sdf"))
     return tmp_path / f"{name}.sdf"
@@ -31,6 +34,7 @@ def _case(tmp_path, text=TEXT, yaml=YAML, name="fivebar"):
 
 SDF_CASES = {
     "malformed": (TEXT[:-40], DescriptionError, r"fivebar\.sdf: malformed XML at line \d+"),
+    "utf-16": (TEXT.encode("utf-16"), DescriptionError, "is not UTF-8 text"),
     "entity": (TEXT.replace("<sdf", '<!DOCTYPE sdf [<!ENTITY a "b">]>\n<sdf', 1), DescriptionError, "ENTITY"),
     "not sdf": (TEXT.replace("<sdf version", "<robot version").replace("</sdf>", "</robot>"), DescriptionError,
                 "root element is <robot>, not <sdf>"),
@@ -47,6 +51,9 @@ SDF_CASES = {
                    "2 <model> elements"),
     "unknown parent": (TEXT.replace("<parent>proximal_1</parent>", "<parent>proximal_9</parent>"), UnknownNameError,
                        "<joint name='d1'> parent link 'proximal_9' does not exist"),
+    "frame as parent": (TEXT.replace("<parent>proximal_1</parent>", "<parent>knee</parent>").replace(
+        "    <link name=\"effector\">", '    <frame name="knee" attached_to="proximal_1"/>\n    <link name="effector">'),
+        UnknownNameError, "parent link 'knee' is a <frame>, not a link"),
     "unknown child": (TEXT.replace("<child>distal_2</child>", "<child>distal_9</child>"), UnknownNameError,
                       "child link 'distal_9' does not exist"),
     "self joint": (TEXT.replace("<child>distal_2</child>", "<child>distal_1</child>"), DescriptionError,

@@ -54,7 +54,11 @@ def _parse(path: Path) -> ET.Element:
         data = path.read_bytes()
     except OSError as exc:
         raise DescriptionError(f"SDF file '{short_path(path)}' cannot be read: {exc.strerror}") from None
-    if b"<!ENTITY" in data or b"<!DOCTYPE" in data:
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise _err(path, f"is not UTF-8 text (byte {exc.start}): write the SDF file in UTF-8") from None
+    if "<!ENTITY" in text or "<!DOCTYPE" in text:
         raise _err(path, "holds a <!DOCTYPE> or <!ENTITY> declaration, which is not read (entity expansion); "
                          "remove it: SDFormat does not use entities")
     try:
@@ -218,8 +222,10 @@ def _links_and_joints(model_el: ET.Element, path: Path) -> tuple[dict, dict]:
         for key in ("parent", "child"):
             text = (el.findtext(key) or "").strip()
             if text != "world" and text not in links:
-                raise UnknownNameError(f"{path.name}: <joint name='{name}'> {key} link {bounded_repr(text)} does not "
-                                       f"exist; links: {bounded_repr(sorted(links), 300)}")
+                frame = any(f.get("name") == text for f in model_el.findall("frame"))
+                raise UnknownNameError(f"{path.name}: <joint name='{name}'> {key} link {bounded_repr(text)} "
+                                       + ("is a <frame>, not a link: name the link it is attached to"
+                                          if frame else f"does not exist; links: {bounded_repr(sorted(links), 300)}"))
             ends.append(text)
         if ends[0] == ends[1]:
             raise _err(path, f"<joint name='{name}'> ties link '{ends[0]}' to itself")
