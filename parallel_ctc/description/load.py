@@ -161,7 +161,8 @@ def _load(name_or_path, check, allow_external_meshes, platform) -> ParallelRobot
     if isinstance(name_or_path, str) and not name_or_path.strip():  # Path('') would be the current folder
         raise InvalidInputError(f"load_robot: the robot name is empty ({bounded_repr(name_or_path)}); give a built-in "
                                 f"robot ({_builtin_text()}) or the path of a closure .yaml, a .urdf "
-                                "with its .yaml beside it, a MuJoCo .xml, an .sdf with its .yaml beside it or a folder holding one closure .yaml "
+                                "with its .yaml beside it, a MuJoCo .xml, an .sdf with its .yaml beside it or a folder "
+                                "holding one closure .yaml "
                                 "(docs/robot-format.md)")
     try:
         ypath = _resolve(name_or_path)

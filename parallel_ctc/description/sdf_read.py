@@ -90,7 +90,8 @@ def read_sdf(path: Path, *, links=None, rigid=(), actuated=(), tilting_hinges=()
     held at 0 (mounted as fixed); ``actuated``: joints the spanning tree must keep (never cut);
     ``tilting_hinges``: hinges at the end of a rod that also tilt about the normal to their axis and
     the rod (:func:`_tilt_axis`): a rod between such a hinge and a ball joint constrains a distance
-    only, as a rod with two ball ends, without the idle spin. Unknown names raise :class:`~parallel_ctc.errors.UnknownNameError` naming them.
+    only, as a rod with two ball ends, without the idle spin. Unknown names raise
+    :class:`~parallel_ctc.errors.UnknownNameError` naming them.
     """
     path = Path(path)
     model_el = _model_element(_parse(path), path)
@@ -118,12 +119,13 @@ def read_sdf(path: Path, *, links=None, rigid=(), actuated=(), tilting_hinges=()
     link_names = [n for n in all_links if n in kept]
     tree, cuts, base = _spanning_tree(path, model_el, link_names, joints, set(rigid), set(actuated))
     b = _Builder(path, frames, all_links, set(rigid), model_el)
-    b.mount(tree, base, link_names)
+    b.mount(tree, base)
     closures = [b.cut_closure(j) for j in sorted(cuts, key=lambda j: j.index)]
     b.add_sdf_frames(model_el, kept)
     b.finish()
-    return SdfContent(b.model, closures, model_el.get("name") or path.stem, [j.name for j in sorted(cuts, key=lambda j: j.index)],
-                      b.mounted, b.efforts, b.reversed, base or "", list(tilting_hinges))
+    cut_names = [j.name for j in sorted(cuts, key=lambda j: j.index)]
+    return SdfContent(b.model, closures, model_el.get("name") or path.stem, cut_names, b.mounted, b.efforts,
+                      b.reversed, base or "", list(tilting_hinges))
 
 
 def _tilt_axis(path: Path, j: _Joint, joints: dict, frames: _Frames) -> np.ndarray:
@@ -138,7 +140,8 @@ def _tilt_axis(path: Path, j: _Joint, joints: dict, frames: _Frames) -> np.ndarr
     axis, _ = _axis(j, "axis", frames, path)
     t = np.cross(axis, d)
     if np.linalg.norm(t) < 1e-9 * max(np.linalg.norm(d), 1e-300):
-        raise _err(path, f"tilting_hinges: the rod of joint '{j.name}' (to joint '{others[0].name}') lies along its axis")
+        raise _err(path, f"tilting_hinges: the rod of joint '{j.name}' (to joint '{others[0].name}') lies along "
+                         "its axis")
     return t / np.linalg.norm(t)
 
 
@@ -208,7 +211,7 @@ class _Builder:
         self.efforts: dict[str, float | None] = {}
         self._limits: list[tuple[int, dict]] = []
 
-    def mount(self, tree: list, base: str | None, link_names: list) -> None:
+    def mount(self, tree: list, base: str | None) -> None:
         """Mount the tree joints from the world (or the base link welded to it), depth first."""
         adj: dict[str, list[_Joint]] = {}
         for j in tree:

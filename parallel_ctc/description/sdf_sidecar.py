@@ -61,7 +61,8 @@ def _load_sdf(spath: Path | None, ypath: Path | None, *, check: bool, allow_exte
     whose ``sdf`` key names the file. Visual geometry is not read (``allow_external_meshes`` unused)."""
     spath, ypath, side = _read_sidecar(spath, ypath)
     actuated = _names(side.get("actuated", []), "actuated", ypath)
-    sdf = read_sdf(spath, links=_optional_names(side, "links", ypath), rigid=_optional_names(side, "rigid", ypath) or (),
+    sdf = read_sdf(spath, links=_optional_names(side, "links", ypath),
+                   rigid=_optional_names(side, "rigid", ypath) or (),
                    actuated=actuated, tilting_hinges=_optional_names(side, "tilting_hinges", ypath) or ())
     raw = {k: v for k, v in side.items() if k not in ("sdf", "links", "rigid", "tilting_hinges")}
     raw["closures"] = list(sdf.closures)
@@ -69,12 +70,13 @@ def _load_sdf(spath: Path | None, ypath: Path | None, *, check: bool, allow_exte
     idle_policy = _idle_policy(raw, ypath)
     robot_name = _text(raw.get("name", ypath.stem), "name", ypath)
     try:
-        robot = _assemble(robot_name, raw, ypath, spath.resolve(), sdf.model, None, [], [], None, {}, idle_policy, check)
+        robot = _assemble(robot_name, raw, ypath, spath.resolve(), sdf.model, None, [], [], None, {}, idle_policy,
+                          check)
     except MobilityError as exc:
         if not sdf.cuts:
             raise
-        raise MobilityError(f"{exc} (SDF loops closed at {bounded_repr(sdf.cuts, 200)}: a loop of parallel hinges closed "
-                            "by one ball joint keeps a redundant out-of-plane row, and a loop of hinges that are not "
+        raise MobilityError(f"{exc} (SDF loops closed at {bounded_repr(sdf.cuts, 200)}: a loop of parallel hinges "
+                            "closed by one ball joint keeps a redundant out-of-plane row, and a loop of hinges that are not "
                             "parallel cannot move; let the rod's hinge tilt (tilting_hinges) or free a joint "
                             "held rigid, docs/robot-format.md 'SDF import')") from None
     robot.yaml_path = ypath  # what load_robot reads back (campaign workers)
@@ -106,8 +108,8 @@ def _read_sidecar(spath: Path | None, ypath: Path | None) -> tuple[Path, Path, d
     target = _target(side["sdf"], ypath)
     if spath is None:
         if target.suffix != ".sdf" or not target.is_file():
-            raise RobotNotFoundError(f"{ypath.name}: sdf file '{short_path(target)}' does not exist (or is not an .sdf); "
-                                     "fix the 'sdf' key")
+            raise RobotNotFoundError(f"{ypath.name}: sdf file '{short_path(target)}' does not exist (or is not an "
+                                     ".sdf); fix the 'sdf' key")
         spath = target
     elif target != spath.resolve():
         raise DescriptionError(f"{ypath.name}: its 'sdf' key names '{target.name}', not '{spath.name}'")
@@ -121,7 +123,8 @@ def _target(value, ypath: Path) -> Path:
         if "package" not in value or "path" not in value:
             raise DescriptionError(f"{ypath.name}: 'sdf' as a mapping needs 'package' (a Python distribution) and "
                                    f"'path' (its file), got {bounded_repr(value)}")
-        return package_file(_text(value["package"], "sdf.package", ypath), _text(value["path"], "sdf.path", ypath), ypath)
+        return package_file(_text(value["package"], "sdf.package", ypath), _text(value["path"], "sdf.path", ypath),
+                            ypath)
     return (ypath.parent / _text(value, "sdf", ypath)).resolve()
 
 

@@ -162,11 +162,13 @@ class _Frames:
             return self.poses[name]
         el = self.element(name)
         if el is None:
+            names = sorted(set(self.links) | set(self.joints) | set(self.frames))
             raise UnknownNameError(f"{self.path.name}: {who}: frame {bounded_repr(name)} does not exist; valid frames: "
-                                   f"{bounded_repr(sorted(set(self.links) | set(self.joints) | set(self.frames)), 300)}")
+                                   f"{bounded_repr(names, 300)}")
         if name in self._busy:
             raise _err(self.path, f"the poses of {bounded_repr(name)} and {bounded_repr(sorted(self._busy), 200)} are "
-                                  "relative to each other (a cycle of relative_to); give one of them relative to the model")
+                                  "relative to each other (a cycle of relative_to); give one of them relative to the "
+                                  "model")
         self._busy.add(name)
         kind = "link" if name in self.links else "joint" if name in self.joints else "frame"
         pose, rel = _pose(el, f"<{kind} name='{name}'>", self.path)
