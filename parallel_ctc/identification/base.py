@@ -47,7 +47,8 @@ class BaseParameters:
 
     ``independent`` (r,) and ``dependent`` (p - r,) index the standard parameters; ``K`` (r, p);
     ``names`` (r,) the combinations; ``units`` (r,) the unit of the base column's parameter;
-    ``rank``; ``tol`` the rank threshold used; ``unidentifiable`` the standard parameters that enter
+    ``rank``; ``tol`` the rank threshold used; ``column_rms`` (p,) the RMS of each standard column over
+    the random states (the scale of a typical motion, to judge a log's excitation); ``unidentifiable`` the standard parameters that enter
     no base parameter (their columns vanish: they have no effect on the actuated torques).
     """
 
@@ -58,6 +59,7 @@ class BaseParameters:
     names: tuple
     units: tuple
     tol: float
+    column_rms: np.ndarray | None = None
 
     @property
     def rank(self) -> int:
@@ -156,4 +158,4 @@ def base_parameters(robot, params: ParameterSet, *, n_samples=None, seed=0, data
     names = tuple(_name(params, j, Kd[i], dep) for i, j in enumerate(ind))
     units = tuple(params.units[j] for j in ind)
     return BaseParameters(params=params, independent=np.asarray(ind), dependent=np.asarray(dep), K=K, names=names,
-                          units=units, tol=float(tol))
+                          units=units, tol=float(tol), column_rms=np.sqrt(np.mean(W ** 2, axis=0)))

@@ -11,8 +11,9 @@ problem
 
     min ||diag(w) (W pi - y)||^2 + mu ||D (pi - pi_nom)||^2   s.t.  J_k(pi) >= 0 (every body), friction >= 0
 
-with w the IDIM-WLS row weights, D = diag(1 / max(|pi_nom|, s)) per parameter (s = 1e-3 of the
-parameter's kind largest nominal value, so that the term is dimensionless) and mu = 1e-6 ||diag(w) W||_F^2 / p:
+with w the IDIM-WLS row weights, D = diag(1 / max(|pi_nom|, s_g / 10)) per parameter (s_g the largest
+nominal value of its group: masses, first moments, inertias, Coulomb, viscous; so that the term is
+dimensionless) and mu = MU ||diag(w) W||_F^2 / p (MU = 1e-10):
 a small pull towards the nominal values that only fixes the directions the data cannot see (the
 non-identifiable combinations); it changes the identifiable ones by about mu / sigma_min^2.
 Solved with Clarabel (SCS when Clarabel is not installed), both maintained conic solvers.
@@ -24,7 +25,10 @@ import numpy as np
 
 from ..errors import InvalidInputError, MissingDependencyError
 
-__all__ = ["consistent_standard", "pseudo_inertia"]
+__all__ = ["consistent_standard", "pseudo_inertia", "MU"]
+
+#: relative weight of the pull towards the nominal parameters
+MU = 1e-10
 
 _HINT = 'the physically consistent estimate needs cvxpy: pip install "parallel-ctc[identify]" (or pip install cvxpy)'
 
@@ -48,14 +52,20 @@ def pseudo_inertia(p10):
     return cp.bmat(rows)
 
 
+_GROUPS = {"m": "mass", "mx": "first", "my": "first", "mz": "first", "fs": "coulomb", "fv": "viscous"}
+
+
 def _scales(params):
+    """D (p,): 1 / max(|pi_nom|, s_g / 10), s_g the largest nominal value of the parameter's group (masses,
+    first moments, inertias, Coulomb, viscous; 1 in SI units for a group that is zero throughout)."""
     nom = np.abs(params.nominal)
-    s = np.zeros_like(nom)
-    kinds = [name.split(":")[0] for name in params.names]
-    for kind in set(kinds):
-        idx = [i for i, k in enumerate(kinds) if k == kind]
-        s[idx] = 1e-3 * max(np.max(nom[idx]), 1e-9)
-    return 1.0 / np.maximum(nom, s)
+    groups = [_GROUPS.get(name.split(":")[0], "inertia") for name in params.names]
+    floor = np.zeros_like(nom)
+    for g in set(groups):
+        idx = [i for i, k in enumerate(groups) if k == g]
+        big = float(np.max(nom[idx]))
+        floor[idx] = 0.1 * (big if big > 0 else 1.0)
+    return 1.0 / np.maximum(nom, floor)
 
 
 def consistent_standard(params, W, y, w) -> np.ndarray:
@@ -71,7 +81,7 @@ def consistent_standard(params, W, y, w) -> np.ndarray:
     x = cp.Variable(p)  # pi = x / cs
     pi = cp.multiply(1.0 / cs, x)
     D = _scales(params)
-    mu = 1e-6 * float(np.sum(Ww ** 2)) / p
+    mu = MU * float(np.sum(Ww ** 2)) / p
     obj = cp.sum_squares((Ww / cs) @ x - yw) + mu * cp.sum_squares(cp.multiply(D, pi - params.nominal))
     cons = []
     for b in range(len(params.bodies)):

@@ -269,10 +269,24 @@ class Estimate:
     excluded_slow: int = 0
 
 
+#: a base column whose RMS over the log is below this share of its RMS over random states is not excited
+EXCITATION_TOL = 1e-6
+
+
 def _unexcited(base, Wb):
-    """The base parameters a (rank-deficient) base observation matrix does not determine."""
-    perm, _, r, _ = rank_split(Wb)
-    return [base.names[i] for i in perm[r:]]
+    """The base parameters a log's base observation matrix Wb does not determine: columns scaled by their
+    RMS over random states (a typical motion, so that units do not matter), those below EXCITATION_TOL
+    of it, then the columns the pivoted QR of the rest finds dependent."""
+    scale = base.column_rms[base.independent] if base.column_rms is not None else np.linalg.norm(Wb, axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    Ws = Wb / (scale * np.sqrt(max(len(Wb), 1)))
+    still = np.linalg.norm(Ws, axis=0) < EXCITATION_TOL
+    bad = list(np.flatnonzero(still))
+    rest = np.flatnonzero(~still)
+    if rest.size:
+        perm, _, r, _ = rank_split(Ws[:, rest])
+        bad += list(rest[perm[r:]])
+    return [base.names[i] for i in sorted(bad)]
 
 
 def _check_observations(base, obs, n):
