@@ -388,7 +388,36 @@ def analyze(robot, data, q, *, K=None, N=None, closure_tol=CLOSURE_TOL) -> Kinem
         out = robot.python_kernels.analyze(ws, q, tol, K is not None, N=None if N is None else np.asarray(N, dtype=float))
     if out.flags & _codes.OPEN:
         _closed_or_raise(robot, out.closure_error, closure_tol, "configuration q")
-    return report_from_workspace(robot, ws, q, out)
+    rep = report_from_workspace(robot, ws, q, out)
+    if rep.leg and robot.__dict__.get("_unlocked") is not None:
+        rep = _leg_against_unlocked(robot, rep)
+    return rep
+
+
+def _leg_against_unlocked(robot, rep: KinematicsReport) -> KinematicsReport:
+    """A leg singularity of a locked tree (``idle: lock``) checked against the unlocked mechanism.
+
+    Where a locked joint loses its part in its idle motion, K_d of the locked tree loses rank
+    although the mechanism does not: the report is then the unlocked mechanism's (N from the
+    rank-revealing split of its K_d; the same closure rows, so the same A, B, J_inv), with the
+    locked tree's K blocks and a hint that says so. A leg singularity of the mechanism itself
+    is reported as it is.
+    """
+    from .description.idle import unlocked_configuration  # the loader's module: no cycle at import
+
+    twin = robot._unlocked[0]
+    data = twin.__dict__.get("_leg_check_data")
+    if data is None:
+        data = twin._leg_check_data = twin.create_data("python")
+    ru = analyze(twin, data, unlocked_configuration(robot, rep.q), closure_tol=None)
+    if ru.leg:
+        return rep
+    locked = ", ".join(m.locked_joint for m in robot.idle_motions)
+    hint = (f"the locked tree is leg-singular here but the mechanism is not (status {ru.singularity!r} from the "
+            f"unlocked mechanism): the locked joint(s) {locked} lose their part in the idle motion at this pose, so "
+            "the locked model's dynamics is undefined here; load the description with 'idle: keep'")
+    return dataclasses.replace(ru, q=rep.q, K_a=rep.K_a, K_d=rep.K_d, K_x=rep.K_x,
+                               hint=(ru.hint + "; " if ru.hint else "") + hint)
 
 
 # ------------------------------------------------------------------------ platform speed

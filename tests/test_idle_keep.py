@@ -330,3 +330,37 @@ def test_a_lock_with_a_small_margin_is_warned(monkeypatch):
     monkeypatch.setattr(idle, "LOCK_MARGIN_TOL", 0.6)
     with pytest.warns(IdleMotionWarning, match=r"\(best c_x: 0\.5\) keeps a part above 0\.6 .* leg singularity"):
         pc.load_robot(DATA / "rod_leg.yaml")
+
+
+def test_a_leg_singularity_made_up_by_the_lock_is_checked_against_the_unlocked_mechanism():
+    """rod_elbow_fivebar: the spin's part on the locked a_x is cos(elbow + 45 deg) up to a factor, zero
+    on a curve of the workspace. At a pose on it (found by bisection on the unlocked tree's idle
+    direction) K_d of the locked tree is singular, the mechanism's is not: analyze reports the
+    mechanism's status and J_inv (those of idle: keep) with a hint, not 'leg'."""
+    k, lk = load("rod_elbow_fivebar", "keep"), load("rod_elbow_fivebar", "lock")
+    assert [m.locked_joint for m in lk.idle_motions] == ["a_x"]
+    dk, dl = k.create_data(), lk.create_data()
+    names = list(k.passive_joints_v)
+
+    def part(x):  # the spin's a_x rate over its a_y rate, on the unlocked tree
+        q = pc.inverse_geometry(k, dk, x, guess=k.q_ref)
+        _, _, Vt = np.linalg.svd(pc.closure_jacobian(k, dk, q)[:, k.idx_d])
+        return Vt[-1, names.index("a_x")] / Vt[-1, names.index("a_y")]
+
+    a, b = np.array([0.03, 0.08]), np.array([0.05, 0.08])
+    assert part(a) * part(b) < 0
+    for _ in range(60):
+        mid = 0.5 * (a + b)
+        a, b = (mid, b) if part(mid) * part(a) > 0 else (a, mid)
+    x = 0.5 * (a + b)
+    ql = pc.inverse_geometry(lk, dl, x, guess=lk.q_ref)
+    rep = pc.analyze(lk, dl, ql)
+    s = np.linalg.svd(rep.K_d, compute_uv=False)
+    assert s[-1] < 1e-9 * s[0]  # the locked tree: a leg singularity
+    s_full = np.linalg.svd(pc.closure_jacobian(k, dk, pc.inverse_geometry(k, dk, x, guess=k.q_ref))[:, k.idx_d],
+                           compute_uv=False)
+    assert s_full[-2] > 1e-2 * s_full[0]  # the mechanism: rank m - 1 (its idle spin), not singular
+    assert rep.singularity == "none" and not rep.leg
+    assert "the locked tree is leg-singular here but the mechanism is not" in rep.hint and "idle: keep" in rep.hint
+    rk = pc.analyze(k, dk, pc.inverse_geometry(k, dk, x, guess=k.q_ref))
+    assert_allclose(rep.J_inv, rk.J_inv, rtol=1e-8, atol=1e-9)

@@ -17,7 +17,7 @@ import pinocchio as pin
 from ..errors import DescriptionError, MobilityError, UnknownNameError
 from ..validation import bounded_repr
 from .closures import _closure_specs, _make_closures
-from .idle import _find_idle, _lock_spherical_spins, measure_idle, warn_if_not_negligible
+from .idle import _find_idle, _lock_spherical_spins, attach_unlocked, measure_idle, warn_if_not_negligible
 from .mobility import _check_reference, _close_reference
 from .model import FRAME_ROWS, POINT_ROWS, ParallelRobot
 from .schema import VIRTUAL_COORDS, _as_list, _names, _options, _printable, _text
@@ -193,6 +193,7 @@ def _lock_idle(robot: ParallelRobot, ypath: Path, specs: list[dict], common: dic
     its reference closed and its mobility checked at it and at samples near it."""
     model, visual = robot.model, common["visual_model"]
     actuated, platform_joints = list(robot.actuated_joints), list(robot.platform_joints)
+    unlocked = robot
     q_full = _close_reference(robot, ypath, square=False)
     motions, lock_ids, spins = _find_idle(robot, ypath, q_full)
     if not motions:  # pragma: no cover - _find_idle raises when the mobility is too large
@@ -221,6 +222,8 @@ def _lock_idle(robot: ParallelRobot, ypath: Path, specs: list[dict], common: dic
         )
     q_red = _map_configuration(model, q_full, reduced)
     _check_reference(robot, ypath, guess=q_red, verify_samples=True)
+    if not spins:  # the unlocked tree kept beside it: kinematics.analyze checks a leg singularity on it
+        attach_unlocked(robot, unlocked, q_full)
     return robot
 
 

@@ -500,3 +500,27 @@ def warn_if_not_negligible(ypath: Path, motions) -> None:
             "approximate: " + "; ".join(f"[{', '.join(mo.joints)}] locked at {mo.locked_joint}: {mo.figures()}"
                                         for mo in bad)
             + "; use 'idle: keep' for the exact dynamics", IdleMotionWarning, stacklevel=3)
+
+
+def attach_unlocked(locked, unlocked, q_full: np.ndarray) -> None:
+    """Keep the unlocked tree beside a locked robot (``idle: lock`` without replaced spherical joints),
+    so that a leg singularity of the locked tree can be checked against the mechanism
+    (:func:`unlocked_configuration`, :func:`parallel_ctc.kinematics.analyze`)."""
+    src, dst = locked.model, unlocked.model
+    pairs = []
+    for i in range(1, src.njoints):
+        j = dst.joints[dst.getJointId(src.names[i])]
+        s = src.joints[i]
+        pairs.append((j.idx_q, s.idx_q, s.nq))
+    unlocked.q_ref = np.array(q_full)
+    unlocked.q_ref.setflags(write=False)
+    locked._unlocked = (unlocked, np.array(q_full), tuple(pairs))
+
+
+def unlocked_configuration(locked, q: np.ndarray) -> np.ndarray:
+    """q (nq,) of a locked robot in its unlocked tree: the locked joints at their locked values."""
+    _, q_full, pairs = locked._unlocked
+    out = q_full.copy()
+    for d, s, nq in pairs:
+        out[d:d + nq] = q[s:s + nq]
+    return out

@@ -16,6 +16,10 @@ independent computation on the unlocked tree in plain Pinocchio):
   turning); the rod has a moment of inertia about its axis; the elbow ball's placement is
   turned so that at the reference its x revolute carries the largest part of the spin, a
   part that vanishes when the elbow opens by about 80 deg;
+- ``rod_elbow_fivebar``: leg 1's distal link a rod on an RX-RY-RZ ball at the elbow (the rod at
+  45 deg in its frame's xy plane) with a point closure at its tip: the spin's parts on ``a_x`` and
+  ``a_y`` are the cosine and sine of (elbow angle + 45 deg), so every lock loses its motion
+  somewhere in the workspace;
 - ``rod_hexa``: a six-DoF leg (6-RUS): six cranks on the base, each driving a rod with a
   ball at the crank (three revolutes) and a point closure at the platform (floating joint);
   six idle rod spins.
@@ -108,6 +112,25 @@ def rod_leg():
     return robot("rod_leg", parts)
 
 
+def rod_elbow_fivebar():
+    """Leg 1's distal link a rod on an RX-RY-RZ ball at the elbow, its tip on the platform point (3 rows);
+    the rod lies at 45 deg in the xy plane of its frame, so the spin's parts on a_x and a_y are the
+    cosine and sine of the elbow angle plus 45 deg: each vanishes somewhere in the workspace."""
+    c, s = math.cos(ROD_BETA), math.sin(ROD_BETA)
+    rod = dict(mass=0.08, com=(0.5 * L * c, 0.5 * L * s, 0), rpy=(0, 0, ROD_BETA), inertia=(0, 6e-5, 6e-5))
+    parts = [link("base")]
+    parts += proximal(1, -1, 0.0137)
+    parts += ball("a", "proximal_1", "rod", xyz=(L, 0, 0), child_inertial=rod)
+    parts += [joint("tip_1_joint", "fixed", "rod", "tip_1", xyz=(L * c, L * s, 0)), link("tip_1")]
+    parts += proximal(2, 1, 0.0145)
+    parts += [joint("d2", "revolute", "proximal_2", "distal_2", xyz=(L, 0, 0)),
+              link("distal_2", mass=0.04, com=(L / 2, 0, 0), inertia=(0, 3e-5, 3e-5)),
+              joint("tip_2_joint", "fixed", "distal_2", "tip_2", xyz=(L, 0, 0)), link("tip_2")]
+    parts += [joint("x", "prismatic", "base", "platform_x", axis=(1, 0, 0)), link("platform_x"),
+              joint("y", "prismatic", "platform_x", "platform", axis=(0, 1, 0)), link("platform", mass=0.3)]
+    return robot("rod_elbow_fivebar", parts)
+
+
 HEXA_RB, HEXA_RP, HEXA_C, HEXA_ROD, HEXA_H = 0.2, 0.12, 0.06, 0.26, 0.22  # m
 
 
@@ -178,6 +201,19 @@ closures:
 reference:
   platform: [0.0, 0.15]
   seed: {{q1: 1.4, q2: 1.74, a_z: {f(-1.8 - ROD_BETA - ELBOW_TURN)}, d2: 1.8, e2: -3.94}}
+  characteristic_length: 0.09
+""",
+    "rod_elbow_fivebar.urdf": rod_elbow_fivebar(),
+    "rod_elbow_fivebar.yaml": f"""# Five-bar whose leg 1 distal is a rod on an RX-RY-RZ elbow ball: no joint keeps a part of the spin everywhere.
+urdf: rod_elbow_fivebar.urdf
+actuated: [q1, q2]
+platform: {{joints: [x, y]}}
+closures:
+  - {{name: C1, frames: [tip_1, platform], kind: point}}
+  - {{name: C2, frames: [tip_2, platform], kind: point, rows: [x, y]}}
+reference:
+  platform: [0.0, 0.15]
+  seed: {{q1: 1.4, q2: 1.74, a_z: {f(-1.8 - ROD_BETA)}, d2: 1.8}}
   characteristic_length: 0.09
 """,
     "rod_hexa.urdf": rod_hexa(),
