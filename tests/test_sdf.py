@@ -211,3 +211,15 @@ def test_spanning_tree_is_deterministic_and_documented(tmp_path):
 def test_builtin_robots_lists_cassie_leg_only_on_request():
     assert "cassie_leg" not in pc.builtin_robots()
     assert pc.builtin_robots(optional=True) == pc.builtin_robots() + ["cassie_leg"]
+
+
+def test_model_pose_places_the_model_in_the_world(tmp_path):
+    """<model><pose>: every frame moves with the model frame; the mechanism (J_inv) does not change."""
+    text = (SDF / "fivebar.sdf").read_text().replace('<model name="fivebar_sdf">',
+                                                      '<model name="fivebar_sdf">\n    <pose>0.1 -0.2 0.3 0 0 0</pose>')
+    (tmp_path / "moved.sdf").write_text(text)
+    a, b = read_sdf(SDF / "fivebar.sdf"), read_sdf(tmp_path / "moved.sdf")
+    fa, fb = _frames_at(a.model, pin.neutral(a.model)), _frames_at(b.model, pin.neutral(b.model))
+    for name in ("base", "proximal_1", "distal_2", "effector", "tip_child", "tip_parent"):
+        assert np.abs(fb[name].translation - fa[name].translation - [0.1, -0.2, 0.3]).max() < 1e-15, name
+        assert np.abs(fb[name].rotation - fa[name].rotation).max() < 1e-15

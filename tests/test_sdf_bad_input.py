@@ -47,6 +47,8 @@ SDF_CASES = {
                              "    <link name=\"base\">"), DescriptionError, "<include 'model://arm'> is not supported"),
     "nested model": (TEXT.replace("    <link name=\"base\">", "    <model name=\"inner\"/>\n    <link name=\"base\">"),
                      DescriptionError, "nested <model 'inner'> is not supported"),
+    "static": (TEXT.replace('<model name="fivebar_sdf">', '<model name="fivebar_sdf"><static>true</static>'),
+               DescriptionError, "<model 'fivebar_sdf'> is <static>: a static model does not move"),
     "two models": (TEXT.replace("</sdf>", '<model name="other"><link name="x"/></model></sdf>'), DescriptionError,
                    "2 <model> elements"),
     "unknown parent": (TEXT.replace("<parent>proximal_1</parent>", "<parent>proximal_9</parent>"), UnknownNameError,

@@ -89,6 +89,9 @@ def _model_element(root: ET.Element, path: Path) -> ET.Element:
     models = root.findall("model")
     if len(models) != 1:
         raise _err(path, f"{len(models)} <model> elements under <sdf>; give exactly one")
+    if (models[0].findtext("static") or "").strip().lower() in ("1", "true"):
+        raise _err(path, f"<model{_name_attr(models[0])}> is <static>: a static model does not move; remove "
+                         "<static>true</static> to read it as a mechanism")
     nested = models[0].find(".//model")
     if nested is not None:
         raise _err(path, f"nested <model{_name_attr(nested)}> is not supported: flatten it into the outer model "
