@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 from pinocchio import crba as pin_crba
+from pinocchio import rnea as pin_rnea
 
 #: eigenvalues of Z^T M_t Z below this fraction of max diag M_t count as no inertia
 IDLE_INERTIA_TOL = 1e-12
@@ -106,8 +107,11 @@ def closed_state(kern, ws, q, K, known, other, rate, acc, v_idle=None, rank_tol=
     a = np.zeros(nv)
     a[known] = acc
     a[other] = Hp @ (-Kk @ acc - gamma)
-    kern.tree_terms(ws, q, v)
-    return v, idle_consistent(ws.Mt, ws.h, Z, a)
+    d = ws.pin_data
+    Mt = pin_crba(kern.model, d, q)
+    Mt = np.triu(Mt) + np.triu(Mt, 1).T
+    h = kern.friction_into(v, pin_rnea(kern.model, d, q, v, kern.zero_v))
+    return v, idle_consistent(Mt, h, Z, a)
 
 
 def drop_massless_idle(kern, model, pdata, q, K, v):
