@@ -13,7 +13,8 @@ optimised by ``scipy.optimize.minimize`` (Powell, derivative-free, ``max_evaluat
 
 plus a penalty ``1e6 (1 + violation)`` wherever a constraint fails at a sample: the IGM fails; the
 Type-2 margin ``|delta| >= delta_margin`` (default alpha eps: outside the controllers' switching band); the Type-1 margin ``beta >=
-beta_margin`` (default 0.15); joint position limits (URDF) of every joint; actuated velocity limits
+beta_margin`` (default 0.15); joint position limits (URDF) of every joint (a range of a full turn
+each way, or none, is no limit); actuated velocity limits
 (URDF) and efforts (the nominal inverse dynamics (6)) within ``limit_fraction`` of the limits.
 """
 
@@ -77,6 +78,17 @@ class ExcitationPlan:
     base: BaseParameters
     initial_feasible: bool = True
 
+    def write(self, path, period=1e-3):
+        """Write the desired actuated positions and velocities every ``period`` s as a run log (CSV or
+        .npz, :mod:`parallel_ctc.logs`; columns t, q:<joint>, qd:<joint>): the reference a lab's own
+        controller tracks to record the identification log. Returns the path."""
+        from ..logs import write_log
+
+        robot = self.plan.robot
+        t = np.arange(0.0, self.plan.trajectory.times[-1] + 0.5 * period, period)
+        js = self.plan.sample(t)
+        return write_log(path, t, js.q_a, joints=robot.actuated_joints, qd=js.qd_a, robot=robot)
+
 
 def _igm_path(robot, data, X):
     """(closed q along the platform path X (N, n) while the IGM converges, the count of samples it missed):
@@ -104,7 +116,10 @@ class _Cost:
         self.x0 = robot.platform_coordinates(robot.q_ref)
         model = robot.model
         self.vlim = np.asarray(model.velocityLimit)[robot.idx_a]
-        self.lo, self.hi = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+        lo, hi = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
+        free = (lo <= -2 * np.pi + 1e-9) & (hi >= 2 * np.pi - 1e-9) | ~np.isfinite(lo) | ~np.isfinite(hi) | (lo >= hi)
+        lo[free], hi[free] = -np.inf, np.inf  # a full turn each way (or none given): no position limit
+        self.lo, self.hi = lo, hi
         lim = robot.actuator_limits
         self.tlim = None if lim is None else np.asarray(lim, dtype=float)
         self.evaluations = 0

@@ -25,12 +25,16 @@ def plot_identification(ident, path) -> None:
         pred = (ident.base.columns(obs.W) @ ident.estimate.beta).reshape(-1, robot.n) + obs.tau_known
         title = "identification log"
     n = robot.n
+    # the excluded samples (Type-2 band, slow) leave gaps: the model's line is broken there
+    gap = np.flatnonzero(np.diff(t) > 1.5 * np.median(np.diff(t))) + 1 if len(t) > 2 else np.zeros(0, dtype=int)
+    t_line = np.insert(t, gap, np.nan)
+    pred_line = np.insert(pred, gap, np.nan, axis=0)
     fig, axes = plt.subplots(n, 2, figsize=(11, 2.2 * n + 0.6), squeeze=False, sharex=True)
     for j, name in enumerate(robot.actuated_joints):
         unit = "N" if robot.actuated_is_prismatic[j] else "N m"
         ax = axes[j, 0]
         ax.plot(t, meas[:, j], ".", ms=2, label="measured (filtered)")
-        ax.plot(t, pred[:, j], "-", lw=0.8, label="identified model")
+        ax.plot(t_line, pred_line[:, j], "-", lw=0.8, label="identified model")
         ax.set_ylabel(f"{name} [{unit}]")
         ax = axes[j, 1]
         ax.plot(t, meas[:, j] - pred[:, j], ".", ms=2, color="C3")
