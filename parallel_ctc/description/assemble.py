@@ -2,8 +2,9 @@
 
 :func:`_assemble` is shared by the URDF+YAML loader (:mod:`.urdf`) and the MJCF one
 (:mod:`.mjcf_sidecar`): it takes the Pinocchio tree and the normalised closure mapping and
-returns the :class:`~parallel_ctc.description.model.ParallelRobot`, its idle motions locked and
-its reference configuration closed.
+returns the :class:`~parallel_ctc.description.model.ParallelRobot`, its idle motions locked
+(``idle: lock``, the unlocked tree kept beside it for the leg check of kinematics.analyze) or
+kept (``idle: keep``), and its reference configuration closed.
 """
 
 from __future__ import annotations

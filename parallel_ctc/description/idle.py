@@ -4,7 +4,12 @@ Descriptions exported from CAD often carry them (a rod between two ball joints s
 its axis, coaxial revolutes welded at a cut). They are detected at load time from the null
 space of the passive closure Jacobian K_d and, with ``idle: lock`` (the default), one joint per
 motion is locked (:class:`IdleMotion`); a spin inside a spherical joint replaces that joint by
-two revolutes normal to the spin.
+two revolutes normal to the spin. The joint locked is the one whose part in its motion stays
+largest over closed poses spread over the workspace (:func:`_robust_pivots`). Each motion's
+inertia z^T M_t z and the part of the passive joint forces along it are measured
+(:func:`measure_idle`); a lock that is not negligible, or whose margin is small, is warned
+(:class:`IdleMotionWarning`). With ``idle: keep`` nothing is locked (hotpath/python/idle.py
+carries the motions through the kinematics and the dynamics).
 """
 
 from __future__ import annotations
