@@ -18,42 +18,8 @@ inline void sv2(double a, double b, double c, double d, double& smax, double& sm
   smin = smax > 0 ? det / smax : 0.0;
 }
 
-// (s1, s2, V) of [[a, b], [c, d]]: singular values (descending), right singular vectors (columns)
-inline void svd2(double a, double b, double c, double d, double& s1, double& s2, double V[2][2]) {
-  const double p = a * a + c * c, r = a * b + c * d, s = b * b + d * d;
-  const double tr = p + s;
-  const double disc = std::sqrt(std::max(0.25 * (p - s) * (p - s) + r * r, 0.0));
-  const double l1 = tr / 2 + disc;
-  const double dm = a * d - b * c;
-  const double l2 = l1 > 0 ? dm * dm / l1 : 0.0;
-  double x, y;
-  if (std::abs(r) > 1e-300 * std::max(tr, 1e-300)) {
-    if (std::abs(l2 - p) > std::abs(l2 - s)) {
-      x = r;
-      y = l2 - p;
-    } else {
-      x = l2 - s;
-      y = r;
-    }
-  } else if (p <= s) {
-    x = 1.0;
-    y = 0.0;
-  } else {
-    x = 0.0;
-    y = 1.0;
-  }
-  const double nv2 = std::sqrt(x * x + y * y);
-  x /= nv2;
-  y /= nv2;
-  s1 = std::sqrt(l1);
-  s2 = std::sqrt(l2);
-  V[0][0] = -y;
-  V[0][1] = x;
-  V[1][0] = x;
-  V[1][1] = y;
-}
-
-inline double col_norm(const Mat& M, int j) {
+template <typename M_>
+inline double col_norm(const M_& M, int j) {
   double s = 0.0;
   for (Eigen::Index i = 0; i < M.rows(); ++i) s += M(i, j) * M(i, j);
   return std::sqrt(s);
@@ -96,7 +62,7 @@ bool left_null_space(const Robot& R, const Mat& Kd, Mat& N) {
     for (const auto& g : R.g1) N(g.i, g.r0) = 1.0;
     if (!R.g2.empty()) {
       double mn = INF;
-      std::vector<double> nn(R.g2.size());
+      std::array<double, MAXD> nn;  // (one per closure: at most nc <= MAXD)
       for (size_t k = 0; k < R.g2.size(); ++k) {
         const auto& g = R.g2[k];
         const double u = -Kd(g.r1, g.c), w = Kd(g.r0, g.c);
@@ -112,7 +78,7 @@ bool left_null_space(const Robot& R, const Mat& Kd, Mat& N) {
       }
     }
     if (!R.g3.empty()) {
-      std::vector<std::array<double, 4>> xyz(R.g3.size());
+      std::array<std::array<double, 4>, MAXD> xyz;
       double mn = INF;
       for (size_t k = 0; k < R.g3.size(); ++k) {
         const auto& g = R.g3[k];
@@ -139,13 +105,14 @@ bool left_null_space(const Robot& R, const Mat& Kd, Mat& N) {
     return false;
   }
   Eigen::JacobiSVD<MatC> svd(Kd, Eigen::ComputeFullU);
-  const Vec& s = svd.singularValues();
+  const auto& s = svd.singularValues();
   const bool leg = s.size() ? s[s.size() - 1] <= RANK_TOL * s[0] : false;
   N = svd.matrixU().rightCols(nc - m).transpose();
   return leg;
 }
 
-Mat orthonormal_rows(const Mat& N) {
+template <typename M>
+MatC orthonormal_rows(const M& N) {
   const MatC Nt = N.transpose();
   Eigen::HouseholderQR<MatC> qr(Nt);
   const MatC Q = qr.householderQ() * MatC::Identity(Nt.rows(), Nt.cols());
@@ -153,8 +120,8 @@ Mat orthonormal_rows(const Mat& N) {
 }
 
 // Type-1 proximity beta, B_n and D (analysis.type1_proximity; B_n and D always computed here)
-double type1_proximity(const Robot& R, const Mat& Ka_, const Mat& N, bool orthonormal, const Mat& B, Mat& Bn,
-                       Vec& D) {
+double type1_proximity(const Robot& R, const Mat& Ka_, const Mat& N, bool orthonormal, const Mat& B, MatC& Bn,
+                       VecB& D) {
   const int n = R.n;
   const bool r_none = !R.has_row_scale;
   if (r_none && orthonormal && n == 2) {
@@ -170,14 +137,15 @@ double type1_proximity(const Robot& R, const Mat& Ka_, const Mat& N, bool orthon
       return beta;
     }
   }
-  Mat Ka, Nh;
+  MatC Ka, Nh;
   if (r_none) {
     Ka = Ka_;
-    Nh = orthonormal ? N : orthonormal_rows(N);
+    if (orthonormal) Nh = N;
+    else Nh = orthonormal_rows(N);
   } else {
     const Vec& r = R.spec.row_scale;
     Ka = r.asDiagonal() * Ka_;
-    Mat Ns = N;
+    MatC Ns = N;
     for (int j = 0; j < R.nc; ++j) Ns.col(j) /= r[j];
     Nh = orthonormal_rows(Ns);
   }
@@ -185,7 +153,8 @@ double type1_proximity(const Robot& R, const Mat& Ka_, const Mat& N, bool orthon
   for (int j = 0; j < n; ++j) D[j] = col_norm(Ka, j);
   const double Dmax = n ? D.maxCoeff() : 0.0;
   if (n && D.minCoeff() > 1e-12 * Dmax) {
-    Bn = (r_none && orthonormal) ? B : Mat(Nh * Ka);
+    if (r_none && orthonormal) Bn = B;
+    else Bn = Nh * Ka;
     for (int j = 0; j < n; ++j) Bn.col(j) /= D[j];
   } else {
     Bn = Nh * Ka;
@@ -209,10 +178,10 @@ double type1_proximity(const Robot& R, const Mat& Ka_, const Mat& N, bool orthon
 }
 
 // unit actuated-velocity direction t_1 with B t_1 ~ 0 (largest component positive)
-void lost_direction(const Mat& Bn, const Vec& D, Vec& out) {
+void lost_direction(const MatC& Bn, const VecB& D, Vec& out) {
   const int n = int(Bn.rows());
   Eigen::JacobiSVD<MatC> svd(Bn, Eigen::ComputeFullV);
-  Vec v = svd.matrixV().col(n - 1);
+  VecB v = svd.matrixV().col(n - 1);
   const double Dmax = std::max(D.maxCoeff(), 1e-300);
   for (int j = 0; j < n; ++j)
     if (D[j] > 1e-12 * Dmax) v[j] /= D[j];
@@ -248,7 +217,7 @@ bool moves_no_body(Workspace& ws, const CVec& q, const MatC& Z) {
   cjj(R, d, q);
   const double L = R.spec.L;
   const int k = int(Z.cols());
-  Vec zs(k);
+  VecB zs(k);
   for (int j = 0; j < k; ++j) {
     double s = 0.0;
     for (int i : R.spec.idx_d) s += Z(i, j) * Z(i, j);
@@ -272,8 +241,8 @@ bool moves_no_body(Workspace& ws, const CVec& q, const MatC& Z) {
 AnalyzeOut finish(Workspace& ws, const CVec& q, bool leg, bool orthonormal, bool type1_exact, bool type2,
                   double delta, int rank_loss, double cA, double cB, double cJ) {
   const Robot& R = *ws.robot;
-  Mat Bn;
-  Vec D;
+  MatC Bn;
+  VecB D;
   const double beta = type1_proximity(R, ws.Ka, ws.N, orthonormal, ws.B, Bn, D);
   const bool type1 = type1_exact || beta <= TYPE1_TOL;
   if (type1) lost_direction(Bn, D, ws.t_1);
@@ -324,7 +293,7 @@ AnalyzeOut analyze_2(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
     delta = 0.0;
     ws.sv.setZero();
     Eigen::JacobiSVD<MatC> svd(MatC(A), Eigen::ComputeFullV);
-    const Vec& s = svd.singularValues();
+    const auto& s = svd.singularValues();
     t0 = svd.matrixV()(0, 1);
     t1 = svd.matrixV()(1, 1);
     rank_loss = 0;
@@ -339,12 +308,14 @@ AnalyzeOut analyze_2(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
     ws.J_inv << j11, j12, j21, j22;
     const double sa0 = R.spec.s_a[0], sa1 = R.spec.s_a[1];
     const double sx0 = R.spec.s_x_inv[0], sx1 = R.spec.s_x_inv[1];
-    double s0, s1, V[2][2];
-    svd2(sa0 * j11 * sx0, sa0 * j12 * sx1, sa1 * j21 * sx0, sa1 * j22 * sx1, s0, s1, V);
+    VecB sj;
+    MatC V;
+    svd2(sa0 * j11 * sx0, sa0 * j12 * sx1, sa1 * j21 * sx0, sa1 * j22 * sx1, sj, V);
+    const double s0 = sj[0], s1 = sj[1];
     ws.sv << s0, s1;
     rank_loss = s1 <= RANK_TOL * std::max(s0, 1e-300);
-    t0 = sx0 * V[0][1];
-    t1 = sx1 * V[1][1];
+    t0 = sx0 * V(0, 1);
+    t1 = sx1 * V(1, 1);
     const double det = j11 * j22 - j12 * j21;
     const double ratio = s0 > 0 ? s1 / s0 : 0.0;
     delta = det != 0 ? std::copysign(ratio, det) : 0.0;
@@ -390,19 +361,19 @@ AnalyzeOut analyze_n(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
   const Robot& R = *ws.robot;
   const int n = R.n;
   const MatC A = ws.A, B = ws.B;
-  const Vec sB = Eigen::JacobiSVD<MatC>(B).singularValues();
-  const Vec sA = Eigen::JacobiSVD<MatC>(A).singularValues();
+  const VecB sB = Eigen::JacobiSVD<MatC>(B).singularValues();
+  const VecB sA = Eigen::JacobiSVD<MatC>(A).singularValues();
   const double cond_B = sB[n - 1] > 0 ? sB[0] / sB[n - 1] : INF;
   const double cond_A = sA[n - 1] > 0 ? sA[0] / sA[n - 1] : INF;
   const bool type1 = sB[n - 1] <= RANK_TOL * std::max(sB[0], 1e-300);
   double delta, cond_J;
   int rank_loss = 0;
-  Vec t(n);
+  VecB t(n);
   if (type1) {
     delta = 0.0;
     ws.sv.setZero();
     Eigen::JacobiSVD<MatC> svd(A, Eigen::ComputeFullV);
-    const Vec& s = svd.singularValues();
+    const auto& s = svd.singularValues();
     t = svd.matrixV().col(n - 1);
     for (int i = 0; i < n; ++i) rank_loss += s[i] <= RANK_TOL * std::max(s[0], 1e-300);
     cond_J = INF;
@@ -412,7 +383,7 @@ AnalyzeOut analyze_n(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
     ws.J_inv = Ji;
     const MatC J_h = R.spec.s_a.asDiagonal() * Ji * R.spec.s_x_inv.asDiagonal();
     Eigen::JacobiSVD<MatC> svd(J_h, Eigen::ComputeFullV);
-    const Vec& s = svd.singularValues();
+    const auto& s = svd.singularValues();
     ws.sv = s;
     for (int i = 0; i < n; ++i) rank_loss += s[i] <= RANK_TOL * std::max(s[0], 1e-300);
     t = R.spec.s_x_inv.cwiseProduct(svd.matrixV().col(n - 1));

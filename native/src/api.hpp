@@ -81,6 +81,8 @@ struct Workspace {
   bool svd_G = false;
   Vec s_G, g_G;
   Mat U_G;
+  // scratch configurations (nq,) of the closure solves (VectorXd: Pinocchio's integrate is instantiated for it)
+  Vec s_q, s_qn;
   explicit Workspace(std::shared_ptr<const Robot> r);
 };
 
@@ -100,6 +102,7 @@ double least_squares_closure(Workspace& ws, const CVec& q0, int free, int max_it
 void integrate(const Robot& r, const CVec& q, const CVec& v, Vec& out);
 void integrate(const Robot& r, const Vec& q, const Vec& v, Vec& out);  // out must not alias q or v
 void difference(const Robot& r, const CVec& q0, const CVec& q1, Vec& out);
+void difference(const Robot& r, const Vec& q0, const Vec& q1, Vec& out);  // out must not alias q0 or q1
 
 // analyze.cpp
 AnalyzeOut analyze(Workspace& ws, const CVec& q, double closure_tol, bool use_K, const Mat* N = nullptr);
@@ -139,7 +142,7 @@ struct Estimator {
   std::tuple<int, double, int> estimate(const CVec& q_a, const CVec& qd_a, const CVec& xd_des,
                                         std::optional<double> t);
   // scratch
-  Vec guess_, xd_c_, xd_att_, tmp_n_, v_pred_, corr_, dxfull_;
+  Vec guess_, xd_c_, xd_att_, tmp_n_, v_pred_, corr_, dxfull_, dvt_, qq_;
 };
 
 struct Controller {
@@ -153,6 +156,7 @@ struct Controller {
   Vec T;
   Mat ref_q_a, ref_qd_a, ref_qdd_a, ref_xd, ref_xdd;  // (N, n)
   double inv_dt = 0.0;
+  double ref_period = 0.0;  // > 0: the reference is read at t mod ref_period (a cyclic run; the C++ API)
   Vec tau, u, e, q_d, qd_d, qdd_d, xd_d, xdd_d;
   double sigma = 0.0, delta = 0.0;
   Controller(std::shared_ptr<Estimator> est, int law, const CVec& kp, const CVec& kv, double eps, double alpha,
@@ -161,7 +165,7 @@ struct Controller {
   void reset(const CVec& q0, const std::optional<Vec>& v0);
   void reference_at(double t);
   int step(double t, const CVec& q_a, const CVec& qd_a);
-  Vec tmp_;
+  Vec tmp_, tt_, ed_, wp_, q_, v_;
 };
 
 // plant.cpp

@@ -61,7 +61,7 @@ void jacobian(Workspace& ws) {
     const Eigen::Matrix3d Rr = d.oMf[R.frames[b.b]].rotation().transpose() * R1;
     Eigen::Matrix3d Jl;
     pin::Jlog3(Rr, Jl);
-    const Eigen::MatrixXd ang = R1.transpose() * full.bottomRows<3>();
+    const Mat3B ang = R1.transpose() * full.bottomRows<3>();
     full.bottomRows<3>() = Jl * ang;
     for (int i = 0; i < b.count; ++i) ws.K.row(b.offset + i) = full.row(b.sel[i]);
   }
@@ -103,10 +103,12 @@ std::tuple<int, int, double> solve_closure(Workspace& ws, const CVec& q0, int fr
   const IVec& idx = R.free_idx[free];
   const int nf = int(idx.size());
   const bool square = nf == R.nc;
-  Vec q = q0;
+  Vec& q = ws.s_q;
+  Vec& qn = ws.s_qn;
+  q = q0;
   double r = INF;
   MatC J(R.nc, nf);
-  Vec x(nf), qn(R.nq);
+  VecB x(nf);
   for (int it = 0; it < max_iter; ++it) {
     cjj(R, d, q);  // the one kinematics pass of the iteration
     r = residual(ws);
@@ -145,7 +147,11 @@ double least_squares_closure(Workspace& ws, const CVec& q0, int free, int max_it
   pin::Data& d = ws.pd->data;
   const IVec& idx = R.free_idx[free];
   const int nf = int(idx.size());
-  Vec q = q0, q_try(R.nq), dv = Vec::Zero(R.nv);
+  Vec& q = ws.s_q;
+  Vec& q_try = ws.s_qn;
+  Vec& dv = ws.dv;
+  q = q0;
+  dv.setZero();
   auto evaluate = [&](const Vec& qq) {
     cjj(R, d, qq);
     residual(ws);
@@ -155,7 +161,7 @@ double least_squares_closure(Workspace& ws, const CVec& q0, int free, int max_it
   double cost = evaluate(q);
   double lam = 1e-9;
   MatC J(R.nc, nf), H(nf, nf);
-  Vec g(nf), step(nf);
+  VecB g(nf), step(nf);
   for (int k = 0; k < max_iter; ++k) {
     if (cost <= tol * tol) break;
     for (int j = 0; j < nf; ++j) J.col(j) = ws.K.col(idx[j]);

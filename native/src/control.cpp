@@ -6,6 +6,7 @@
 #include "robot.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace pctc {
 
@@ -14,7 +15,7 @@ namespace {
 struct Att {
   bool active = false;
   MatC J_h, V;
-  Vec s, g;
+  VecB s, g;
 };
 
 // (J_h, s, V, g) of the homogenised J_inv, or inactive far from singularity (every g_i = 1)
@@ -31,24 +32,7 @@ void attenuated(const Workspace& ws, double delta, double eps, double alpha, Att
   att.s.resize(n);
   att.V.resize(n, n);
   if (n == 2) {
-    const double a = att.J_h(0, 0), b = att.J_h(0, 1), c = att.J_h(1, 0), d = att.J_h(1, 1);
-    const double p = a * a + c * c, r = a * b + c * d, ss = b * b + d * d;
-    const double tr = p + ss;
-    const double disc = std::sqrt(std::max(0.25 * (p - ss) * (p - ss) + r * r, 0.0));
-    const double l1 = tr / 2 + disc;
-    const double dm = a * d - b * c;
-    const double l2 = l1 > 0 ? dm * dm / l1 : 0.0;
-    double x, y;
-    if (std::abs(r) > 1e-300 * std::max(tr, 1e-300)) {
-      if (std::abs(l2 - p) > std::abs(l2 - ss)) { x = r; y = l2 - p; }
-      else { x = l2 - ss; y = r; }
-    } else if (p <= ss) { x = 1.0; y = 0.0; }
-    else { x = 0.0; y = 1.0; }
-    const double nv2 = std::sqrt(x * x + y * y);
-    x /= nv2;
-    y /= nv2;
-    att.s << std::sqrt(l1), std::sqrt(l2);
-    att.V << -y, x, x, y;
+    svd2(att.J_h(0, 0), att.J_h(0, 1), att.J_h(1, 0), att.J_h(1, 1), att.s, att.V);
   } else {
     Eigen::JacobiSVD<MatC> svd(att.J_h, Eigen::ComputeFullV);
     att.s = svd.singularValues();
@@ -59,7 +43,8 @@ void attenuated(const Workspace& ws, double delta, double eps, double alpha, Att
 }
 
 // xd = J_g^+ qd_a + (I - J_g^+ J_inv) xd_des (n,): attenuated pseudo-inverse (section 3.3)
-void platform_velocity(const Workspace& ws, const Att& att, const CVec& qd_a, const Vec& xd_des, Vec& out) {
+template <typename Out>
+void platform_velocity(const Workspace& ws, const Att& att, const CVec& qd_a, const VecB& xd_des, Out& out) {
   const Robot& R = *ws.robot;
   const int n = R.n;
   if (!att.active) {
@@ -67,17 +52,18 @@ void platform_velocity(const Workspace& ws, const Att& att, const CVec& qd_a, co
     return;
   }
   const MatC Us = att.J_h * att.V;
-  Vec coef(n);
+  VecB coef(n);
   for (int i = 0; i < n; ++i) coef[i] = att.s[i] > 0 ? att.g[i] / (att.s[i] * att.s[i]) : 0.0;
   const MatC Jp_h = att.V * coef.asDiagonal() * Us.transpose();
-  const Vec sq = R.spec.s_a.cwiseProduct(qd_a);
-  const Vec xh = xd_des.cwiseQuotient(R.spec.s_x_inv);
+  const VecB sq = R.spec.s_a.cwiseProduct(qd_a);
+  const VecB xh = xd_des.cwiseQuotient(R.spec.s_x_inv);
   const MatC P = MatC::Identity(n, n) - Jp_h * att.J_h;
-  const Vec xd_h = Jp_h * sq + P * xh;
+  const VecB xd_h = Jp_h * sq + P * xh;
   out = xd_h.cwiseProduct(R.spec.s_x_inv);
 }
 
-void tree_velocity(const Workspace& ws, const CVec& qd_a, const Vec& xd, Vec& out) {
+// the tree velocity (nv,) of actuated rates qd_a and platform velocity xd, the passive rates from K v = 0
+void tree_velocity(const Workspace& ws, const CVec& qd_a, const VecB& xd, Vec& out) {
   const Robot& R = *ws.robot;
   out.setZero(R.nv);
   for (int i = 0; i < R.n; ++i) {
@@ -86,8 +72,12 @@ void tree_velocity(const Workspace& ws, const CVec& qd_a, const Vec& xd, Vec& ou
   }
   if (R.m) {
     const MatC KtK = ws.Kd.transpose() * ws.Kd;
-    const Vec rhs = ws.Kd.transpose() * (ws.Ka * qd_a + ws.Kx * xd);
-    Vec y;
+    VecB kv, kx;
+    kv.noalias() = ws.Ka * qd_a;
+    kx.noalias() = ws.Kx * xd;
+    kv += kx;
+    const VecB rhs = ws.Kd.transpose() * kv;
+    VecB y;
     lu_solve(KtK, rhs, y);
     for (int i = 0; i < R.m; ++i) out[R.spec.idx_d[i]] = -y[i];
   }
@@ -104,6 +94,12 @@ Estimator::Estimator(std::shared_ptr<Workspace> ws_, const EstimatorParams& p_) 
   v_track = Vec::Zero(R.nv);
   bias = Vec::Zero(R.n);
   cond_A = cond_B = cond_J = INF;
+  // every buffer of estimate() made here, at its size (the C++ API: no allocation in the loop)
+  ws2 = std::make_shared<Workspace>(ws->robot);
+  guess_ = q;
+  xd_c_ = xd_att_ = tmp_n_ = Vec::Zero(R.n);
+  v_pred_ = corr_ = dxfull_ = dvt_ = Vec::Zero(R.nv);
+  qq_ = q;
 }
 
 void Estimator::reset(const CVec& q0, const std::optional<Vec>& v0) {
@@ -113,11 +109,11 @@ void Estimator::reset(const CVec& q0, const std::optional<Vec>& v0) {
   // (assignments into the state copy: a move would swap the buffers away from their numpy views)
   if (v0) v_track = *v0;
   else v_track.setZero(R.nv);
-  v = Vec::Zero(R.nv);
+  v.setZero(R.nv);
   t_last.reset();
   observed = 1.0;
   assembly_mode = 0;
-  bias = Vec::Zero(R.n);
+  bias.setZero(R.n);
 }
 
 std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd_a, const CVec& xd_des_,
@@ -131,8 +127,12 @@ std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd
     t_last = *t;
   }
   Vec& guess = guess_;
-  if (dt > 0) integrate(R, q_track, dt * v_track, guess);
-  else guess = q_track;
+  if (dt > 0) {
+    dvt_ = dt * v_track;
+    integrate(R, q_track, dvt_, guess);
+  } else {
+    guess = q_track;
+  }
   for (int i = 0; i < n; ++i) guess[R.spec.idx_qa[i]] = q_a[i];
   const auto sc = solve_closure(W, guess, 0, p.tol, 25, 0.5, true);
   if (std::get<0>(sc) == OK) {
@@ -141,7 +141,8 @@ std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd
     residual = least_squares_closure(W, guess, 0, 40, 1e-14);
     if (residual > p.accept_residual) return {EST_INCONSISTENT, residual, assembly_mode};
   }
-  const Vec qq = W.q;
+  Vec& qq = qq_;
+  qq = W.q;
   const AnalyzeOut a = analyze(W, qq, 0.0, true);
   flags = a.flags;
   delta = a.delta;
@@ -151,51 +152,53 @@ std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd
   cond_B = a.cond_B;
   cond_J = a.cond_J;
   if (flags & F_TYPE1_EXACT) return {EST_TYPE1, residual, assembly_mode};
-  const Vec xd_des = xd_des_;
+  const VecB xd_des = xd_des_;
   // the velocity handed to the controller: attenuated in the controller's band (section 3.3)
   Att att_c, att;
   attenuated(W, delta, p.eps, p.alpha, att_c);
   platform_velocity(W, att_c, qd_a, xd_des, xd_c_);
-  Vec xd;
+  VecB xd(n);
   if (p.attenuate || !att_c.active) xd = xd_c_;
   else lu_solve(MatC(W.J_inv), qd_a, xd);
-  Vec vv;
+  Vec& vv = v;  // (v is the estimate's velocity: written here, read after the step)
   tree_velocity(W, qd_a, xd, vv);
   // the tracking (steps 3-4) uses the estimator's wider band (band_scale)
   attenuated(W, delta, p.band_scale * p.eps, p.alpha, att);
   platform_velocity(W, att, qd_a, xd_des, xd_att_);
   const double lam = dt > 0 ? std::min(1.0, dt / p.bias_time) : 0.0;
-  Vec e = xd_att_ - xd_des - bias;
+  VecB e = xd_att_ - xd_des - bias;
   const Vec& sx = R.spec.s_x_inv;
   if (att.active) {
-    const Vec eh = e.cwiseQuotient(sx);
-    const Vec Vte = att.V.transpose() * eh;
+    const VecB eh = e.cwiseQuotient(sx);
+    const VecB Vte = att.V.transpose() * eh;
     e = (att.V * att.g.asDiagonal() * Vte).cwiseProduct(sx);
   }
-  bias = bias + lam * e;
+  bias += lam * e;
   if (!att.active && !att_c.active) {
     v_pred_ = vv;
   } else {
-    const Vec xdb = xd_des + bias;
+    const VecB xdb = xd_des + bias;
     platform_velocity(W, att, qd_a, xdb, tmp_n_);
-    tree_velocity(W, qd_a, tmp_n_, v_pred_);
+    const VecB xt = tmp_n_;
+    tree_velocity(W, qd_a, xt, v_pred_);
   }
   if (!att.active) {
     q_track = qq;
     observed = 1.0;
   } else {
     difference(R, qq, guess, dxfull_);
-    Vec dx_h(n);
+    VecB dx_h(n);
     for (int i = 0; i < n; ++i) dx_h[i] = dxfull_[R.spec.idx_x[i]] / sx[i];
-    const Vec one_g = Vec::Ones(n) - att.g;
-    const Vec Vtd = att.V.transpose() * dx_h;
-    const Vec dx = (att.V * one_g.asDiagonal() * Vtd).cwiseProduct(sx);
+    const VecB one_g = VecB::Ones(n) - att.g;
+    const VecB Vtd = att.V.transpose() * dx_h;
+    const VecB dx = (att.V * one_g.asDiagonal() * Vtd).cwiseProduct(sx);
     corr_.setZero(R.nv);
     for (int i = 0; i < n; ++i) corr_[R.spec.idx_x[i]] = dx[i];
     if (R.m) {
       const MatC KtK = W.Kd.transpose() * W.Kd;
-      const Vec rhs = W.Kd.transpose() * (W.Kx * dx);
-      Vec y;
+      const VecB kx = W.Kx * dx;
+      const VecB rhs = W.Kd.transpose() * kx;
+      VecB y;
       lu_solve(KtK, rhs, y);
       for (int i = 0; i < R.m; ++i) corr_[R.spec.idx_d[i]] = -y[i];
     }
@@ -204,10 +207,8 @@ std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd
   }
   v_track = v_pred_;
   q = qq;
-  v = vv;
   assembly_mode = delta > 0 ? 1 : (delta < 0 ? -1 : 0);
   if (residual > 0.0 && att.active) {
-    if (!ws2) ws2 = std::make_shared<Workspace>(W.robot);
     const double d2 = analyze(*ws2, q_track, 0.0, false).delta;
     const int mode_track = d2 > 0 ? 1 : (d2 < 0 ? -1 : 0);
     if (mode_track) assembly_mode = mode_track;
@@ -229,6 +230,9 @@ Controller::Controller(std::shared_ptr<Estimator> est, int law_, const CVec& kp_
   const Eigen::Index NT = T.size();
   inv_dt = (NT > 1 && T[NT - 1] > T[0]) ? double(NT - 1) / (T[NT - 1] - T[0]) : 0.0;
   tau = u = e = q_d = qd_d = qdd_d = xd_d = xdd_d = Vec::Zero(n);
+  tmp_ = tt_ = ed_ = wp_ = Vec::Zero(n);
+  q_ = Vec::Zero(ws->robot->nq);
+  v_ = Vec::Zero(ws->robot->nv);
 }
 
 void Controller::reset(const CVec& q0, const std::optional<Vec>& v0) { estimator->reset(q0, v0); }
@@ -236,6 +240,7 @@ void Controller::reset(const CVec& q0, const std::optional<Vec>& v0) { estimator
 // (q_a, qd_a, qdd_a, xd, xdd) at t: linear interpolation, held at the ends (control.Reference.at)
 void Controller::reference_at(double t) {
   const Eigen::Index NT = T.size();
+  if (ref_period > 0.0) t = std::fmod(t, ref_period);
   if (t <= T[0]) {
     q_d = ref_q_a.row(0).transpose();
     qd_d = ref_qd_a.row(0).transpose();
@@ -286,43 +291,54 @@ int Controller::step(double t, const CVec& q_a, const CVec& qd_a) {
   if (status) return status;
   const int flags = est.flags;
   delta = est.delta;
-  const Vec q = est.q, v = est.v;
+  Vec& q = q_;
+  Vec& v = v_;
+  q = est.q;
+  v = est.v;
   // stops at a Type-1 or a coordinate singularity (control.Controller._stop_at_singularity)
   if (flags & F_COORDINATES) return STOP_COORDINATES;
   if (std::abs(delta) < alpha * eps && R.spec.has_angle_chain && coordinate_weakness(W, q) < COORDINATE_WEAKNESS_TOL)
     return STOP_NEAR_COORDINATES;
   if ((flags & F_TYPE1) && !(flags & F_TYPE2)) return STOP_TYPE1;
   e = q_a - q_d;
-  const Vec ed = qd_a - qd_d;
-  u = qdd_d - kv.cwiseProduct(ed) - kp.cwiseProduct(e);
+  ed_ = qd_a - qd_d;
+  u = qdd_d - kv.cwiseProduct(ed_) - kp.cwiseProduct(e);
   const double sig = uses_simplified ? 1.0 - transition(std::abs(delta), eps, alpha) : 0.0;
   sigma = sig;
-  Vec tt = Vec::Zero(n);
+  Vec& tt = tt_;
+  tt.setZero();
   bool G_done = false;
   tree_terms(W, q, v);  // shared by both models in the switching band
   if (sig < 1.0) {
     if (flags & (F_TYPE2 | F_COORDINATES | F_TYPE1)) return MODEL_SINGULAR;  // (17) is undefined there
     if (general_model(W)) return MODEL_SINGULAR;
-    tt += (1.0 - sig) * (W.M * u + W.c);
+    VecB Mu;
+    mul_add(Mu, W.M, u, W.c);
+    tt += (1.0 - sig) * Mu;
   }
   if (sig > 0.0) {
     simplified_model(W, xdd_d, keep_platform);
-    Vec tau_s = W.Mq * u + W.cq;
+    VecB tau_s;
+    mul_add(tau_s, W.Mq, u, W.cq);
     if (uses_G) {
       projector_G(W, delta, eps, alpha);
       G_done = true;
-      tau_s = W.G * tau_s;
+      const VecB Gt = W.G * tau_s;
+      tau_s = Gt;
     }
     if (keep_platform) {  // (24)/(27) + J^{T+}_g w_p (eq. 13)
-      const Vec wp = W.Mp * u + W.cp;
-      platform_pinv(W, wp, delta, eps, alpha, G_done, tmp_);
+      wp_.noalias() = W.Mp * u;
+      wp_ += W.cp;
+      platform_pinv(W, wp_, delta, eps, alpha, G_done, tmp_);
       tau_s += tmp_;
     }
     tt += sig * tau_s;
   }
   if (uses_eta) {
     if (!G_done) projector_G(W, delta, eps, alpha);
-    tt += (Mat::Identity(n, n) - W.G) * eta;
+    const MatC IG = MatC::Identity(n, n) - W.G;
+    const VecB Ge = IG * eta;
+    tt += Ge;
   }
   tau = tt;
   if (!tau.allFinite()) return NONFINITE_TORQUE;

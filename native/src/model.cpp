@@ -30,6 +30,10 @@ std::shared_ptr<const Robot> make_robot(const SpecIn& spec) {
   r->nv = model.nv;
   if (model.nq != spec.nq || model.nv != spec.nv)
     throw std::invalid_argument("native kernels: the transferred model does not match the robot (nq/nv)");
+  if (model.nq > MAXD || model.nv > MAXD || spec.nc > MAXD)
+    throw std::length_error("native kernels: at most " + std::to_string(MAXD) + " configuration, velocity "
+                            "coordinates and closure rows (nq " + std::to_string(model.nq) + ", nv " +
+                            std::to_string(model.nv) + ", nc " + std::to_string(spec.nc) + ")");
   // closure plan
   for (const auto& c : spec.closures)
     for (int f : {c.frame1_id, c.frame2_id})
@@ -129,7 +133,8 @@ Workspace::Workspace(std::shared_ptr<const Robot> r) : robot(std::move(r)) {
   s_G = Vec::Zero(n);
   g_G = Vec::Zero(n);
   U_G = Mat::Zero(n, n);
-  (void)nq;
+  s_q = Vec::Zero(nq);
+  s_qn = Vec::Zero(nq);
 }
 
 // (the library instantiates integrate/difference for VectorXd arguments: copies, not Refs)
@@ -143,6 +148,11 @@ void integrate(const Robot& r, const CVec& q, const CVec& v, Vec& out) {
 void integrate(const Robot& r, const Vec& q, const Vec& v, Vec& out) {
   out.resize(r.nq);
   pin::integrate(r.model, q, v, out);
+}
+
+void difference(const Robot& r, const Vec& q0, const Vec& q1, Vec& out) {
+  out.resize(r.nv);
+  pin::difference(r.model, q0, q1, out);
 }
 
 void difference(const Robot& r, const CVec& q0, const CVec& q1, Vec& out) {

@@ -16,6 +16,28 @@ double transition(double abs_delta, double eps, double alpha) {
   return a / (a + b);
 }
 
+void svd2(double a, double b, double c, double d, VecB& s, MatC& V) {
+  const double p = a * a + c * c, r = a * b + c * d, ss = b * b + d * d;  // A^T A = [[p, r], [r, ss]]
+  const double tr = p + ss;
+  const double disc = std::sqrt(std::max(0.25 * (p - ss) * (p - ss) + r * r, 0.0));
+  const double l1 = tr / 2 + disc;
+  const double dm = a * d - b * c;
+  const double l2 = l1 > 0 ? dm * dm / l1 : 0.0;
+  double x, y;
+  if (std::abs(r) > 1e-300 * std::max(tr, 1e-300)) {
+    if (std::abs(l2 - p) > std::abs(l2 - ss)) { x = r; y = l2 - p; }
+    else { x = l2 - ss; y = r; }
+  } else if (p <= ss) { x = 1.0; y = 0.0; }
+  else { x = 0.0; y = 1.0; }
+  const double nv2 = std::sqrt(x * x + y * y);
+  x /= nv2;
+  y /= nv2;
+  s.resize(2);
+  V.resize(2, 2);
+  s << std::sqrt(l1), std::sqrt(l2);
+  V << -y, x, x, y;
+}
+
 void friction_into(const Robot& r, const CVec& v, Vec& out) {
   for (const auto& f : r.fric) {
     const double vi = v[f.i];
@@ -60,10 +82,10 @@ Eigen::Vector3d rotation_drift(const Robot& R, pin::Data& d, int f1, int f2, con
 void closure_drift(Workspace& ws, const CVec& q, const CVec& v) {
   const Robot& R = *ws.robot;
   pin::Data& d = ws.pd->data;
-  const Vec zero = Vec::Zero(R.nv);
+  const VecB zero = VecB::Zero(R.nv);
   pin::forwardKinematics(R.model, d, q, v, CRef(zero));
   const size_t nf = R.frames.size();
-  std::vector<Eigen::Matrix<double, 6, 1>> acc(nf);
+  std::array<Eigen::Matrix<double, 6, 1>, 2 * MAXD> acc;  // (frames: two per closure, nc >= closures)
   for (size_t k = 0; k < nf; ++k)
     acc[k] = pin::getFrameClassicalAcceleration(R.model, d, (pin::FrameIndex)R.frames[k], pin::LOCAL_WORLD_ALIGNED)
                .toVector();
@@ -87,7 +109,7 @@ void tree_terms(Workspace& ws, const CVec& q, const CVec& v) {
   pin::crba(R.model, d, q, pin::Convention::LOCAL);
   for (int i = 0; i < nv; ++i)
     for (int j = 0; j < nv; ++j) ws.Mt(i, j) = i > j ? d.M(j, i) : d.M(i, j);
-  const Vec zero = Vec::Zero(nv);
+  const VecB zero = VecB::Zero(nv);
   ws.h = pin::rnea(R.model, d, q, v, CRef(zero));
   friction_into(R, v, ws.h);
 }
@@ -99,7 +121,7 @@ int general_model(Workspace& ws) {
   H << ws.Kd, ws.Kx;
   rhs.leftCols(n) = ws.Ka;
   rhs.col(n) = ws.gamma;
-  MatC sol;
+  MatC sol(m + n, n + 1);
   if (!lu_solve(H, rhs, sol)) return SINGULAR;
   ws.W.setZero();
   ws.a0.setZero();
@@ -112,8 +134,9 @@ int general_model(Workspace& ws) {
   const MatC MtW = ws.Mt * ws.W;
   const MatC M = ws.W.transpose() * MtW;
   ws.M = 0.5 * (M + M.transpose());
-  const Vec fa = ws.Mt * ws.a0 + ws.h;
-  ws.c = ws.W.transpose() * fa;
+  VecB fa;
+  mul_add(fa, ws.Mt, ws.a0, ws.h);
+  ws.c.noalias() = ws.W.transpose() * fa;
   return OK;
 }
 
@@ -123,24 +146,32 @@ void simplified_model(Workspace& ws, const CVec& xdd, bool platform) {
   const auto& ia = R.spec.idx_a;
   const auto& id = R.spec.idx_d;
   for (int i = 0; i < n; ++i) ws.a_c[R.spec.idx_x[i]] = xdd[i];
-  Mat P_d(n, m), P_x(n, m);
+  MatC P_d(n, m), P_x(n, m);
   if (m) {
     const MatC KtK = ws.Kd.transpose() * ws.Kd;
     const MatC Kt = ws.Kd.transpose();
-    MatC Kd_pinv;
+    MatC Kd_pinv(m, R.nc);
     lu_solve(KtK, Kt, Kd_pinv);  // (m, nc) left inverse
-    const MatC Ed = -(Kd_pinv * ws.Ka);
+    MatC Ed;
+    Ed.noalias() = Kd_pinv * ws.Ka;
+    Ed = -Ed;
     for (int i = 0; i < m; ++i) ws.E.row(id[i]) = Ed.row(i);
-    const Vec rhs = ws.Kx * xdd + ws.gamma;
-    const Vec ad = -(Kd_pinv * rhs);
+    VecB rhs;
+    mul_add(rhs, ws.Kx, xdd, ws.gamma);
+    const VecB ad = -(Kd_pinv * rhs);
     for (int i = 0; i < m; ++i) ws.a_c[id[i]] = ad[i];
-    P_d = -(ws.Ka.transpose() * Kd_pinv.transpose());  // w_b = f_a + P_d f_d
-    if (platform) P_x = -(ws.Kx.transpose() * Kd_pinv.transpose());  // w_p = f_x + P_x f_d
+    P_d.noalias() = ws.Ka.transpose() * Kd_pinv.transpose();  // w_b = f_a + P_d f_d
+    P_d = -P_d;
+    if (platform) {
+      P_x.noalias() = ws.Kx.transpose() * Kd_pinv.transpose();  // w_p = f_x + P_x f_d
+      P_x = -P_x;
+    }
   }
   const MatC MtE = ws.Mt * ws.E;
-  const Vec f_c = ws.Mt * ws.a_c + ws.h;
+  VecB f_c;
+  mul_add(f_c, ws.Mt, ws.a_c, ws.h);
   MatC MtE_a(n, n), MtE_d(m, n);
-  Vec fa(n), fd(m);
+  VecB fa(n), fd(m);
   for (int i = 0; i < n; ++i) {
     MtE_a.row(i) = MtE.row(ia[i]);
     fa[i] = f_c[ia[i]];
@@ -150,22 +181,26 @@ void simplified_model(Workspace& ws, const CVec& xdd, bool platform) {
     fd[i] = f_c[id[i]];
   }
   if (m) {
-    ws.Mq = MtE_a + P_d * MtE_d;
-    ws.cq = fa + P_d * fd;
+    ws.Mq.noalias() = P_d * MtE_d;
+    ws.Mq += MtE_a;
+    ws.cq.noalias() = P_d * fd;
+    ws.cq += fa;
   } else {
     ws.Mq = MtE_a;
     ws.cq = fa;
   }
   if (platform) {
     MatC MtE_x(n, n);
-    Vec fx(n);
+    VecB fx(n);
     for (int i = 0; i < n; ++i) {
       MtE_x.row(i) = MtE.row(R.spec.idx_x[i]);
       fx[i] = f_c[R.spec.idx_x[i]];
     }
     if (m) {
-      ws.Mp = MtE_x + P_x * MtE_d;
-      ws.cp = fx + P_x * fd;
+      ws.Mp.noalias() = P_x * MtE_d;
+      ws.Mp += MtE_x;
+      ws.cp.noalias() = P_x * fd;
+      ws.cp += fx;
     } else {
       ws.Mp = MtE_x;
       ws.cp = fx;
@@ -182,28 +217,10 @@ void homogenised_svd(Workspace& ws, double eps, double alpha) {
   const int n = R.n;
   const MatC J_h = R.spec.s_a.asDiagonal() * ws.J_inv * R.spec.s_x_inv.asDiagonal();
   const MatC JT = J_h.transpose();
-  Vec s(n);
+  VecB s(n);
   MatC U(n, n);
   if (n == 2) {
-    // the 2x2 closed form of small.svd2 on J_h^T
-    const double a = JT(0, 0), b = JT(0, 1), c = JT(1, 0), d = JT(1, 1);
-    const double p = a * a + c * c, r = a * b + c * d, ss = b * b + d * d;
-    const double tr = p + ss;
-    const double disc = std::sqrt(std::max(0.25 * (p - ss) * (p - ss) + r * r, 0.0));
-    const double l1 = tr / 2 + disc;
-    const double dm = a * d - b * c;
-    const double l2 = l1 > 0 ? dm * dm / l1 : 0.0;
-    double x, y;
-    if (std::abs(r) > 1e-300 * std::max(tr, 1e-300)) {
-      if (std::abs(l2 - p) > std::abs(l2 - ss)) { x = r; y = l2 - p; }
-      else { x = l2 - ss; y = r; }
-    } else if (p <= ss) { x = 1.0; y = 0.0; }
-    else { x = 0.0; y = 1.0; }
-    const double nv2 = std::sqrt(x * x + y * y);
-    x /= nv2;
-    y /= nv2;
-    s << std::sqrt(l1), std::sqrt(l2);
-    U << -y, x, x, y;
+    svd2(JT(0, 0), JT(0, 1), JT(1, 0), JT(1, 1), s, U);  // the right singular vectors of J_h^T
   } else {
     Eigen::JacobiSVD<MatC> svd(JT, Eigen::ComputeFullV);
     s = svd.singularValues();
@@ -227,7 +244,7 @@ bool projector_G(Workspace& ws, double delta, double eps, double alpha) {
     return true;
   }
   homogenised_svd(ws, eps, alpha);
-  const Vec& g = ws.g_G;
+  const VecB g = ws.g_G;
   bool all_one = true;
   for (int i = 0; i < n; ++i)
     if (g[i] != 1.0) all_one = false;
@@ -236,7 +253,7 @@ bool projector_G(Workspace& ws, double delta, double eps, double alpha) {
     return true;
   }
   const MatC U = ws.U_G;
-  const MatC G_h = U * g.asDiagonal() * U.transpose();
+  const MatC G_h = U * g.asDiagonal() * U.transpose();  // (bounded: no heap)
   if (R.s_a_uniform) {
     ws.G = G_h;
   } else {
@@ -253,16 +270,20 @@ void platform_pinv(Workspace& ws, const CVec& y, double delta, double eps, doubl
   const int n = R.n;
   if (std::abs(delta) >= alpha * eps && eps > 0 && alpha > 1) {
     const MatC JT = ws.J_inv.transpose();
+    out.resize(n);
     lu_solve(JT, y, out);
     return;
   }
   if (!(reuse && ws.svd_G)) homogenised_svd(ws, eps, alpha);
   const MatC J_h = R.spec.s_a.asDiagonal() * ws.J_inv * R.spec.s_x_inv.asDiagonal();
-  Vec coef(n);
+  VecB coef(n);
   for (int i = 0; i < n; ++i) coef[i] = ws.s_G[i] > 0 ? ws.g_G[i] / (ws.s_G[i] * ws.s_G[i]) : 0.0;
   const MatC U = ws.U_G;
-  const Vec t = J_h * R.spec.s_x_inv.cwiseProduct(y);
-  const Vec r = U * coef.cwiseProduct(U.transpose() * t);
+  const VecB ys = R.spec.s_x_inv.cwiseProduct(y);
+  const VecB t = J_h * ys;
+  const VecB Ut = U.transpose() * t;
+  const VecB cu = coef.cwiseProduct(Ut);
+  const VecB r = U * cu;
   out = R.spec.s_a.cwiseProduct(r);
 }
 
@@ -271,7 +292,7 @@ void wrenches(Workspace& ws, const CVec& q, const CVec& v, const CVec& a) {
   const int n = R.n, m = R.m;
   ws.f = pin::rnea(R.model, ws.pd->data, q, v, a);
   friction_into(R, v, ws.f);
-  Vec f_d(m);
+  VecB f_d(m);
   bool any = false;
   for (int i = 0; i < m; ++i) {
     f_d[i] = ws.f[R.spec.idx_d[i]];
@@ -279,14 +300,14 @@ void wrenches(Workspace& ws, const CVec& q, const CVec& v, const CVec& a) {
   }
   if (m && any) {
     const MatC KtK = ws.Kd.transpose() * ws.Kd;
-    Vec y;
+    VecB y;
     lu_solve(KtK, f_d, y);
-    ws.lam = ws.Kd * y;
+    ws.lam.noalias() = ws.Kd * y;
   } else {
     ws.lam.setZero();
   }
-  const Vec ka = ws.Ka.transpose() * ws.lam;
-  const Vec kx = ws.Kx.transpose() * ws.lam;
+  const VecB ka = ws.Ka.transpose() * ws.lam;
+  const VecB kx = ws.Kx.transpose() * ws.lam;
   for (int i = 0; i < n; ++i) {
     ws.w_b[i] = ws.f[R.spec.idx_a[i]] - ka[i];
     ws.w_p[i] = ws.f[R.spec.idx_x[i]] - kx[i];
@@ -296,9 +317,10 @@ void wrenches(Workspace& ws, const CVec& q, const CVec& v, const CVec& a) {
 int inverse_dynamics(Workspace& ws, const CVec& q, const CVec& v, const CVec& a) {
   wrenches(ws, q, v, a);
   const MatC AT = ws.A.transpose();
-  Vec mu;
+  VecB mu;
   if (!lu_solve(AT, ws.w_p, mu)) return SINGULAR;
-  ws.tau = ws.w_b - ws.B.transpose() * mu;
+  const VecB Btmu = ws.B.transpose() * mu;
+  ws.tau = ws.w_b - Btmu;
   return OK;
 }
 

@@ -13,7 +13,13 @@ namespace pctc {
 
 namespace pin = pinocchio;
 using CRef = Eigen::Ref<const Eigen::VectorXd>;
-using MatC = Eigen::MatrixXd;  // column-major scratch
+// the kernels' scratch: dynamic sizes bounded at compile time, so that the temporaries of a step live on
+// the stack, never on the heap (the C++ API's rule: no allocation after construction). make_robot
+// refuses a robot with more than MAXD velocity coordinates or closure rows.
+constexpr int MAXD = 48;
+using MatC = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, MAXD, MAXD>;  // column-major
+using VecB = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, MAXD, 1>;
+using Mat3B = Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::ColMajor, 3, MAXD>;
 constexpr double INF = std::numeric_limits<double>::infinity();
 constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -61,6 +67,18 @@ struct Robot {
 
 // Model::loadFromString (model.cpp: the one unit that includes the serialisation headers)
 void load_model(pin::Model& model, const std::string& archive);
+
+// the singular values s (2,) and right singular vectors V (2, 2) of the 2x2 matrix [[a, b], [c, d]]
+// in closed form (hotpath/python/small.py svd2: the eigen-decomposition of A^T A; models.cpp)
+void svd2(double a, double b, double c, double d, VecB& s, MatC& V);
+
+// out = M x + b with the product written straight into out (an expression M x + b would evaluate M x
+// into a heap temporary when M is a dynamic matrix); the same arithmetic
+template <typename MM, typename MX, typename MB>
+inline void mul_add(VecB& out, const MM& M, const MX& x, const MB& b) {
+  out.noalias() = M * x;
+  out += b;
+}
 
 // helpers shared by the translation units
 inline double inf_norm(const Eigen::Ref<const Eigen::VectorXd>& x) {

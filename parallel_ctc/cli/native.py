@@ -1,4 +1,4 @@
-"""The native backend from the command line: ``build-native`` and the ``--backend`` option.
+"""The native backend from the command line: ``build-native``, ``native-prefix`` and the ``--backend`` option.
 
 The native (C++) hot-path kernels are a distribution of their own, ``parallel-ctc-native``, built
 when it is installed: ``pip install ./native`` in the parallel_ctc source folder
@@ -101,4 +101,26 @@ def _build(args) -> int:
         return EXIT_BAD_INPUT
     importlib.invalidate_caches()
     print(native.module_path())
+    return EXIT_OK
+
+
+def _setup_prefix(p):
+    p.add_argument("--cmake-dir", action="store_true",
+                   help="print the folder of parallel_ctcConfig.cmake instead (parallel_ctc_DIR)")
+
+
+@command("native-prefix", "print the prefix of the installed C++ API (CMAKE_PREFIX_PATH for find_package(parallel_ctc))")(
+    _setup_prefix)
+def _prefix(args) -> int:
+    """The folder holding include/parallel_ctc/, lib/libparallel_ctc.so and lib/cmake/parallel_ctc/ of the
+    installed parallel-ctc-native (site-packages/parallel_ctc_native); exit 2 where it is not installed."""
+    from ..hotpath import native
+
+    root = native.prefix()
+    if root is None:
+        if native.module_path() is not None:
+            raise InvalidInputError("the installed parallel-ctc-native has no C++ API (an older build): "
+                                    + native.INSTALL_HINT)
+        raise InvalidInputError(f"the native backend is not installed: {native.INSTALL_HINT}")
+    print(root / "lib" / "cmake" / "parallel_ctc" if args.cmake_dir else root)
     return EXIT_OK

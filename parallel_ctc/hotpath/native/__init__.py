@@ -28,7 +28,7 @@ import numpy as np
 
 from ..results import Analysis, ClosureEval, ClosureSolve, Estimate, Periods
 
-__all__ = ["load", "NativeKernels", "module_path", "source_folder", "source_hash", "INSTALL_HINT"]
+__all__ = ["load", "NativeKernels", "module_path", "source_folder", "source_hash", "INSTALL_HINT", "prefix", "MAX_SIZE"]
 
 
 #: what to run where the native kernels are not installed (or were built for another pin or other sources)
@@ -49,12 +49,33 @@ def source_folder() -> Path | None:
 
 
 def source_hash(folder: Path) -> str:
-    """sha256 of the lines "<path>:<sha256 of the file>" over native/CMakeLists.txt and
-    native/src/*.cpp, *.hpp, paths sorted: the hash CMakeLists.txt writes into the built module."""
-    names = sorted(["CMakeLists.txt"] + [f"src/{p.name}" for p in (folder / "src").iterdir()
-                                         if p.suffix in (".cpp", ".hpp")])
+    """sha256 of the lines "<path>:<sha256 of the file>" over native/CMakeLists.txt,
+    native/src/*.cpp, *.hpp, native/include/parallel_ctc/*.hpp and native/cmake/*.cmake, paths
+    sorted: the hash CMakeLists.txt writes into the built module."""
+    def files(sub, suffixes):
+        d = folder / sub
+        return [f"{sub}/{p.name}" for p in d.iterdir() if p.suffix in suffixes] if d.is_dir() else []
+
+    names = sorted(["CMakeLists.txt"] + files("src", (".cpp", ".hpp")) + files("include/parallel_ctc", (".hpp",))
+                   + files("cmake", (".cmake",)))
     lines = "".join(f"{n}:{hashlib.sha256((folder / n).read_bytes()).hexdigest()}\n" for n in names)
     return hashlib.sha256(lines.encode()).hexdigest()
+
+
+#: the largest nq, nv and nc the native kernels take (MAXD of native/src/robot.hpp: their scratch is bounded)
+MAX_SIZE = 48
+
+
+def prefix() -> Path | None:
+    """The installed C++ API's prefix, ``site-packages/parallel_ctc_native`` (``include/parallel_ctc/``,
+    ``lib/libparallel_ctc.so``, ``lib/cmake/parallel_ctc/``: CMAKE_PREFIX_PATH for
+    ``find_package(parallel_ctc)``), or None where parallel-ctc-native is not installed or was built
+    without it (an older build)."""
+    path = module_path()
+    if path is None:
+        return None
+    root = path.parent
+    return root if (root / "lib" / "cmake" / "parallel_ctc" / "parallel_ctcConfig.cmake").is_file() else None
 
 
 def module_path() -> Path | None:
@@ -111,6 +132,12 @@ def _verify_module_file() -> None:
                           f"{digest.MODULE_SIZE}: {REINSTALL_HINT}")
     if hashlib.sha256(path.read_bytes()).hexdigest() != digest.MODULE_SHA256:
         raise ImportError(f"native backend module {path} differs from what its build wrote (sha256): {REINSTALL_HINT}")
+    lib = path.parent / "lib" / "libparallel_ctc.so"  # the kernels (and the C++ API) the module links
+    if not hasattr(digest, "LIBRARY_SHA256"):
+        raise ImportError(f"native backend installed without the digest of its library (an older build): {INSTALL_HINT}")
+    if not lib.is_file() or lib.stat().st_size != digest.LIBRARY_SIZE \
+            or hashlib.sha256(lib.read_bytes()).hexdigest() != digest.LIBRARY_SHA256:
+        raise ImportError(f"native backend library {lib} is missing or differs from what its build wrote: {REINSTALL_HINT}")
 
 
 def load():
@@ -157,6 +184,9 @@ class NativeKernels:
 
     def __init__(self, spec):
         m = _module()
+        big = max(int(spec.nq), int(spec.nv), int(spec.nc))
+        if big > MAX_SIZE:
+            raise NotImplementedError(f"nq, nv or nc = {big} > {MAX_SIZE}, the native kernels' bound")
         self._m = m
         self.spec = spec
         self.model = spec.model
