@@ -14,6 +14,8 @@ written as a log and replayed (velocities: backward difference): whether the rep
 assembly-mode sequence is the plant's, the largest gap between the replayed and the plant's
 crossing instants (ms), whether each plant crossing lies in an interval the replay reports as
 dead-reckoned, the largest platform error where the replay is confident and over all samples (m).
+Under the exact-encoder row, "zero plan velocity": the same log through the estimator kernel given
+a zero plan velocity (what the C++ Estimator::estimate does without xd_des), for comparison.
 
 Run: python benchmarks/bench_replay.py
 """
@@ -100,6 +102,28 @@ def accuracy():
         name = "exact" if bits is None else f"{bits} bit" + (f", noise {noise:g} rad" if noise else "")
         print(f"{name:28s} {str(rep.mode_sequence() == res.mode_sequence()):>8s} {gap:>17s} {str(bracketed):>9s} "
               f"{err[rep.confident].max():17.2g} {err.max():11.2g} {rep.confident.mean():9.3f}")
+        if bits is None:
+            zero_plan_velocity(robot, res, sim_t)
+
+
+def zero_plan_velocity(robot, res, sim_t):
+    """The same exact-encoder run through the estimator kernel with a zero plan velocity (what the C++
+    Estimator::estimate does without xd_des): the crossing gap (ms) and the largest pose error (m)."""
+    from parallel_ctc.estimator import PlatformEstimator
+
+    est = PlatformEstimator(robot, res.q[0])
+    X, M = [], []
+    for k, t in enumerate(res.time):
+        qd = np.zeros(robot.n) if k == 0 else (res.q_a[k] - res.q_a[k - 1]) / (t - res.time[k - 1])
+        q, _, _ = est.estimate(res.q_a[k], qd, np.zeros(robot.n), t)
+        X.append(robot.platform_coordinates(q))
+        M.append(est.assembly_mode)
+    M = np.array(M)
+    k = np.flatnonzero(np.diff(M) != 0) + 1
+    gap = (1e3 * np.abs(res.time[k] - sim_t)).tolist() if len(k) == len(sim_t) else None
+    err = np.max(np.abs(np.array(X) - res.platform))
+    print(f"{'  zero plan velocity':28s} {str(res.mode_sequence(M) == res.mode_sequence()):>8s} "
+          f"{'count differs' if gap is None else f'{min(gap):.2f}-{max(gap):.2f}':>17s} {'':>9s} {'':>17s} {err:11.2g}")
 
 
 def main():
