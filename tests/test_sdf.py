@@ -223,3 +223,25 @@ def test_model_pose_places_the_model_in_the_world(tmp_path):
     for name in ("base", "proximal_1", "distal_2", "effector", "tip_child", "tip_parent"):
         assert np.abs(fb[name].translation - fa[name].translation - [0.1, -0.2, 0.3]).max() < 1e-15, name
         assert np.abs(fb[name].rotation - fa[name].rotation).max() < 1e-15
+
+
+def test_long_chains_and_the_element_cap(tmp_path):
+    """A 120-link chain, each link posed relative to the one before; more than 128 links refused."""
+    def chain(n):
+        links = "".join(f'<link name="l{i}"><pose relative_to="l{i - 1}">0.01 0 0 0 0 0.001</pose>'
+                        "<inertial><mass>1</mass></inertial></link>" if i else '<link name="l0"/>' for i in range(n))
+        joints = "".join(f'<joint name="j{i}" type="revolute"><parent>l{i - 1}</parent><child>l{i}</child>'
+                         "<axis><xyz>0 0 1</xyz></axis></joint>" for i in range(1, n))
+        return _write(tmp_path, links + joints, f"chain{n}")
+
+    n = 120
+    raw = read_sdf(chain(n))
+    assert raw.model.njoints == n
+    M = pin.SE3.Identity()  # the tip at zero joint values, composed without a Data
+    for i in range(1, raw.model.njoints):
+        M = M * raw.model.jointPlacements[i]
+    tip = M * raw.model.frames[raw.model.getFrameId(f"l{n - 1}")].placement
+    angle = 0.001 * np.arange(n - 1)  # link i sits 0.01 m along link i-1's x axis, turned 0.001 rad more
+    assert np.abs(tip.translation[:2] - 0.01 * np.array([np.cos(angle).sum(), np.sin(angle).sum()])).max() < 1e-12
+    with pytest.raises(pc.DescriptionError, match="129 <link> elements, more than the 128 read here"):
+        read_sdf(chain(129))

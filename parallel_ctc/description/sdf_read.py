@@ -221,15 +221,22 @@ class _Builder:
             self._weld("world", base, None)
         done = {"world"} if base is None else {"world", base}
 
-        def visit(a: str) -> None:  # depth first, joints in document order
-            for j in sorted(adj.get(a, []), key=lambda j: j.index):
-                b = j.child if j.parent == a else j.parent
-                if b not in done:
-                    done.add(b)
-                    self._mount_joint(j, a, b)
-                    visit(b)
-
-        visit("world" if base is None else base)
+        start = "world" if base is None else base
+        stack = [iter(sorted(adj.get(start, []), key=lambda j: j.index))]
+        parents = [start]
+        while stack:  # depth first, each link's joints in document order (no recursion: chains may be long)
+            a = parents[-1]
+            j = next(stack[-1], None)
+            if j is None:
+                stack.pop()
+                parents.pop()
+                continue
+            b = j.child if j.parent == a else j.parent
+            if b not in done:
+                done.add(b)
+                self._mount_joint(j, a, b)
+                stack.append(iter(sorted(adj.get(b, []), key=lambda j: j.index)))
+                parents.append(b)
 
     def _weld(self, a: str, b: str, j: _Joint | None) -> None:
         pid, T, fa = self.placed[a]

@@ -19,6 +19,9 @@ __all__ = ["JOINT_TYPES", "MAX_BYTES"]
 
 #: largest SDF file read (bytes)
 MAX_BYTES = 20_000_000
+#: most links (and joints) read: Pinocchio 4.1's Data of a 150-joint chain takes 220 MB (grows as n^2), and the
+#: loader makes several; a parallel robot has tens (example-robot-data's whole Cassie: 23 links, 26 joints)
+MAX_ELEMENTS = 128
 #: SDF joint types read, in the order the spanning tree prefers to keep them (the last ones are cut first)
 JOINT_TYPES = ("fixed", "prismatic", "revolute", "continuous", "universal", "ball")
 #: SDF joint types that exist but are not supported
@@ -150,7 +153,6 @@ class _Frames:
         self.path, self.links, self.joints = path, links, joints
         self.frames = {f.get("name"): f for f in model_el.findall("frame") if f.get("name")}
         self.poses: dict[str, pin.SE3] = {MODEL: pin.SE3.Identity()}
-        self._busy: set[str] = set()
 
     def element(self, name: str) -> ET.Element | None:
         if name in self.links:
@@ -160,47 +162,57 @@ class _Frames:
         return self.frames.get(name)
 
     def of(self, name: str, who: str) -> pin.SE3:
-        """Pose of frame ``name`` in the model frame (``who`` names the element asking, for errors)."""
-        if name in self.poses:
-            return self.poses[name]
-        el = self.element(name)
-        if el is None:
-            names = sorted(set(self.links) | set(self.joints) | set(self.frames))
-            raise UnknownNameError(f"{self.path.name}: {who}: frame {bounded_repr(name)} does not exist; valid frames: "
-                                   f"{bounded_repr(names, 300)}")
-        if name in self._busy:
-            raise _err(self.path, f"the poses of {bounded_repr(name)} and {bounded_repr(sorted(self._busy), 200)} are "
-                                  "relative to each other (a cycle of relative_to); give one of them relative to the "
-                                  "model")
-        self._busy.add(name)
-        kind = "link" if name in self.links else "joint" if name in self.joints else "frame"
-        pose, rel = _pose(el, f"<{kind} name='{name}'>", self.path)
-        if rel is None:
-            if kind == "link":
-                rel = MODEL
-            elif kind == "joint":
-                rel = self.joints[name].child
-            else:
-                rel = el.get("attached_to") or MODEL
-        base = self.of(rel, f"<{kind} name='{name}'> pose relative_to") if rel != name else None
-        if base is None:
-            raise _err(self.path, f"<{kind} name='{name}'> pose is relative to itself")
-        self._busy.discard(name)
-        self.poses[name] = base * pose
+        """Pose of frame ``name`` in the model frame (``who`` names the element asking, for errors).
+
+        The chain of ``relative_to`` frames is walked up to a known pose, then composed down (no
+        recursion: a chain may be as long as the file)."""
+        chain: list[tuple[str, pin.SE3]] = []
+        seen: set[str] = set()
+        cur = name
+        while cur not in self.poses:
+            el = self.element(cur)
+            if el is None:
+                names = sorted(set(self.links) | set(self.joints) | set(self.frames))
+                raise UnknownNameError(f"{self.path.name}: {who}: frame {bounded_repr(cur)} does not exist; valid "
+                                       f"frames: {bounded_repr(names, 300)}")
+            if cur in seen:
+                raise _err(self.path, f"the poses of {bounded_repr(sorted(seen), 200)} are relative to each other (a "
+                                      "cycle of relative_to); give one of them relative to the model")
+            seen.add(cur)
+            kind = "link" if cur in self.links else "joint" if cur in self.joints else "frame"
+            pose, rel = _pose(el, f"<{kind} name='{cur}'>", self.path)
+            if rel is None:
+                rel = MODEL if kind == "link" else self.joints[cur].child if kind == "joint" else \
+                    el.get("attached_to") or MODEL
+            if rel == cur:
+                raise _err(self.path, f"<{kind} name='{cur}'> pose is relative to itself")
+            chain.append((cur, pose))
+            who, cur = f"<{kind} name='{cur}'> pose relative_to", rel
+        base = self.poses[cur]
+        for n, pose in reversed(chain):
+            base = base * pose
+            self.poses[n] = base
         return self.poses[name]
 
-    def link_of(self, name: str, seen=()) -> str:
-        """The link a frame is attached to (a joint: its child link; a frame: its attached_to)."""
-        if name in self.links:
-            return name
-        if name in self.joints:
-            return self.joints[name].child
-        if name == MODEL or name in seen:
-            return MODEL
-        return self.link_of(self.frames[name].get("attached_to") or MODEL, (*seen, name))
+    def link_of(self, name: str) -> str:
+        """The link a frame is attached to (a joint: its child link; a frame: its attached_to), or MODEL."""
+        seen = set()
+        while name not in self.links:
+            if name in self.joints:
+                return self.joints[name].child
+            if name == MODEL or name in seen or name not in self.frames:
+                return MODEL
+            seen.add(name)
+            name = self.frames[name].get("attached_to") or MODEL
+        return name
 
 
 def _links_and_joints(model_el: ET.Element, path: Path) -> tuple[dict, dict]:
+    for tag in ("link", "joint", "frame"):
+        count = len(model_el.findall(tag))
+        if count > MAX_ELEMENTS:
+            raise _err(path, f"{count} <{tag}> elements, more than the {MAX_ELEMENTS} read here (a parallel robot has "
+                             "tens); keep the mechanism's links only")
     links: dict[str, ET.Element] = {}
     for k, el in enumerate(model_el.findall("link")):
         name = el.get("name")
