@@ -245,3 +245,25 @@ def test_long_chains_and_the_element_cap(tmp_path):
     assert np.abs(tip.translation[:2] - 0.01 * np.array([np.cos(angle).sum(), np.sin(angle).sum()])).max() < 1e-12
     with pytest.raises(pc.DescriptionError, match="129 <link> elements, more than the 128 read here"):
         read_sdf(chain(129))
+
+
+def test_reversed_universal_joint_keeps_the_sdf_coordinates(tmp_path):
+    """A universal joint met from its child: the child's rotation relative to its parent, in the joint frame,
+    is Rz(q1) about axis then about axis2 (SDF semantics) at the joints <name>_1, <name>_2 = q1, q2."""
+    body = f"""
+    {LINK.format("base", "")}{LINK.format("a", "<pose>0.2 0 0 0 0 0.3</pose>")}
+    {LINK.format("b", "<pose>0.5 0.1 0 0.2 0 0</pose>")}
+    <joint name="j1" type="revolute"><parent>base</parent><child>a</child><axis><xyz>0 0 1</xyz></axis></joint>
+    <joint name="u" type="universal"><pose>0.1 0 0 0.3 0.2 0.1</pose><parent>b</parent><child>a</child>
+      <axis><xyz>0 0 1</xyz></axis><axis2><xyz>1 0 0</xyz></axis2></joint>"""
+    raw = read_sdf(_write(tmp_path, body, "ru"))
+    m = raw.model
+    assert raw.reversed == ["u"] and [m.names[i] for i in range(1, m.njoints)] == ["j1", "u_2", "u_1"]
+    Xa0, Xb0 = _se3([0.2, 0, 0], [0, 0, 0.3]), _se3([0.5, 0.1, 0], [0.2, 0, 0])
+    J = Xa0 * _se3([0.1, 0, 0], [0.3, 0.2, 0.1])  # the joint frame: relative to the child a
+    q = pin.neutral(m)
+    q1, q2 = 0.4, -0.6
+    q[[0, m.joints[m.getJointId("u_1")].idx_q, m.joints[m.getJointId("u_2")].idx_q]] = [0.25, q1, q2]
+    f = _frames_at(m, q)
+    R_sdf = ((Xb0.inverse() * J).inverse() * f["b"].inverse() * f["a"] * (Xa0.inverse() * J)).rotation
+    assert np.abs(R_sdf - pin.rpy.rpyToMatrix(0, 0, q1) @ pin.rpy.rpyToMatrix(q2, 0, 0)).max() < 1e-14
