@@ -68,7 +68,7 @@ def _load_sdf(spath: Path | None, ypath: Path | None, *, check: bool, allow_exte
     raw["closures"] = list(sdf.closures)
     raw["actuator_limits"] = _actuator_limits(side, sdf, actuated, spath)
     idle_policy = _idle_policy(raw, ypath)
-    robot_name = _text(raw.get("name", ypath.stem), "name", ypath)
+    robot_name = _text(raw.get("name", sdf.name), "name", ypath)  # default: the SDF model's name
     try:
         robot = _assemble(robot_name, raw, ypath, spath.resolve(), sdf.model, None, [], [], None, {}, idle_policy,
                           check)
