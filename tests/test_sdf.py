@@ -104,6 +104,7 @@ def test_rod_leg_closes_with_the_rod_spin_locked_and_exact_jacobians():
     with pytest.warns(UserWarning, match="idle motion"):
         robot = pc.load_robot(SDF / "rod_leg.sdf")
     assert (robot.n, robot.m, robot.nc) == (2, 3, 5) and len(robot.idle_motions) == 1
+    assert robot.name == "rod_leg"  # the SDF model's name (the YAML has none)
     assert [c.name for c in robot.closures] == ["shin_ball", "virtual_platform"]
     data = robot.create_data()
     q = pc.forward_geometry(robot, data, robot.q_ref[robot.idx_qa] + [0.05, -0.1], assembly_mode=None, guess=robot.q_ref)
