@@ -1,0 +1,8 @@
+# check_api: the C++ API's statuses and safe outputs (tests/test_native_realtime.py builds and runs it)
+cmake_minimum_required(VERSION 3.18...3.31)
+project(parallel_ctc_check_api LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+find_package(parallel_ctc CONFIG REQUIRED)
+add_executable(check_api check_api.cpp)
+target_link_libraries(check_api PRIVATE parallel_ctc::parallel_ctc)
