@@ -87,6 +87,16 @@ def test_cassie_leg_loads_as_five_motors_and_two_loops():
 
 
 @needs_erd
+def test_whole_cassie_v2_spanning_tree():
+    """All of cassie_v2.sdf (23 links, 26 joints): the four cuts are its four ball joints."""
+    raw = read_sdf(_generator().sdf_path())
+    assert raw.base == "pelvis" and raw.reversed == [] and len(raw.tree_joints) == 22
+    assert raw.cuts == ["left-pitch-rod-joint", "right-pitch-rod-joint", "right-plantar-foot-joint",
+                        "left-plantar-foot-joint"]  # document order
+    assert all(c["kind"] == "point" for c in raw.closures)
+
+
+@needs_erd
 def test_urdf_cross_check_fixture_is_up_to_date():
     urdf, yaml = _generator().build(_generator().sdf_path())
     assert (SDF / "cassie_leg.urdf").read_text() == urdf and (SDF / "cassie_leg.yaml").read_text() == yaml
