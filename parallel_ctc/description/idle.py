@@ -95,8 +95,9 @@ class IdleMotion:
         if self.replaced_by:
             return (f"idle motion of [{', '.join(self.joints)}]: spin of spherical joint {self.locked_joint} locked at "
                     f"its closed orientation (replaced by revolutes {', '.join(self.replaced_by)})")
+        margin = "" if self.lock_margin != self.lock_margin else f", lock margin {self.lock_margin:.2g}"
         return (f"idle motion of [{', '.join(self.joints)}]: locked {self.locked_joint} = "
-                f"{self.locked_value:.6g} {self.unit}")
+                f"{self.locked_value:.6g} {self.unit} ({self.figures()}{margin})")
 
 
 def _null_basis(M: np.ndarray, rtol: float = 1e-8) -> np.ndarray:
