@@ -41,11 +41,13 @@ def _generator():
 _ROBOTS: dict = {}
 
 
-def _robots():
-    if not _ROBOTS:
+def _robots(yaml="cassie_leg.yaml"):
+    """(the built-in cassie_leg, the same leg from the URDF and the closure file ``yaml``), loaded once."""
+    if "sdf" not in _ROBOTS:
         _ROBOTS["sdf"] = pc.load_robot("cassie_leg")
-        _ROBOTS["urdf"] = pc.load_robot(SDF / "cassie_leg.yaml")
-    return _ROBOTS["sdf"], _ROBOTS["urdf"]
+    if yaml not in _ROBOTS:
+        _ROBOTS[yaml] = pc.load_robot(SDF / yaml)
+    return _ROBOTS["sdf"], _ROBOTS[yaml]
 
 
 def _maps(a, b):
@@ -98,14 +100,18 @@ def test_whole_cassie_v2_spanning_tree():
 
 @needs_erd
 def test_urdf_cross_check_fixture_is_up_to_date():
-    urdf, yaml = _generator().build(_generator().sdf_path())
+    gen = _generator()
+    urdf, yaml = gen.build(gen.sdf_path())
     assert (SDF / "cassie_leg.urdf").read_text() == urdf and (SDF / "cassie_leg.yaml").read_text() == yaml
+    assert (SDF / "cassie_leg_gepetto.yaml").read_text() == gen.gepetto_yaml(yaml)
 
 
 @needs_erd
-def test_cassie_leg_agrees_with_the_urdf_closure_description():
-    """K, J_inv, delta, the Type-1/Type-2 statuses, the tree's mass matrix and the general model (17)."""
-    s, u = _robots()
+@pytest.mark.parametrize("yaml", ["cassie_leg.yaml", "cassie_leg_gepetto.yaml"])
+def test_cassie_leg_agrees_with_the_urdf_closure_description(yaml):
+    """K, J_inv, delta, the Type-1/Type-2 statuses, the tree's mass matrix and the general model (17), against
+    the URDF in this package's closure keys and in Gepetto's."""
+    s, u = _robots(yaml)
     iq, iv = _maps(s, u)
     assert (u.n, u.m, u.nc) == (s.n, s.m, s.nc) and u.actuated_joints == s.actuated_joints
     assert np.abs(s.q_ref - u.q_ref[iq]).max() < 1e-10
