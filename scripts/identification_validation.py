@@ -9,13 +9,15 @@ identification.simulated), an identification log along an optimised excitation
 computed-torque controller on the nominal model at 1 kHz. Printed:
 
 - the base parameters: estimate, true value (the base combination of the true model), %sigma and
-  z = (estimate - true) / sigma; how many are within 3 sigma;
+  z = (estimate - true) / sigma; how many are within 3 sigma; for the plain IDIM-WLS and for the
+  essential parameters (``--essential``, %sigma <= 10 %: the others fixed at their nominal values);
 - the validation torque error: RMS of (identified model - true applied torque, filtered alike)
   relative to the RMS of the true torque, per joint (the noise-free log; and the noisy one);
 - the controller (27) (overconstraint_free) on the identified model (written as URDF + YAML and
   loaded back) on the robot's reference crossing (the five-bar: the paper's experiment), the true
   robot as the plant: whether it crosses and returns (the planned assembly-mode sequence), its
-  maximum tracking error, and the same for the nominal model;
+  maximum tracking error, and the same for the nominal model (the essential-parameter model is the
+  one written);
 - the identification time (s).
 """
 
@@ -64,7 +66,24 @@ def _crossing(robot_ctrl, robot_true, name):
     return ok, float(s["max_error"]), s["max_error_unit"], modes
 
 
-def run(name, duration, seed=0):
+def _report(name, ident, beta_true, label):
+    base, est = ident.base, ident.estimate
+    free = est.free
+    sigma = est.rel_std / 100.0 * np.abs(est.beta)
+    z = np.where(free, (est.beta - beta_true) / np.where(free, sigma, 1.0), np.nan)
+    print(f"-- {label}: samples used {est.n_samples} of {est.n_total} (Type-2 band {est.excluded_singular}, "
+          f"slow {est.excluded_slow}); {int(free.sum())} of {base.rank} base parameters identified")
+    print(f"  {'base parameter':48s} {'estimate':>12s} {'true':>12s} {'%sigma':>8s} {'z':>7s}")
+    for nm, b, bt, rs, zz, f in zip(base.names, est.beta, beta_true, est.rel_std, z, free):
+        nm = nm if len(nm) <= 48 else nm[:45] + "..."
+        tail = f"{rs:8.3g} {zz:7.2f}" if f else f"{'fixed':>8s} {'':>7s}"
+        print(f"  {nm:48s} {b:12.5g} {bt:12.5g} {tail}")
+    within = int(np.sum(np.abs(z[free]) <= 3.0))
+    print(f"within 3 sigma: {within} of {int(free.sum())} identified (max |z| {np.nanmax(np.abs(z)):.2f})")
+    return within, int(free.sum())
+
+
+def run(name, duration, seed=0, essential=10.0):
     robot = pc.load_robot(name)
     period, n_wp, budget = EXCITATION[name]
     cfg = true_plant_config(robot, spread=0.3, bits=16, seed=seed)
@@ -81,36 +100,30 @@ def run(name, duration, seed=0):
         if res.failure:
             raise SystemExit(f"{name}: the excitation run failed: {res.failure}")
     t0 = time.time()
-    ident = identify(robot, log_id, validation_log=log_va)
+    plain = identify(robot, log_id, validation_log=log_va)
     t_ident = time.time() - t0
-    base, est = ident.base, ident.estimate
-    beta_true = base.from_standard(parameter_set(truth).nominal)
-    sigma = est.rel_std / 100.0 * np.abs(est.beta)
-    z = (est.beta - beta_true) / sigma
-    print(f"\n== {name}: {base.rank} base parameters of {base.params.size} standard; excitation cond "
+    ident = identify(robot, log_id, validation_log=log_va, essential=essential)
+    beta_true = plain.base.from_standard(parameter_set(truth).nominal)
+    print(f"\n== {name}: {plain.base.rank} base parameters of {plain.base.params.size} standard; excitation cond "
           f"{ex_id.initial_condition_number:.3g} -> {ex_id.condition_number:.3g} (planned in {t_plan:.1f} s); "
-          f"log cond {ident.condition_number:.3g}")
-    print(f"samples used {est.n_samples} of {est.n_total} (Type-2 band {est.excluded_singular}, slow {est.excluded_slow})")
-    print(f"  {'base parameter':48s} {'estimate':>12s} {'true':>12s} {'%sigma':>8s} {'z':>7s}")
-    for nm, b, bt, rs, zz in zip(base.names, est.beta, beta_true, est.rel_std, z):
-        nm = nm if len(nm) <= 48 else nm[:45] + "..."
-        print(f"  {nm:48s} {b:12.5g} {bt:12.5g} {rs:8.3g} {zz:7.2f}")
-    within = int(np.sum(np.abs(z) <= 3.0))
-    print(f"within 3 sigma: {within} of {base.rank} (max |z| {np.max(np.abs(z)):.2f})")
-    clean = validate(robot, base, est.beta, log_from_result(robot, res_va))
-    print("validation torque error vs the true torque (RMS %): "
-          + ", ".join(f"{j} {v:.2f}" for j, v in zip(robot.actuated_joints, clean.relative_rms))
-          + "; vs the noisy log: " + ", ".join(f"{v:.2f}" for v in ident.validation.relative_rms))
-    print(f"identification time {t_ident:.1f} s for {duration:g} s at 1 kHz")
+          f"log cond {plain.condition_number:.3g}; identification {t_ident:.1f} s for {duration:g} s at 1 kHz")
+    results = {}
+    for label, idt in (("IDIM-WLS, every base parameter", plain), (f"essential parameters (%sigma <= {essential:g})", ident)):
+        within, count = _report(name, idt, beta_true, label)
+        clean = validate(robot, idt.base, idt.estimate.beta, log_from_result(robot, res_va))
+        print("validation torque error vs the true torque (RMS %): "
+              + ", ".join(f"{j} {v:.2f}" for j, v in zip(robot.actuated_joints, clean.relative_rms))
+              + "; vs the noisy log: " + ", ".join(f"{v:.2f}" for v in idt.validation.relative_rms))
+        results[label] = (within, count, clean.relative_rms)
+    base, est = ident.base, ident.estimate
     with tempfile.TemporaryDirectory() as d:
-        _, yaml = write_identified(robot, base.params, est.pi, d)
+        _, yaml = write_identified(robot, base.params, est.pi, d)  # a negative friction written as 0
         robot_id = pc.load_robot(yaml)
         ok_id, err_id, unit, modes_id = _crossing(robot_id, truth, name)
     ok_nom, err_nom, _, modes_nom = _crossing(robot, truth, name)
     print(f"controller (27) on the identified model: crossed and returned {ok_id} (modes {modes_id}), max error "
           f"{err_id:.4g} {unit}; on the nominal model: {ok_nom} (modes {modes_nom}), max error {err_nom:.4g} {unit}")
-    return dict(robot=name, within=within, rank=base.rank, max_z=float(np.max(np.abs(z))),
-                validation_rms=clean.relative_rms.tolist(), crossed_identified=ok_id, time=t_ident)
+    return dict(robot=name, results=results, crossed_identified=ok_id, time=t_ident)
 
 
 def main(argv=None):
@@ -118,9 +131,10 @@ def main(argv=None):
     ap.add_argument("--robots", default="fivebar,3rrr,gough_stewart")
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--essential", type=float, default=10.0, help="%%sigma threshold of the essential parameters")
     args = ap.parse_args(argv)
     for name in args.robots.split(","):
-        run(name.strip(), args.duration, args.seed)
+        run(name.strip(), args.duration, args.seed, args.essential)
 
 
 if __name__ == "__main__":

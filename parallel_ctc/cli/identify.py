@@ -33,6 +33,9 @@ def _setup(p):
     p.add_argument("--consistent", action="store_true",
                    help="physically consistent estimate (positive masses, PSD inertias; needs cvxpy: pip install "
                         "'parallel_ctc[identify]')")
+    p.add_argument("--essential", type=arg_number("--essential", 0.0, 1e6, lo_open=True), default=None, metavar="PCT",
+                   help="keep the essential parameters only: those identified within PCT %% relative standard deviation "
+                        "(the others fixed at their nominal values, one at a time, worst first)")
     p.add_argument("--cutoff", type=arg_number("--cutoff", 0.0, 1e6, lo_open=True), default=20.0,
                    help="cut-off frequency of the zero-phase Butterworth filter, Hz")
     p.add_argument("--decimation", type=arg_number("--decimation", 1, 10000, integer=True), default=None,
@@ -61,7 +64,8 @@ def _print_report(ident) -> None:
     print(f"  {'base parameter':{width}s}  {'value':>12s}  {'%sigma':>8s}  {'nominal':>12s}  unit")
     for row in d["base_parameters"]:
         name = row["name"] if len(row["name"]) <= width else row["name"][:width - 3] + "..."
-        print(f"  {name:{width}s}  {row['value']:12.6g}  {_pct(row['rel_std_percent']):>8s}  {row['nominal']:12.6g}  {row['unit']}")
+        pct = _pct(row["rel_std_percent"]) if row["identified"] else "fixed"
+        print(f"  {name:{width}s}  {row['value']:12.6g}  {pct:>8s}  {row['nominal']:12.6g}  {row['unit']}")
     print("residual torque RMS: " + ", ".join(f"{j} {v['value']:.4g} {v['unit']}" for j, v in d["residual_rms"].items()))
     if "validation" in d:
         v = d["validation"]
@@ -84,9 +88,12 @@ def _identify(args) -> int:
     val = None if args.validate is None else read_log(args.validate, robot, require=("q", "tau"))
     config = FilterConfig(cutoff=args.cutoff, decimation=args.decimation, torque_lag=args.torque_lag)
     ident = identify(robot, log, friction=args.friction, bodies=args.bodies, passive_friction=args.passive_friction,
-                     consistent=args.consistent, config=config, validation_log=val)
+                     consistent=args.consistent, essential=args.essential, config=config, validation_log=val)
+    report = ident.as_dict()
     if out is not None:
-        urdf_name, urdf_text, yaml_name, yaml_text, meshes = identified_texts(robot, ident.base.params, ident.estimate.pi)
+        urdf_name, urdf_text, yaml_name, yaml_text, meshes, notes = identified_texts(robot, ident.base.params,
+                                                                                     ident.estimate.pi)
+        report["model_notes"] = notes
         with staging(out) as stage:
             (stage / urdf_name).write_text(urdf_text, encoding="utf-8")
             (stage / yaml_name).write_text(yaml_text, encoding="utf-8")
@@ -94,14 +101,16 @@ def _identify(args) -> int:
 
             from .._json import jsonable
 
-            (stage / "identification.json").write_text(json.dumps(jsonable(ident.as_dict()), indent=2, allow_nan=False))
+            (stage / "identification.json").write_text(json.dumps(jsonable(report), indent=2, allow_nan=False))
             ident.plot(stage / "identification.png")
             copy_meshes(meshes, out)
             written = publish(stage, out)
         if not args.json:
             print("wrote " + ", ".join(str(p) for p in written))
+            for note in notes:
+                print(f"note: {note}")
     if args.json:
-        _print_json(ident.as_dict())
+        _print_json(report)
     else:
         _print_report(ident)
     return 0

@@ -28,8 +28,10 @@ Data processing (Gautier's IDIM with parallel decimation), for a log sampled at 
    crossings), v and a from the actuated rates (16);
 5. with Coulomb friction identified, samples where an actuated joint moves slower than ``min_speed``
    (default 10 %) of its peak speed in the log are excluded and counted (``excluded_slow``): near a
-   velocity reversal or at rest the sign of the filtered velocity is not that of the true one and
-   the friction is static (anywhere in [-fs, fs]), not ``fs sign(qd)``;
+   velocity reversal or at rest the friction is static (anywhere in [-fs, fs]: a joint sticks), not
+   ``fs sign(qd)``, and the sign of the filtered velocity is not that of the true one. (Widening the
+   exclusion by the filter's half-width, 0.5 / cutoff s, excluded 70 % of the five-bar's samples
+   and did not reduce the bias: not done);
 6. samples in the switching band of a Type-2 singularity, ``|delta| < band`` (default the robot's
    eps: where the controllers use the simplified model only and (6) grows like 1/|delta|), are
    excluded and counted (``excluded_singular``).
@@ -93,8 +95,8 @@ class FilterConfig:
 
 
 def filter_log(t, q_a, tau, config: FilterConfig):
-    """(t, q_a, qd_a, qdd_a, tau, sign(qd_a)) filtered, differentiated and decimated (steps 1-3), arrays
-    (N', n); the sign filtered like the torque."""
+    """(t, q_a, qd_a, qdd_a, tau, sign(qd_a), slow) filtered, differentiated and decimated (steps 1-3),
+    arrays (N', n); the sign filtered like the torque; slow (N',) the samples step 5 excludes."""
     t = np.asarray(t, dtype=float)
     dt = float(np.median(np.diff(t)))
     fs = 1.0 / dt
@@ -119,6 +121,8 @@ def filter_log(t, q_a, tau, config: FilterConfig):
     if config.filter_torque:
         tf = None if tf is None else scipy.signal.filtfilt(b, a, tf, axis=0)
         sgn = scipy.signal.filtfilt(b, a, sgn, axis=0)
+    peak = np.max(np.abs(qd), axis=0)  # slow samples (step 5)
+    slow = np.any((np.abs(qd) < config.min_speed * peak) & (peak > STILL_SPEED), axis=1)
     dec = config.decimation or max(1, int(round(fs / (2.5 * cutoff))))
     edge = 2 * dec + int(np.ceil(2.0 * fs / cutoff))
     keep = np.arange(edge, len(t) - edge, dec)
@@ -126,7 +130,7 @@ def filter_log(t, q_a, tau, config: FilterConfig):
         raise InvalidInputError(f"the log is too short: {len(t)} samples ({t[-1] - t[0]:.3g} s) leave {len(keep)} after "
                                 f"the filter's edges ({edge * dt:.3g} s at each end) and the decimation by {dec}; "
                                 "record a longer run")
-    return t[keep], qf[keep], qd[keep], qdd[keep], (None if tf is None else tf[keep]), sgn[keep]
+    return t[keep], qf[keep], qd[keep], qdd[keep], (None if tf is None else tf[keep]), sgn[keep], slow[keep]
 
 
 @dataclass
@@ -204,16 +208,14 @@ def observations(robot, t, q_a, tau, params, *, config: FilterConfig = FilterCon
     """Steps 1-6 of the module docstring on a log (t (N,) s, q_a (N, n), tau (N, n)): the
     observation matrix of the standard parameters ``params`` (:func:`~.regressor.parameter_set`)."""
     data = robot.create_data() if data is None else data
-    tk, qa, qd, qdd, tf, sgn = filter_log(t, q_a, tau, config)
+    tk, qa, qd, qdd, tf, sgn, slow_k = filter_log(t, q_a, tau, config)
     coul = _coulomb_columns(robot, params)
     band = robot.eps if config.band is None else config.band
     start = _start_configuration(robot, data, qa[0], q0)
     Q, solved = track(robot, data, qa, start)
     rows, ys, known, keep, V, A = [], [], [], [], [], []
     excluded = 0
-    slow = np.zeros(len(tk), dtype=bool)
-    if "coulomb" in params.friction and config.min_speed > 0:
-        slow = np.any(np.abs(qd) < config.min_speed * np.max(np.abs(qd), axis=0), axis=1)
+    slow = slow_k if ("coulomb" in params.friction and config.min_speed > 0) else np.zeros(len(tk), dtype=bool)
     for k in range(len(tk)):
         if slow[k]:
             continue
@@ -267,6 +269,7 @@ class Estimate:
     excluded_singular: int
     consistent: bool
     excluded_slow: int = 0
+    free: np.ndarray | None = None
 
 
 #: a base column whose RMS over the log is below this share of its RMS over random states is not excited
@@ -323,14 +326,51 @@ def _wls(Wb, y, n):
     return beta, cov, sigma, w
 
 
-def estimate(base: BaseParameters, obs: Observations, *, consistent=False) -> Estimate:
+def _essential(Wb, y, n, beta_nom, threshold):
+    """IDIM-WLS keeping the essential parameters (Pham and Gautier): the base parameter of largest %sigma
+    above ``threshold`` (%) is fixed at its nominal value (its torque moved to the known side), and the
+    estimate redone, until every free one is within the threshold. (beta (r,), cov (r, r) with zero rows
+    and columns for the fixed ones, sigma, w, free (r,) bool)."""
+    r = Wb.shape[1]
+    free = np.ones(r, dtype=bool)
+    while True:
+        idx = np.flatnonzero(free)
+        yk = y - Wb[:, ~free] @ beta_nom[~free]
+        b, c, sigma, w = _wls(Wb[:, idx], yk, n)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = 100.0 * np.sqrt(np.maximum(np.diag(c), 0.0)) / np.abs(b)
+        worst = int(np.argmax(np.where(np.isfinite(rel), rel, np.inf)))
+        if rel[worst] <= threshold or len(idx) == 1:
+            break
+        free[idx[worst]] = False
+    beta = beta_nom.copy()
+    beta[idx] = b
+    cov = np.zeros((r, r))
+    cov[np.ix_(idx, idx)] = c
+    return beta, cov, sigma, w, free
+
+
+def estimate(base: BaseParameters, obs: Observations, *, consistent=False, essential=None) -> Estimate:
     """IDIM-WLS of the base parameters from :func:`observations` (module docstring); InvalidInputError
     for too few samples or base parameters the log does not excite (named). ``consistent``: the
     standard parameters by :func:`~.consistent.consistent_standard` (cvxpy; positive masses, positive
-    semi-definite pseudo-inertias, non-negative friction), beta their base combination."""
+    semi-definite pseudo-inertias, non-negative friction), beta their base combination.
+    ``essential`` (%, e.g. 10): keep only the essential parameters, those identified within that
+    relative standard deviation (the base parameter of largest %sigma is fixed at its nominal value and
+    the estimate redone, until all are within it; the paper's (28) is such a set); the fixed ones are
+    ``~Estimate.free`` and have no %sigma (NaN)."""
     n = obs.tau.shape[1]
     Wb = _check_observations(base, obs, n)
-    beta, cov, sigma, w = _wls(Wb, obs.y, n)
+    free = np.ones(base.rank, dtype=bool)
+    if essential is not None:
+        if consistent:
+            raise InvalidInputError("the essential parameters and the physically consistent estimate are two ways to "
+                                    "handle poorly excited parameters; choose one (--essential or --consistent)")
+        if not (np.isfinite(essential) and essential > 0):
+            raise InvalidInputError(f"essential = {essential!r}: a relative standard deviation in % > 0, e.g. 10")
+        beta, cov, sigma, w, free = _essential(Wb, obs.y, n, base.from_standard(base.params.nominal), float(essential))
+    else:
+        beta, cov, sigma, w = _wls(Wb, obs.y, n)
     if consistent:
         from .consistent import consistent_standard
 
@@ -338,10 +378,10 @@ def estimate(base: BaseParameters, obs: Observations, *, consistent=False) -> Es
         beta = base.from_standard(pi)
     else:
         pi = base.to_standard(beta)
-    with np.errstate(divide="ignore"):
-        rel = 100.0 * np.sqrt(np.maximum(np.diag(cov), 0.0)) / np.abs(beta)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(free, 100.0 * np.sqrt(np.maximum(np.diag(cov), 0.0)) / np.abs(beta), np.nan)
     res = (obs.y - Wb @ beta).reshape(-1, n)
     return Estimate(base=base, beta=beta, covariance=cov, rel_std=rel, sigma_joint=sigma,
                     residual_rms=np.sqrt(np.mean(res ** 2, axis=0)), condition_number=float(np.linalg.cond(Wb)),
                     pi=pi, n_samples=len(obs.t), n_total=obs.n_total, excluded_singular=obs.excluded_singular,
-                    consistent=bool(consistent), excluded_slow=obs.excluded_slow)
+                    consistent=bool(consistent), excluded_slow=obs.excluded_slow, free=free)

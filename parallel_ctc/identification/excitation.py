@@ -164,6 +164,21 @@ class _Cost:
         cost = np.log10(c) if np.isfinite(c) else 20.0
         return (cost + (_PENALTY * (1.0 + viol) if viol > 0 else 0.0)), c, m
 
+    def dense_ok(self, z, rate=200.0):
+        """Whether the IGM follows the whole trajectory at ``rate`` Hz within the Type-1 and Type-2 margins
+        (the cost sees n_samples points of the first two periods only)."""
+        robot, data = self.robot, self.data
+        traj = excitation_spline(robot, self.waypoints(z), self.duration, self.periods)
+        ts = np.arange(0.0, self.duration + 0.5 / rate, 1.0 / rate)
+        Q, missed = _igm_path(robot, data, traj.evaluate(ts, order=0)[:, 0, :])
+        if missed:
+            return False
+        for q in Q:
+            kin = analyze(robot, data, q)
+            if abs(kin.delta) < 0.9 * self.delta_margin or kin.beta < 0.9 * self.beta_margin:
+                return False
+        return True
+
     def __call__(self, z):
         return self.evaluate(z)[0]
 
@@ -182,8 +197,9 @@ def plan_excitation(robot, *, duration=10.0, period=2.0, n_waypoints=4, friction
     ``n_samples`` states over the first two periods); ``base``: the base parameters to excite (default those of
     :func:`~.regressor.parameter_set` with ``friction`` and ``bodies``). The start is the best of a few
     random waypoint sets (``seed``; the penalty, growing with the violation, leads an infeasible start
-    back inside); a result that still violates a margin is drawn towards the reference pose (waypoint
-    offsets times 0.7, up to 8 times). InvalidInputError when even that fails.
+    back inside); a result that still violates a margin, or whose whole trajectory sampled at 200 Hz
+    leaves the IGM's reach or 0.9 of the margins, is drawn towards the reference pose (waypoint offsets
+    times 0.7, up to 8 times). InvalidInputError when even that fails.
     """
     if not (np.isfinite(duration) and 0.5 <= duration <= 600):
         raise InvalidInputError(f"duration = {duration!r} s: between 0.5 and 600 s, e.g. 10")
@@ -215,7 +231,7 @@ def plan_excitation(robot, *, duration=10.0, period=2.0, n_waypoints=4, friction
     z = res.x if res.fun <= best[0] else best[1]
     val, c, margins = cost.evaluate(z)
     for _ in range(8):  # still infeasible: the waypoints drawn towards the reference pose until the margins hold
-        if val < _PENALTY:
+        if val < _PENALTY and cost.dense_ok(z):
             break
         z = np.arctanh(0.7 * np.tanh(z))
         val, c, margins = cost.evaluate(z)

@@ -82,12 +82,15 @@ class Identification:
         return self.robot.with_model(self.model())
 
     def table(self) -> list[dict]:
-        """One row per base parameter: name, value, unit, %sigma (None where the value is 0), nominal value
-        (from the URDF)."""
+        """One row per base parameter: name, value, unit, %sigma (None where the value is 0 or the parameter
+        was fixed), nominal value (from the URDF), whether it was identified (False: fixed at its nominal
+        value as not essential)."""
         nominal = self.base.from_standard(self.base.params.nominal)
         e = self.estimate
-        return [dict(name=nm, value=float(v), unit=u, rel_std_percent=float(s) if np.isfinite(s) else None, nominal=float(n0))
-                for nm, v, u, s, n0 in zip(self.base.names, e.beta, self.base.units, e.rel_std, nominal)]
+        free = e.free if e.free is not None else np.ones(len(e.beta), dtype=bool)
+        return [dict(name=nm, value=float(v), unit=u, rel_std_percent=float(s) if np.isfinite(s) else None, nominal=float(n0),
+                     identified=bool(f))
+                for nm, v, u, s, n0, f in zip(self.base.names, e.beta, self.base.units, e.rel_std, nominal, free)]
 
     def as_dict(self) -> dict:
         """The report as plain data with units (the ``identify --json`` output)."""
@@ -102,6 +105,7 @@ class Identification:
             samples=dict(used=e.n_samples, after_decimation=e.n_total, excluded_type2_band=e.excluded_singular,
                          excluded_slow=e.excluded_slow, type2_band_delta=self.observations.band),
             unidentifiable=list(self.base.unidentifiable), consistent=e.consistent,
+            fixed_not_essential=[row["name"] for row in self.table() if not row["identified"]],
             inconsistent_bodies=physically_consistent(self.base.params, e.pi),
             filter=dict(cutoff=dict(value=self.observations.filter.cutoff, unit="Hz"), order=self.observations.filter.order,
                         torque_lag=dict(value=self.observations.filter.torque_lag, unit="sample periods")),
@@ -123,12 +127,14 @@ class Identification:
 
 
 def identify(robot, log, *, friction=("coulomb", "viscous"), bodies="massive", passive_friction=False,
-             consistent=False, config=FilterConfig(), validation_log=None, n_base_samples=None) -> Identification:
+             consistent=False, essential=None, config=FilterConfig(), validation_log=None,
+             n_base_samples=None) -> Identification:
     """Identify ``robot`` from ``log`` (a :class:`~parallel_ctc.logs.RunLog` with tau; see the module docstring).
 
     ``friction``: the friction laws identified on the actuated joints (and the passive ones with
     ``passive_friction``); ``bodies``: see :func:`~.regressor.parameter_set`; ``consistent``: the
-    physically consistent estimate (cvxpy). InvalidInputError for a log that cannot identify the
+    physically consistent estimate (cvxpy); ``essential``: a %sigma threshold, the essential parameters
+    only (:func:`~.estimation.estimate`). InvalidInputError for a log that cannot identify the
     base parameters (too few samples, parameters it does not excite: named)."""
     data = robot.create_data()
     params = parameter_set(robot, friction=friction, bodies=bodies, passive_friction=passive_friction)
@@ -138,7 +144,7 @@ def identify(robot, log, *, friction=("coulomb", "viscous"), bodies="massive", p
                                 f"friction={list(friction)}); identify more bodies or friction")
     t, q, tau = _log_arrays(robot, log)
     obs = observations(robot, t, q, tau, params, config=config, data=data)
-    est = estimate(base, obs, consistent=consistent)
+    est = estimate(base, obs, consistent=consistent, essential=essential)
     val = None
     if validation_log is not None:
         val = validate(robot, base, est.beta, validation_log, config=config, data=data)

@@ -12,7 +12,9 @@ Each identified body's ten parameters (about its joint frame) are written as the
 of the link its joint carries (mass, COM, inertia about the COM in the link's axes); the inertials
 of the other links rigidly attached to that body (fixed joints, joints locked at load time) are
 removed, their share being part of the identified body. Identified friction coefficients replace
-the ``<dynamics friction= damping=>`` of their joints. The YAML is the original one with ``name``
+the ``<dynamics friction= damping=>`` of their joints; a negative one (a frictionless joint
+identified as -0.001 +- 60 %) cannot be written (Pinocchio refuses the URDF): it is written as 0
+and the report says so. The YAML is the original one with ``name``
 (``<robot>_identified``) and ``urdf`` changed; relative mesh files are copied beside the URDF.
 """
 
@@ -108,7 +110,7 @@ def _link_inertia(p10, placement):
     return I.mass, np.array(I.lever), np.array(I.inertia)
 
 
-def _edit_urdf(robot, params, pi, root):
+def _edit_urdf(robot, params, pi, root) -> list[str]:
     links = {el.get("name"): el for el in root.iter("link")}
     joints = {el.get("name"): el for el in root.iter("joint")}
     model = robot.model
@@ -123,6 +125,7 @@ def _edit_urdf(robot, params, pi, root):
         for other, _ in bl[1:]:
             for old in links[other].findall("inertial") if other in links else []:
                 links[other].remove(old)
+    notes = []
     o = 10 * len(params.bodies)
     names = {i: str(model.names[jj]) for jj in range(1, model.njoints) for i in
              range(model.joints[jj].idx_v, model.joints[jj].idx_v + model.joints[jj].nv) if model.joints[jj].nv == 1}
@@ -136,8 +139,14 @@ def _edit_urdf(robot, params, pi, root):
             dyn = joints[jn].find("dynamics")
             if dyn is None:
                 dyn = ET.SubElement(joints[jn], "dynamics")
-            dyn.set(attr, _fmt(pi[o]))
+            value = float(pi[o])
+            if value < 0.0:  # a URDF friction is >= 0 (Pinocchio refuses the file): said, never silent
+                notes.append(f"{params.names[o]} = {value:.4g} {params.units[o]} written as 0 (a joint friction "
+                             "cannot be negative; --consistent keeps it >= 0)")
+                value = 0.0
+            dyn.set(attr, _fmt(value))
             o += 1
+    return notes
 
 
 def _yaml_text(robot, name, urdf_name):
@@ -161,19 +170,21 @@ def _meshes(root, src_dir):
 
 
 def identified_texts(robot, params, pi):
-    """(urdf name, URDF text, yaml name, YAML text, [(mesh source, relative target)]) of the identified model."""
+    """(urdf name, URDF text, yaml name, YAML text, [(mesh source, relative target)], notes) of the identified
+    model; ``notes`` says what could not be written as identified (a negative friction coefficient, written
+    as 0)."""
     if robot.urdf_path is None or robot.yaml_path is None or Path(str(robot.urdf_path)).suffix.lower() != ".urdf":
         raise InvalidInputError(f"robot '{robot.name}' is not described by a URDF + closure YAML; the identified "
                                 "model is written as one (export it with 'parallel-ctc export ROBOT --urdf' first)")
     tree = ET.parse(robot.urdf_path)
     root = tree.getroot()
-    _edit_urdf(robot, params, pi, root)
+    notes = _edit_urdf(robot, params, pi, root)
     name = f"{robot.name}_identified"
     root.set("name", name)
     ET.indent(tree)
     urdf_text = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
     meshes = _meshes(root, Path(robot.urdf_path).parent)
-    return f"{name}.urdf", urdf_text, f"{name}.yaml", _yaml_text(robot, name, f"{name}.urdf"), meshes
+    return f"{name}.urdf", urdf_text, f"{name}.yaml", _yaml_text(robot, name, f"{name}.urdf"), meshes, notes
 
 
 def write_identified(robot, params, pi, out_dir) -> tuple[Path, Path]:
@@ -182,7 +193,7 @@ def write_identified(robot, params, pi, out_dir) -> tuple[Path, Path]:
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InvalidInputError(f"--out '{out}' exists and is not a folder; give a folder")
-    urdf_name, urdf_text, yaml_name, yaml_text, meshes = identified_texts(robot, params, pi)
+    urdf_name, urdf_text, yaml_name, yaml_text, meshes, _ = identified_texts(robot, params, pi)
     out.mkdir(parents=True, exist_ok=True)
     copy_meshes(meshes, out)
     paths = (out / urdf_name, out / yaml_name)
