@@ -70,6 +70,31 @@ def _samples(robot, k=3, seed=5):
     return out
 
 
+def _toe_singularity(robot, data):
+    """(a configuration with the toe at -0.944 rad, |delta| ~ 0.01: near_type2; the Type-1 singularity near it,
+    toe ~ -0.916 rad, by bisection on the sign of delta): there the motors can spin the foot about its x axis
+    without moving the platform coordinates (its origin and the direction of that axis)."""
+    qa = robot.q_ref[robot.idx_qa].copy()
+
+    def at(toe, guess):
+        qa[4] = toe
+        q = pc.forward_geometry(robot, data, qa, assembly_mode=None, guess=guess)
+        return q, pc.analyze(robot, data, q).delta
+
+    lo, hi = -0.944, -0.778
+    near, d_lo = at(lo, robot.q_ref)
+    q_lo = near
+    assert d_lo > 0 > at(hi, near)[1]
+    for _ in range(45):
+        mid = 0.5 * (lo + hi)
+        q_mid, d_mid = at(mid, q_lo)
+        if d_mid > 0:
+            lo, q_lo = mid, q_mid
+        else:
+            hi = mid
+    return near, q_lo
+
+
 @needs_erd
 def test_cassie_leg_loads_as_five_motors_and_two_loops():
     with warnings.catch_warnings():
@@ -120,11 +145,9 @@ def test_cassie_leg_agrees_with_the_urdf_closure_description(yaml):
     rng = np.random.default_rng(2)
     zero = pc.forward_geometry(s, ds, np.zeros(5), assembly_mode=None, guess=pin.neutral(s.model))
     assert np.abs(zero[:-5]).max() < 1e-9  # the SDF's zero pose is closed (its loops are drawn closed)
-    qa = s.q_ref[s.idx_qa].copy()
-    qa[4] = -0.944  # the toe near a Type-2 singularity (delta ~ 0.01, near_type2)
-    near = pc.forward_geometry(s, ds, qa, assembly_mode=None, guess=s.q_ref)
-    assert pc.analyze(s, ds, near).singularity == "near_type2"
-    for q in _samples(s) + [zero, near]:
+    near, single = _toe_singularity(s, ds)
+    assert pc.analyze(s, ds, near).singularity == "near_type2" and pc.analyze(s, ds, single).type1
+    for q in _samples(s) + [zero, near, single]:
         qu = q.copy()
         qu_full = pin.neutral(u.model)
         qu_full[iq] = qu
