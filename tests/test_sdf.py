@@ -236,7 +236,8 @@ def test_long_chains_and_the_element_cap(tmp_path):
         return _write(tmp_path, links + joints, f"chain{n}")
 
     n = 120
-    raw = read_sdf(chain(n))
+    with pytest.warns(UserWarning, match=r"links \['l0'\] have no <inertial>: SDFormat's default, 1 kg"):
+        raw = read_sdf(chain(n))
     assert raw.model.njoints == n
     M = pin.SE3.Identity()  # the tip at zero joint values, composed without a Data
     for i in range(1, raw.model.njoints):

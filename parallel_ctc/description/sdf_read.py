@@ -7,7 +7,7 @@ import"):
 
 - ``<link>``: a body; its ``<inertial>`` (mass kg, inertia kg m^2 about the centre of mass, in
   the inertial pose's axes) the body's inertia. A link without ``<inertial>`` has SDFormat's
-  default, mass 1 kg and unit inertia.
+  default, mass 1 kg and unit inertia (one ``UserWarning`` names those links).
 - poses: ``<pose>`` (m, rad; ``degrees="true"``; ``rotation_format="quat_xyzw"``) relative to the
   model frame for a link, to the child link for a joint, to ``attached_to`` for a ``<frame>``,
   or to the frame named by ``relative_to`` (SDF 1.7+; SDF 1.5-1.6's ``frame`` attribute is read
@@ -47,6 +47,7 @@ unknown or cyclic ``relative_to`` frames. Visual and collision geometry is not r
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -118,6 +119,11 @@ def read_sdf(path: Path, *, links=None, rigid=(), actuated=(), tilting_hinges=()
         joints[n] = replace(joints[n], tilt=_tilt_axis(path, joints[n], joints, frames))
     link_names = [n for n in all_links if n in kept]
     tree, cuts, base = _spanning_tree(path, model_el, link_names, joints, set(rigid), set(actuated))
+    default = [n for n in link_names if all_links[n].find("inertial") is None]
+    if default:
+        warnings.warn(f"{path.name}: links {bounded_repr(default, 200)} have no <inertial>: SDFormat's default, 1 kg "
+                      "and unit inertia (kg m^2), is used; give massless links an explicit zero <inertial>",
+                      UserWarning, stacklevel=3)
     b = _Builder(path, frames, all_links, set(rigid), model_el)
     b.mount(tree, base)
     closures = [b.cut_closure(j) for j in sorted(cuts, key=lambda j: j.index)]
