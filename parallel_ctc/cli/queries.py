@@ -110,7 +110,11 @@ def _check(args) -> int:
             "singularity": rep.singularity, "delta": rep.delta,
             "backend": backend_line(robot)[0], "backend_reason": backend_line(robot)[1],
             "idle_motions": [{"joints": list(m.joints), "direction": list(m.direction), "locked_joint": m.locked_joint,
-                              "locked_value": m.locked_value, "unit": m.unit} for m in robot.idle_motions],
+                              "locked_value": m.locked_value, "unit": m.unit, "kept": m.kept, "inertia": m.inertia,
+                              "inertia_unit": "kg m^2" if m.unit == "rad" else "kg",
+                              "relative_inertia": m.relative_inertia, "force_fraction": m.force_fraction,
+                              "lock_margin": None if m.lock_margin != m.lock_margin else m.lock_margin}
+                             for m in robot.idle_motions],
             "joint_conversions": [{"joint": j, "type": t} for j, t in robot.joint_conversions],
             "missing_meshes": list(robot.missing_meshes),
             "external_meshes": list(getattr(robot, "external_meshes", ())),
