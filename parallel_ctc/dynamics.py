@@ -207,6 +207,9 @@ def _closed_state(robot, data, q, known, rate, acc, what, closure_tol=CLOSURE_TO
     other = _complement(robot, known)
     if kern.n_idle:
         return _closed_state_idle(robot, kern, ws, q, K, known, other, rate, acc, what, v_idle)
+    if v_idle is not None:
+        raise InvalidInputError(f"v_idle: robot '{robot.name}' keeps no idle motion (only 'idle: keep' carries them); "
+                                "leave v_idle out")
     Hi = _inverse_checked(K[:, other], what)
     Kk = K[:, known]
     v = np.zeros(robot.model.nv)

@@ -364,3 +364,9 @@ def test_a_leg_singularity_made_up_by_the_lock_is_checked_against_the_unlocked_m
     assert "the locked tree is leg-singular here but the mechanism is not" in rep.hint and "idle: keep" in rep.hint
     rk = pc.analyze(k, dk, pc.inverse_geometry(k, dk, x, guess=k.q_ref))
     assert_allclose(rep.J_inv, rk.J_inv, rtol=1e-8, atol=1e-9)
+
+
+def test_v_idle_is_refused_where_no_idle_motion_is_kept():
+    r = load("weld_inertia_fivebar", "lock")
+    with pytest.raises(pc.InvalidInputError, match="keeps no idle motion"):
+        state_from_platform(r, r.create_data(), r.q_ref, np.zeros(2), np.zeros(2), v_idle=np.zeros(r.model.nv))
