@@ -1,7 +1,7 @@
 """The C++ loop (examples/cpp/realtime_loop) against the Python kernels' step, side by side (prints, asserts nothing).
 
     python benchmarks/bench_realtime.py [--robots fivebar,gough_stewart] [--law overconstraint_free]
-                                        [--rounds 3] [--seconds 60] [--build-dir DIR]
+                                        [--rounds 3] [--seconds 60] [--rt-priority 50] [--build-dir DIR]
 
 Needs the native backend installed (``pip install ./native``), cmake and a C++17 compiler: the
 example is built against ``parallel-ctc native-prefix`` as a user would, the robot files written by
@@ -14,9 +14,11 @@ shared machine weighs on both alike:
 - Python: the same experiment with the pure-Python kernels (``backend="python"``: the controller
   kernel's ``step(t, q_a, qd_a)`` timed with perf_counter, the Python plant kernel between steps).
 
-Printed: the medians (us), the ratio C++ / Python (target at most 0.05), then one paced run of
+Printed: the medians (us), the ratio C++ / Python (target at most 0.05), then paced runs of
 ``seconds`` s at the control period (clock_nanosleep to each period) giving p99.9 / median (target at
-most 6) and the largest step, and the parity of the paper's experiment: the C++ run's measured
+most 6) and the largest step: one as an ordinary process (SCHED_OTHER, sharing the cores with
+whatever else runs) and, where the process may (root or CAP_SYS_NICE), one as a real-time thread
+(``--rt-priority``: SCHED_FIFO, memory locked); and the parity of the paper's experiment: the C++ run's measured
 positions and applied torques against simulate on the Python kernels (target 1e-10) and on the
 native kernels (their own loop, run_periods: the same kernels, bit-identical).
 """
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -118,6 +121,8 @@ def main(argv=None) -> int:
     ap.add_argument("--law", default="overconstraint_free")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=60.0, help="length of the paced run (s)")
+    ap.add_argument("--rt-priority", type=int, default=50, help="SCHED_FIFO priority of the real-time run "
+                    "(0: none; it needs root or CAP_SYS_NICE)")
     ap.add_argument("--build-dir", default=None)
     args = ap.parse_args(argv)
     import parallel_ctc as pc
@@ -139,19 +144,25 @@ def main(argv=None) -> int:
                                     "--free-run")["median_us"])
                 py.append(float(np.median(python_steps(robot_py, args.law, setting))))
             c, p = float(np.median(cpp)), float(np.median(py))
-            paced = run_loop(exe, "--robot", files / f"{name}.pctc", "--controller", args.law, "--seconds", args.seconds)
+            paced = [("SCHED_OTHER", run_loop(exe, "--robot", files / f"{name}.pctc", "--controller", args.law,
+                                              "--seconds", args.seconds))]
+            if args.rt_priority > 0 and os.geteuid() == 0:
+                paced.append((f"SCHED_FIFO {args.rt_priority}",
+                              run_loop(exe, "--robot", files / f"{name}.pctc", "--controller", args.law, "--seconds",
+                                       args.seconds, "--rt-priority", args.rt_priority)))
             rows.append((name, c, p, paced))
             print(f"{name}: C++ step {c:.2f} us, Python kernels' step {p:.1f} us, ratio {c / p:.3f} "
                   f"(target <= {TARGET_RATIO}: {'met' if c / p <= TARGET_RATIO else 'NOT met'})", flush=True)
         print()
-        print(f"| robot | C++ step median [us] | Python kernels' step [us] | C++ / Python | paced {args.seconds:g} s: "
+        print(f"| robot | C++ step median [us] | Python kernels' step [us] | C++ / Python | paced {args.seconds:g} s | "
               f"median / p99 / p99.9 / max [us] | p99.9 / median | overruns | allocations |")
-        print("|---|---|---|---|---|---|---|---|")
-        for name, c, p, r in rows:
-            tail = r["p999_us"] / r["median_us"]
-            print(f"| {name} | {c:.2f} | {p:.1f} | {c / p:.3f} | {r['median_us']:.1f} / {r['p99_us']:.1f} / "
-                  f"{r['p999_us']:.1f} / {r['max_us']:.1f} | {tail:.2f} ({'met' if tail <= TARGET_TAIL else 'NOT met'}) | "
-                  f"{r['overruns']} of {r['periods']} | {r['allocations']} |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        for name, c, p, paced in rows:
+            for sched, r in paced:
+                tail = r["p999_us"] / r["median_us"]
+                print(f"| {name} | {c:.2f} | {p:.1f} | {c / p:.3f} | {sched} | {r['median_us']:.1f} / {r['p99_us']:.1f} / "
+                      f"{r['p999_us']:.1f} / {r['max_us']:.1f} | {tail:.2f} ({'met' if tail <= TARGET_TAIL else 'NOT met'}) | "
+                      f"{r['overruns']} of {r['periods']} | {r['allocations']} |")
         if "fivebar" in args.robots.split(","):
             print()
             for backend, (dq, dtau) in parity(exe, files, args.law).items():

@@ -12,7 +12,8 @@
 // of the paper's experiment as parallel_ctc's simulate reports it (crossed, returned, max_error).
 // Without --paper the file's reference repeats (a cyclic run of S seconds). The loop keeps real time
 // (clock_nanosleep to each period's start) unless --free-run; --log FILE writes the run as a CSV log
-// (t [s], q:<joint>, tau:<joint> applied, qd:<joint>), the format `parallel-ctc replay` reads.
+// (t [s], q:<joint>, tau:<joint> applied, qd:<joint>), the format `parallel-ctc replay` reads;
+// --rt-priority P locks the memory and runs the loop at SCHED_FIFO priority P (root or CAP_SYS_NICE).
 #include <parallel_ctc/realtime.hpp>
 
 #include <algorithm>
@@ -25,6 +26,8 @@
 #include <cstring>
 #include <new>
 #include <string>
+#include <sched.h>
+#include <sys/mman.h>
 #include <time.h>
 #include <vector>
 
@@ -98,13 +101,14 @@ namespace pc = parallel_ctc;
 struct Args {
   std::string robot, controller, log;
   double seconds = -1.0;
+  int rt_priority = 0;  // > 0: SCHED_FIFO at this priority, memory locked (a real-time thread)
   bool paper = false, free_run = false;
 };
 
 [[noreturn]] void usage_error(const std::string& what) {
   std::fprintf(stderr, "realtime_loop: error: %s\n", what.c_str());
   std::fprintf(stderr, "usage: realtime_loop --robot FILE --controller NAME --seconds S [--paper] [--free-run] "
-                       "[--log FILE]\n");
+                       "[--log FILE] [--rt-priority P]\n");
   std::exit(2);
 }
 
@@ -121,6 +125,13 @@ Args parse(int argc, char** argv) {
     else if (k == "--log") a.log = value();
     else if (k == "--paper") a.paper = true;
     else if (k == "--free-run") a.free_run = true;
+    else if (k == "--rt-priority") {
+      const std::string v = value();
+      char* end = nullptr;
+      const long p = std::strtol(v.c_str(), &end, 10);
+      if (end == v.c_str() || *end || p < 1 || p > 99) usage_error("--rt-priority '" + v + "': expected 1 to 99");
+      a.rt_priority = int(p);
+    }
     else if (k == "--seconds") {
       const std::string v = value();
       char* end = nullptr;
@@ -210,6 +221,22 @@ void write_log(const std::string& path, const pc::Robot& robot, int rows, double
   std::fclose(f);
 }
 
+// what a real-time thread does before its loop: lock the memory, take a SCHED_FIFO priority, touch
+// the stack it will use (the steps' small matrices live there) so that no page fault comes later
+void go_real_time(int priority) {
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+    usage_error(std::string("--rt-priority: mlockall failed (") + std::strerror(errno) + "): run with CAP_IPC_LOCK or as root");
+  sched_param sp{};
+  sp.sched_priority = priority;
+  if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
+    usage_error(std::string("--rt-priority: SCHED_FIFO refused (") + std::strerror(errno) + "): run with CAP_SYS_NICE or as root");
+}
+
+void touch_stack() {
+  volatile char buffer[1 << 20];
+  for (size_t i = 0; i < sizeof(buffer); i += 4096) buffer[i] = 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -235,6 +262,8 @@ int main(int argc, char** argv) {
   long overruns = 0, plant_allocations = 0;
   int done = 0;
   std::string failure;
+  if (a.rt_priority > 0) go_real_time(a.rt_priority);
+  touch_stack();
   using clock = std::chrono::steady_clock;
   timespec next{};
   clock_gettime(CLOCK_MONOTONIC, &next);
@@ -283,8 +312,12 @@ int main(int argc, char** argv) {
       }
       timespec now{};
       clock_gettime(CLOCK_MONOTONIC, &now);
-      if (now.tv_sec > next.tv_sec || (now.tv_sec == next.tv_sec && now.tv_nsec > next.tv_nsec)) ++overruns;
-      else clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+      if (now.tv_sec > next.tv_sec || (now.tv_sec == next.tv_sec && now.tv_nsec > next.tv_nsec)) {
+        ++overruns;  // the period's work (or the wake-up) was late: the schedule restarts from now
+        next = now;
+      } else {
+        clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+      }
     }
   }
   const int timed = std::max(1, failure.empty() ? done : done + 1);
@@ -292,10 +325,11 @@ int main(int argc, char** argv) {
   std::sort(sorted.begin(), sorted.end());
   std::printf("{\"robot\": \"%s\", \"controller\": \"%s\", \"periods\": %d, \"control_period_s\": %g, "
               "\"median_us\": %.3f, \"p99_us\": %.3f, \"p999_us\": %.3f, \"max_us\": %.3f, \"allocations\": %ld, "
-              "\"plant_allocations\": %ld, \"paced\": %s, \"overruns\": %ld",
+              "\"plant_allocations\": %ld, \"paced\": %s, \"overruns\": %ld, \"scheduler\": \"%s\"",
               robot->name().c_str(), a.controller.c_str(), done, dtc, percentile(sorted, 0.5),
               percentile(sorted, 0.99), percentile(sorted, 0.999), sorted.back(), allocations.load(),
-              plant_allocations, a.free_run ? "false" : "true", overruns);
+              plant_allocations, a.free_run ? "false" : "true", overruns,
+              a.rt_priority > 0 ? ("SCHED_FIFO " + std::to_string(a.rt_priority)).c_str() : "SCHED_OTHER");
   if (a.paper) {
     const Outcome o = outcome(*robot, *ctl, done, !failure.empty(), dtc, delta, mode_est, x);
     bool pri = robot->actuated_is_prismatic()[0], mixed = false;
