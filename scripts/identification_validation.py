@@ -30,7 +30,7 @@ import time
 import numpy as np
 
 import parallel_ctc as pc
-from parallel_ctc.experiments import load_reference, reference_config, reference_plan
+from parallel_ctc.experiments import load_reference, reference_config, reference_plan, reference_robots
 from parallel_ctc.identification import identify, plan_excitation, validate, write_identified
 from parallel_ctc.identification.simulated import simulated_log, true_plant_config, true_robot
 from parallel_ctc.identification.regressor import parameter_set
@@ -111,11 +111,16 @@ def run(name, duration, seed=0, essential=10.0):
     for label, idt in (("IDIM-WLS, every base parameter", plain), (f"essential parameters (%sigma <= {essential:g})", ident)):
         within, count = _report(name, idt, beta_true, label)
         clean = validate(robot, idt.base, idt.estimate.beta, log_from_result(robot, res_va))
-        print("validation torque error vs the true torque (RMS %): "
+        print("validation torque error vs the true torque (RMS %), every sample: "
               + ", ".join(f"{j} {v:.2f}" for j, v in zip(robot.actuated_joints, clean.relative_rms))
-              + "; vs the noisy log: " + ", ".join(f"{v:.2f}" for v in idt.validation.relative_rms))
-        results[label] = (within, count, clean.relative_rms)
+              + "; the joints moving (the slow-joint rule): "
+              + ", ".join(f"{v:.2f}" for v in clean.relative_rms_moving)
+              + "; vs the noisy log, every sample: " + ", ".join(f"{v:.2f}" for v in idt.validation.relative_rms))
+        results[label] = (within, count, clean.relative_rms, clean.relative_rms_moving)
     base, est = ident.base, ident.estimate
+    if name != "fivebar" and name not in reference_robots():
+        print(f"controller (27): robot '{name}' has no reference crossing (robots/<name>/reference.yaml): not run")
+        return dict(robot=name, results=results, crossed_identified=None, time=t_ident)
     with tempfile.TemporaryDirectory() as d:
         _, yaml = write_identified(robot, base.params, est.pi, d)  # a negative friction written as 0
         robot_id = pc.load_robot(yaml)

@@ -140,7 +140,7 @@ def test_filter_differentiates_a_sinusoid():
     t = np.arange(0.0, 4.0, 1e-3)
     q = np.column_stack([0.3 * np.sin(2 * np.pi * t), 0.1 * np.cos(3 * t)])
     cfg = FilterConfig(cutoff=20.0, torque_lag=0.0)
-    tk, qf, qd, qdd, tau, sgn = filter_log(t, q, q.copy(), cfg)
+    tk, qf, qd, qdd, tau, sgn, slow = filter_log(t, q, q.copy(), cfg)
     assert np.all(np.diff(tk) == pytest.approx(0.02))  # decimation 1000 / (2.5 x 20) = 20
     w = 2 * np.pi
     np.testing.assert_allclose(qd[:, 0], 0.3 * w * np.cos(w * tk), atol=2e-3)
@@ -178,8 +178,9 @@ def test_estimation_recovers_the_parameters_of_an_exact_model(fivebar_excitation
     obs = observations(robot, t, qa, tau, params, config=FilterConfig(torque_lag=0.0))
     est = estimate(ex.base, obs)
     np.testing.assert_allclose(est.beta, ex.base.from_standard(true), rtol=3e-3)
-    assert est.n_samples + est.excluded_slow + est.excluded_singular == est.n_total
-    assert est.excluded_slow > 0  # the start and end at rest
+    assert est.n_samples + est.excluded_singular == est.n_total
+    assert len(obs.y) + est.excluded_slow == robot.n * est.n_samples  # equations of slow joints left out
+    assert est.excluded_slow > 0  # the start and end at rest, the reversals
     assert np.all(est.rel_std < 1.0)
 
 
@@ -197,15 +198,16 @@ def test_a_log_that_does_not_excite_names_the_parameters(fivebar_excitation):
 
 def test_too_few_samples_is_refused(fivebar_excitation):
     robot, ex = fivebar_excitation
-    t = np.arange(0.0, 0.2, 1e-3)
+    t = np.arange(0.0, 0.1, 1e-3)
     qa = np.tile(robot.actuated(robot.q_ref), (len(t), 1))
-    with pytest.raises(InvalidInputError, match=r"too short: 200 samples .* leave 0 after the filter's edges"):
+    with pytest.raises(InvalidInputError, match=r"too short: 100 samples .* leave 0 after the filter's edges"):
         observations(robot, t, qa, np.zeros_like(qa), ex.base.params)
     t = np.arange(0.0, 2.0, 1e-3)
     qa = np.tile(robot.actuated(robot.q_ref), (len(t), 1))
     obs = observations(robot, t, qa, np.zeros_like(qa), ex.base.params, config=FilterConfig(min_speed=0.0))
-    obs.t = obs.t[:2]
-    with pytest.raises(InvalidInputError, match="usable samples .* for 5 base parameters"):
+    obs.t, obs.mask, obs.tau = obs.t[:2], obs.mask[:2], obs.tau[:2]  # two samples: four equations
+    obs.W, obs.y = obs.W[:4], obs.y[:4]
+    with pytest.raises(InvalidInputError, match=r"2 usable samples \(4 equations.* for 5 base parameters"):
         estimate(ex.base, obs)
 
 

@@ -61,7 +61,8 @@ def test_identify_writes_a_model_every_command_loads(capsys, logs, tmp_path):
     assert row["zz:proximal_1"]["unit"] == "kg m^2"
     assert row["zz:proximal_1"]["value"] == pytest.approx(true_zz, rel=0.02)
     assert report["residual_rms"]["q1"]["unit"] == "N m"
-    assert report["validation"]["relative_rms"]["q2"]["value"] < 5.0
+    assert report["validation"]["relative_rms_moving"]["q2"]["value"] < 5.0, report["validation"]
+    assert report["validation"]["relative_rms"]["q2"]["value"] >= report["validation"]["relative_rms_moving"]["q2"]["value"]
     robot = pc.load_robot(out / "fivebar_identified.yaml")
     assert robot.model.inertias[robot.joint_id("q1")].inertia[2, 2] == pytest.approx(row["zz:proximal_1"]["value"], rel=1e-9)
     rc, text, err = run_cli(capsys, ["check", out / "fivebar_identified.yaml"])
@@ -104,7 +105,7 @@ def test_bad_logs_are_one_line_and_write_nothing(capsys, tmp_path):
         (_write_csv(tmp_path / "units.csv", header.replace("q:q1 [rad]", "q:q1 [m]"), rows), ["joint 'q1'", "units"]),
         # a robot at rest: nothing is excited, and the message names what
         (_write_csv(tmp_path / "still.csv", header, rows), ["does not excite", "zz:proximal_1", "fs:q2"]),
-        (_write_csv(tmp_path / "short.csv", header, rows[:150]), ["too short"]),
+        (_write_csv(tmp_path / "short.csv", header, rows[:100]), ["too short"]),
     ]
     for path, needles in cases:
         rc, _, err = run_cli(capsys, ["identify", "fivebar", "--log", path, "--out", out])

@@ -36,7 +36,7 @@ def _setup(p):
     p.add_argument("--essential", type=arg_number("--essential", 0.0, 1e6, lo_open=True), default=None, metavar="PCT",
                    help="keep the essential parameters only: those identified within PCT %% relative standard deviation "
                         "(the others fixed at their nominal values, one at a time, worst first)")
-    p.add_argument("--cutoff", type=arg_number("--cutoff", 0.0, 1e6, lo_open=True), default=20.0,
+    p.add_argument("--cutoff", type=arg_number("--cutoff", 0.0, 1e6, lo_open=True), default=50.0,
                    help="cut-off frequency of the zero-phase Butterworth filter, Hz")
     p.add_argument("--decimation", type=arg_number("--decimation", 1, 10000, integer=True), default=None,
                    help="keep one sample in N after filtering (default: sampling rate / (2.5 cut-off))")
@@ -58,8 +58,9 @@ def _print_report(ident) -> None:
     s = d["samples"]
     print(f"identified {r.name}: {d['rank']} base parameters of {d['standard_parameters']} standard ones, "
           f"condition number {d['condition_number']:.4g} (unit-norm columns)")
-    print(f"samples: {s['used']} used of {s['after_decimation']} (excluded: {s['excluded_type2_band']} in the Type-2 band "
-          f"|delta| < {s['type2_band_delta']:g}, {s['excluded_slow']} slow)")
+    print(f"samples: {s['used']} used of {s['after_decimation']} ({s['excluded_type2_band']} excluded in the Type-2 band "
+          f"|delta| < {s['type2_band_delta']:g}); {s['equations']} equations ({s['excluded_slow_equations']} of slow "
+          "joints excluded)")
     width = min(60, max(len(row["name"]) for row in d["base_parameters"]))
     print(f"  {'base parameter':{width}s}  {'value':>12s}  {'%sigma':>8s}  {'nominal':>12s}  unit")
     for row in d["base_parameters"]:
@@ -70,7 +71,8 @@ def _print_report(ident) -> None:
     if "validation" in d:
         v = d["validation"]
         print("validation RMS: " + ", ".join(f"{j} {x['value']:.4g} {x['unit']} ({v['relative_rms'][j]['value']:.3g} %)"
-                                             for j, x in v["rms"].items()))
+                                             for j, x in v["rms"].items())
+              + "; joints moving: " + ", ".join(f"{v['relative_rms_moving'][j]['value']:.3g} %" for j in v["rms"]))
     if d["inconsistent_bodies"]:
         print(f"note: not physically consistent: {', '.join(d['inconsistent_bodies'])} (use --consistent)")
 

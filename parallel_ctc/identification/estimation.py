@@ -8,7 +8,7 @@ Data processing (Gautier's IDIM with parallel decimation), for a log sampled at 
    0.5, the hold; 0 for torques sampled at t_k, e.g. measured currents). On the simulated five-bar
    this divides the true model's torque residual by ten (5e-3 to 5e-4 N m);
 1. zero-phase low-pass of the actuated positions q_a: a Butterworth filter of order ``order``
-   (default 4) and cut-off ``cutoff`` (Hz; default 20 Hz, at most 0.4 fs) applied forward and
+   (default 4) and cut-off ``cutoff`` (Hz; default 50 Hz, at most 0.4 fs) applied forward and
    backward (``scipy.signal.butter`` + ``filtfilt``: no phase lag, squared magnitude response).
    The torques go through the same filter (``filter_torque``, default True; Gautier's parallel
    filtering), and so do the Coulomb columns ``sign(qd_a)`` of the actuated joints, computed at
@@ -26,18 +26,24 @@ Data processing (Gautier's IDIM with parallel decimation), for a log sampled at 
 4. the closed states from the forward geometric model along the log (continuation from the
    configuration nearest the reference, so the assembly mode is followed through Type-2
    crossings), v and a from the actuated rates (16);
-5. with Coulomb friction identified, samples where an actuated joint moves slower than ``min_speed``
-   (default 10 %) of its peak speed in the log are excluded and counted (``excluded_slow``): near a
+5. with Coulomb friction identified, the equation (row) of an actuated joint at a sample where it
+   moves slower than ``min_speed`` (default 20 %) of its peak speed in the log is excluded and
+   counted (``excluded_slow``; the other joints' equations of that sample are kept: an actuator's
+   friction enters its own row of (6) only, S[:, a] = I): near a
    velocity reversal or at rest the friction is static (anywhere in [-fs, fs]: a joint sticks), not
    ``fs sign(qd)``, and the sign of the filtered velocity is not that of the true one. (Widening the
    exclusion by the filter's half-width, 0.5 / cutoff s, excluded 70 % of the five-bar's samples
-   and did not reduce the bias: not done);
+   and did not reduce the bias: not done). The defaults (50 Hz, 20 %) were chosen on two simulated
+   five-bar logs (+-30 % true robot, 16-bit encoders, 1 % torque noise): at 20 Hz and 10 % the
+   platform mass came out 5 % low (4 sigma) on one of them, the torque smoothed over the stretches
+   where a joint sticks; at 50 Hz and 20 % every base parameter was within 1.5 % and 2 sigma on both;
 6. samples in the switching band of a Type-2 singularity, ``|delta| < band`` (default the robot's
    eps: where the controllers use the simplified model only and (6) grows like 1/|delta|), are
    excluded and counted (``excluded_singular``).
 
-IDIM-WLS: the stacked base observation matrix W_b (n N, r) and torques y, ordinary least squares,
-per-joint residual variances ``sigma_j^2 = ||y_j - W_j beta||^2 / (N - r / n)``, then weighted least squares
+IDIM-WLS: the stacked base observation matrix W_b (rows, r) and torques y, ordinary least squares,
+per-joint residual variances ``sigma_j^2 = ||y_j - W_j beta||^2 / (N_j (1 - r / rows))`` (N_j the rows of
+joint j), then weighted least squares
 with the rows of joint j divided by sigma_j. Covariance ``C = sigma_w^2 (W_w^T W_w)^-1`` with
 ``sigma_w^2 = ||rho_w||^2 / (n N - r)``; relative standard deviation ``%sigma_i = 100 sqrt(C_ii) /
 |beta_i|``.
@@ -70,11 +76,11 @@ class FilterConfig:
     (None: automatic), Type-2 band on |delta| (None: the robot's eps), slow-sample share
     ``min_speed``, whether the torques are filtered too, the torque lag in sample periods."""
 
-    cutoff: float = 20.0
+    cutoff: float = 50.0
     order: int = 4
     decimation: int | None = None
     band: float | None = None
-    min_speed: float = 0.1
+    min_speed: float = 0.2
     filter_torque: bool = True
     torque_lag: float = 0.5
 
@@ -96,7 +102,7 @@ class FilterConfig:
 
 def filter_log(t, q_a, tau, config: FilterConfig):
     """(t, q_a, qd_a, qdd_a, tau, sign(qd_a), slow) filtered, differentiated and decimated (steps 1-3),
-    arrays (N', n); the sign filtered like the torque; slow (N',) the samples step 5 excludes."""
+    arrays (N', n); the sign filtered like the torque; slow (N', n) the equations step 5 excludes."""
     t = np.asarray(t, dtype=float)
     dt = float(np.median(np.diff(t)))
     fs = 1.0 / dt
@@ -121,8 +127,8 @@ def filter_log(t, q_a, tau, config: FilterConfig):
     if config.filter_torque:
         tf = None if tf is None else scipy.signal.filtfilt(b, a, tf, axis=0)
         sgn = scipy.signal.filtfilt(b, a, sgn, axis=0)
-    peak = np.max(np.abs(qd), axis=0)  # slow samples (step 5)
-    slow = np.any((np.abs(qd) < config.min_speed * peak) & (peak > STILL_SPEED), axis=1)
+    peak = np.max(np.abs(qd), axis=0)  # slow joints (step 5), per sample and joint
+    slow = (np.abs(qd) < config.min_speed * peak) & (peak > STILL_SPEED)
     dec = config.decimation or max(1, int(round(fs / (2.5 * cutoff))))
     edge = 2 * dec + int(np.ceil(2.0 * fs / cutoff))
     keep = np.arange(edge, len(t) - edge, dec)
@@ -135,9 +141,12 @@ def filter_log(t, q_a, tau, config: FilterConfig):
 
 @dataclass
 class Observations:
-    """The observation matrix of a log: W (n N, p) standard columns (rows sample-major: all joints of
-    sample 0, then sample 1, ...), y (n N,) measured torques less the known ones, the kept times (N,),
-    the closed states q (N, nq), v, a (N, nv), the counts of excluded samples."""
+    """The observation matrix of a log: W (rows, p) standard columns and y (rows,) the measured torques
+    less the known ones, one row per kept sample and actuated joint whose equation is used
+    (sample-major: the used joints of sample 0, then sample 1, ...; ``mask`` (N, n) says which);
+    the kept times (N,), the closed states q (N, nq), v, a (N, nv), the filtered torques tau (N, n)
+    and the known ones; the counts of excluded samples (Type-2 band) and of excluded equations (slow
+    joints, step 5)."""
 
     W: np.ndarray
     y: np.ndarray
@@ -151,7 +160,23 @@ class Observations:
     excluded_singular: int
     band: float
     excluded_slow: int = 0
+    mask: np.ndarray | None = None
     filter: FilterConfig = field(default_factory=FilterConfig)
+
+    @property
+    def row_joint(self) -> np.ndarray:
+        """(rows,) the actuated joint of each row of W."""
+        n = self.tau.shape[1]
+        mask = np.ones((len(self.t), n), dtype=bool) if self.mask is None else self.mask
+        return np.nonzero(mask)[1]
+
+    def full(self, values) -> np.ndarray:
+        """(N, n) from per-row ``values`` (rows,), NaN where an equation is not used."""
+        n = self.tau.shape[1]
+        mask = np.ones((len(self.t), n), dtype=bool) if self.mask is None else self.mask
+        out = np.full(mask.shape, np.nan)
+        out[mask] = values
+        return out
 
 
 def _start_configuration(robot, data, q_a0, q0):
@@ -213,12 +238,10 @@ def observations(robot, t, q_a, tau, params, *, config: FilterConfig = FilterCon
     band = robot.eps if config.band is None else config.band
     start = _start_configuration(robot, data, qa[0], q0)
     Q, solved = track(robot, data, qa, start)
-    rows, ys, known, keep, V, A = [], [], [], [], [], []
+    rows, ys, known, keep, V, A, masks = [], [], [], [], [], [], []
     excluded = 0
-    slow = slow_k if ("coulomb" in params.friction and config.min_speed > 0) else np.zeros(len(tk), dtype=bool)
+    use_slow = "coulomb" in params.friction and config.min_speed > 0
     for k in range(len(tk)):
-        if slow[k]:
-            continue
         if not solved[k]:
             excluded += 1
             continue
@@ -235,18 +258,22 @@ def observations(robot, t, q_a, tau, params, *, config: FilterConfig = FilterCon
         except SingularityError:
             excluded += 1
             continue
-        rows.append(Y)
+        m = ~slow_k[k] if use_slow else np.ones(robot.n, dtype=bool)
+        rows.append(Y[m])
         known.append(t_known)
-        ys.append(tf[k] - t_known)
+        ys.append((tf[k] - t_known)[m])
         keep.append(k)
         V.append(v)
         A.append(a)
+        masks.append(m)
     p = params.size
     W = np.vstack(rows) if rows else np.zeros((0, p))
+    mask = np.array(masks, dtype=bool).reshape(-1, robot.n)
     return Observations(W=W, y=np.concatenate(ys) if ys else np.zeros(0), t=tk[keep], q=Q[keep],
                         v=np.array(V).reshape(-1, robot.model.nv), a=np.array(A).reshape(-1, robot.model.nv),
                         tau=tf[keep], tau_known=np.array(known).reshape(-1, robot.n), n_total=len(tk),
-                        excluded_singular=excluded, band=band, excluded_slow=int(np.count_nonzero(slow)), filter=config)
+                        excluded_singular=excluded, band=band, excluded_slow=int(np.count_nonzero(~mask)),
+                        mask=mask, filter=config)
 
 
 @dataclass(frozen=True)
@@ -295,10 +322,11 @@ def _unexcited(base, Wb):
 def _check_observations(base, obs, n):
     r = base.rank
     N = len(obs.t)
-    if N * n < r or N < 2:
-        raise InvalidInputError(f"the log gives {N} usable samples ({N * n} equations; {obs.excluded_singular} of "
-                                f"{obs.n_total} excluded near Type-2 singularities) for {r} base parameters; "
-                                "record a longer or richer trajectory")
+    rows = len(obs.y)
+    if rows < r or N < 2:
+        raise InvalidInputError(f"the log gives {N} usable samples ({rows} equations; {obs.excluded_singular} of "
+                                f"{obs.n_total} samples excluded near Type-2 singularities, {obs.excluded_slow} "
+                                f"equations of slow joints) for {r} base parameters; record a longer or richer trajectory")
     Wb = base.columns(obs.W)
     bad = _unexcited(base, Wb)
     if bad:
@@ -308,16 +336,17 @@ def _check_observations(base, obs, n):
     return Wb
 
 
-def _wls(Wb, y, n):
-    """(beta, covariance, sigma_joint, weights per row) of IDIM-WLS (module docstring)."""
-    N = len(y) // n
+def _wls(Wb, y, joint, n):
+    """(beta, covariance, sigma_joint (n,), weights per row) of IDIM-WLS (module docstring); ``joint`` (rows,)
+    the actuated joint of each row."""
     r = Wb.shape[1]
     beta0 = np.linalg.lstsq(Wb, y, rcond=None)[0]
-    res = (y - Wb @ beta0).reshape(N, n)
-    dof = max(N - r / n, 1.0)
-    sigma = np.sqrt(np.sum(res ** 2, axis=0) / dof)
+    res = y - Wb @ beta0
+    count = np.bincount(joint, minlength=n).astype(float)
+    dof = np.maximum(count * (1.0 - r / max(len(y), 1)), 1.0)
+    sigma = np.sqrt(np.bincount(joint, weights=res ** 2, minlength=n) / dof)
     sigma = np.where(sigma > 0, sigma, max(np.max(sigma), 1e-12))
-    w = np.tile(1.0 / sigma, N)
+    w = 1.0 / sigma[joint]
     Ww, yw = Wb * w[:, None], y * w
     beta = np.linalg.lstsq(Ww, yw, rcond=None)[0]
     rho = yw - Ww @ beta
@@ -326,7 +355,7 @@ def _wls(Wb, y, n):
     return beta, cov, sigma, w
 
 
-def _essential(Wb, y, n, beta_nom, threshold):
+def _essential(Wb, y, joint, n, beta_nom, threshold):
     """IDIM-WLS keeping the essential parameters (Pham and Gautier): the base parameter of largest %sigma
     above ``threshold`` (%) is fixed at its nominal value (its torque moved to the known side), and the
     estimate redone, until every free one is within the threshold. (beta (r,), cov (r, r) with zero rows
@@ -336,7 +365,7 @@ def _essential(Wb, y, n, beta_nom, threshold):
     while True:
         idx = np.flatnonzero(free)
         yk = y - Wb[:, ~free] @ beta_nom[~free]
-        b, c, sigma, w = _wls(Wb[:, idx], yk, n)
+        b, c, sigma, w = _wls(Wb[:, idx], yk, joint, n)
         with np.errstate(divide="ignore", invalid="ignore"):
             rel = 100.0 * np.sqrt(np.maximum(np.diag(c), 0.0)) / np.abs(b)
         worst = int(np.argmax(np.where(np.isfinite(rel), rel, np.inf)))
@@ -361,6 +390,7 @@ def estimate(base: BaseParameters, obs: Observations, *, consistent=False, essen
     ``~Estimate.free`` and have no %sigma (NaN)."""
     n = obs.tau.shape[1]
     Wb = _check_observations(base, obs, n)
+    joint = obs.row_joint
     free = np.ones(base.rank, dtype=bool)
     if essential is not None:
         if consistent:
@@ -368,9 +398,10 @@ def estimate(base: BaseParameters, obs: Observations, *, consistent=False, essen
                                     "handle poorly excited parameters; choose one (--essential or --consistent)")
         if not (np.isfinite(essential) and essential > 0):
             raise InvalidInputError(f"essential = {essential!r}: a relative standard deviation in % > 0, e.g. 10")
-        beta, cov, sigma, w, free = _essential(Wb, obs.y, n, base.from_standard(base.params.nominal), float(essential))
+        beta, cov, sigma, w, free = _essential(Wb, obs.y, joint, n, base.from_standard(base.params.nominal),
+                                               float(essential))
     else:
-        beta, cov, sigma, w = _wls(Wb, obs.y, n)
+        beta, cov, sigma, w = _wls(Wb, obs.y, joint, n)
     if consistent:
         from .consistent import consistent_standard
 
@@ -380,8 +411,9 @@ def estimate(base: BaseParameters, obs: Observations, *, consistent=False, essen
         pi = base.to_standard(beta)
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(free, 100.0 * np.sqrt(np.maximum(np.diag(cov), 0.0)) / np.abs(beta), np.nan)
-    res = (obs.y - Wb @ beta).reshape(-1, n)
+    res = obs.y - Wb @ beta
+    count = np.maximum(np.bincount(joint, minlength=n), 1)
     return Estimate(base=base, beta=beta, covariance=cov, rel_std=rel, sigma_joint=sigma,
-                    residual_rms=np.sqrt(np.mean(res ** 2, axis=0)), condition_number=float(np.linalg.cond(Wb)),
+                    residual_rms=np.sqrt(np.bincount(joint, weights=res ** 2, minlength=n) / count), condition_number=float(np.linalg.cond(Wb)),
                     pi=pi, n_samples=len(obs.t), n_total=obs.n_total, excluded_singular=obs.excluded_singular,
                     consistent=bool(consistent), excluded_slow=obs.excluded_slow, free=free)

@@ -10,7 +10,7 @@ plots (:meth:`Identification.plot`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -26,20 +26,39 @@ __all__ = ["Identification", "identify", "Validation", "validate"]
 
 @dataclass(frozen=True)
 class Validation:
-    """Measured (filtered) and predicted torques (N, n) on a log, at its kept times (N,); the RMS of
-    their difference per joint and relative to the measured RMS (%)."""
+    """Measured (filtered) and predicted torques (N, n) on a log, at its kept times (N,); ``moving`` (N, n)
+    the equations the slow-joint rule keeps (where the model's friction law holds); the RMS of the
+    difference per joint over every sample (``rms``) and over the moving ones (``rms_moving``), and both
+    relative to the measured RMS (%)."""
 
     t: np.ndarray
     measured: np.ndarray
     predicted: np.ndarray
+    moving: np.ndarray
+
+    def _rms(self, sel):
+        e = np.where(sel, self.predicted - self.measured, 0.0)
+        m = np.where(sel, self.measured, 0.0)
+        cnt = np.maximum(sel.sum(axis=0), 1)
+        return np.sqrt((e ** 2).sum(axis=0) / cnt), np.sqrt((m ** 2).sum(axis=0) / cnt)
 
     @property
     def rms(self) -> np.ndarray:
-        return np.sqrt(np.mean((self.predicted - self.measured) ** 2, axis=0))
+        return self._rms(np.ones_like(self.moving))[0]
 
     @property
     def relative_rms(self) -> np.ndarray:
-        return 100.0 * self.rms / np.sqrt(np.mean(self.measured ** 2, axis=0))
+        e, m = self._rms(np.ones_like(self.moving))
+        return 100.0 * e / m
+
+    @property
+    def rms_moving(self) -> np.ndarray:
+        return self._rms(self.moving)[0]
+
+    @property
+    def relative_rms_moving(self) -> np.ndarray:
+        e, m = self._rms(self.moving)
+        return 100.0 * e / m
 
 
 def _log_arrays(robot, log):
@@ -51,10 +70,13 @@ def _log_arrays(robot, log):
 def validate(robot, base: BaseParameters, beta, log, *, config=FilterConfig(), data=None) -> Validation:
     """The torques the base parameters ``beta`` predict on ``log`` (a :class:`~parallel_ctc.logs.RunLog`)."""
     t, q, tau = _log_arrays(robot, log)
-    obs = observations(robot, t, q, tau, base.params, config=config, data=data)
+    moving = observations(robot, t, q, tau, base.params, config=config, data=data).mask
+    obs = observations(robot, t, q, tau, base.params, config=replace(config, min_speed=0.0), data=data)
     n = robot.n
     pred = (base.columns(obs.W) @ beta).reshape(-1, n) + obs.tau_known
-    return Validation(t=obs.t, measured=obs.tau, predicted=pred)
+    if moving.shape != pred.shape:  # the same samples either way (the slow rule drops equations, not samples)
+        moving = np.ones(pred.shape, dtype=bool)
+    return Validation(t=obs.t, measured=obs.tau, predicted=pred, moving=moving)
 
 
 @dataclass(frozen=True)
@@ -103,7 +125,8 @@ class Identification:
             residual_rms={j: dict(value=float(v), unit=u) for j, v, u in zip(r.actuated_joints, e.residual_rms, tu)},
             noise_sigma={j: dict(value=float(v), unit=u) for j, v, u in zip(r.actuated_joints, e.sigma_joint, tu)},
             samples=dict(used=e.n_samples, after_decimation=e.n_total, excluded_type2_band=e.excluded_singular,
-                         excluded_slow=e.excluded_slow, type2_band_delta=self.observations.band),
+                         equations=int(len(self.observations.y)), excluded_slow_equations=e.excluded_slow,
+                         type2_band_delta=self.observations.band),
             unidentifiable=list(self.base.unidentifiable), consistent=e.consistent,
             fixed_not_essential=[row["name"] for row in self.table() if not row["identified"]],
             inconsistent_bodies=physically_consistent(self.base.params, e.pi),
@@ -115,7 +138,12 @@ class Identification:
             out["validation"] = dict(
                 samples=len(v.t),
                 rms={j: dict(value=float(x), unit=u) for j, x, u in zip(r.actuated_joints, v.rms, tu)},
-                relative_rms={j: dict(value=float(x), unit="%") for j, x in zip(r.actuated_joints, v.relative_rms)})
+                relative_rms={j: dict(value=float(x), unit="%") for j, x in zip(r.actuated_joints, v.relative_rms)},
+                rms_moving={j: dict(value=float(x), unit=u) for j, x, u in zip(r.actuated_joints, v.rms_moving, tu)},
+                relative_rms_moving={j: dict(value=float(x), unit="%")
+                                     for j, x in zip(r.actuated_joints, v.relative_rms_moving)},
+                note="rms: every sample; rms_moving: the equations of joints moving faster than min_speed "
+                     "(the slow-joint rule of the estimation)")
         return out
 
     def plot(self, path) -> None:

@@ -21,8 +21,9 @@ def plot_identification(ident, path) -> None:
         t, meas, pred, title = v.t, v.measured, v.predicted, "validation log"
     else:
         obs = ident.observations
-        t, meas = obs.t, obs.tau
-        pred = (ident.base.columns(obs.W) @ ident.estimate.beta).reshape(-1, robot.n) + obs.tau_known
+        t = obs.t
+        meas = np.where(obs.mask, obs.tau, np.nan)
+        pred = obs.full(ident.base.columns(obs.W) @ ident.estimate.beta) + obs.tau_known
         title = "identification log"
     n = robot.n
     # the excluded samples (Type-2 band, slow) leave gaps: the model's line is broken there
@@ -38,7 +39,7 @@ def plot_identification(ident, path) -> None:
         ax.set_ylabel(f"{name} [{unit}]")
         ax = axes[j, 1]
         ax.plot(t, meas[:, j] - pred[:, j], ".", ms=2, color="C3")
-        rms = float(np.sqrt(np.mean((meas[:, j] - pred[:, j]) ** 2)))
+        rms = float(np.sqrt(np.nanmean((meas[:, j] - pred[:, j]) ** 2)))
         ax.set_ylabel(f"residual [{unit}]")
         ax.set_title(f"RMS {rms:.3g} {unit}", fontsize=8)
     axes[0, 0].legend(fontsize=7)
