@@ -146,3 +146,23 @@ def test_the_seeds_cover_every_passive_joint(name, policy, tmp_path):
         else:  # spherical
             assert (col.min(axis=0) < -0.5).all() and (col.max(axis=0) > 0.5).all(), model.names[jid]
             assert np.allclose(np.linalg.norm(col, axis=1), 1.0)
+
+
+def test_unlocked_modes_moved_to_the_locked_values_close_the_locked_tree():
+    """The starts a locked robot takes from its unlocked tree: each mode of the unlocked mechanism,
+    spun along its idle motions until the locked joints reach their locked values, is a closed
+    configuration of the locked tree with the same platform pose (the idle motions move no platform)."""
+    from parallel_ctc.geometry.closure import closure_residual
+    from parallel_ctc.geometry.forward import _locked_from_unlocked
+
+    lock = hexa("lock")
+    twin = lock._unlocked[0]
+    q_a = lock.actuated(lock.q_ref) + OFFSET
+    starts = _locked_from_unlocked(lock, q_a, 32, 0, 1e-11)
+    modes = pc.geometry.assembly_modes(twin, twin.create_data("python"), q_a, n_seeds=16)
+    assert len(starts) == len(modes) >= 4
+    data = lock.create_data()
+    for q in starts:
+        assert np.abs(closure_residual(lock, data, q)).max() < 1e-9
+        assert np.abs(lock.actuated(q) - q_a).max() < 1e-12
+    assert matched(package_keys(lock, starts), package_keys(twin, modes))

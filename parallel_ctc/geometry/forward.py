@@ -11,6 +11,7 @@ aspect; :func:`assembly_modes` finds every solution from many seeds.
 from __future__ import annotations
 
 import numpy as np
+from pinocchio import integrate as _integrate
 
 from ..errors import ClosureError, ConvergenceError
 from ..hotpath import codes as _codes
@@ -83,8 +84,13 @@ def assembly_modes(robot, data, q_a, *, n_seeds=64, seed=0, tol=1e-11):
     while the last round found a new mode (at most ``MODE_ROUNDS`` rounds). A solution
     within :func:`_merge_tolerance` of a mode already found (platform pose) is that mode:
     two passive configurations putting the platform at one pose are one mode, and near a
-    double root Newton's accuracy is only ~sqrt(tol). Sorted by platform coordinates. ``data``: the
-    robot's data, or None for a fresh one.
+    double root Newton's accuracy is only ~sqrt(tol). For a robot whose idle motions are locked
+    (``idle: lock``, the unlocked tree kept beside it by the loader) the modes of the unlocked tree,
+    searched with ``n_seeds // 2`` seeds and moved along their idle motions to the locked values,
+    are starts too: locked joints narrow the basins of some modes (the WL16-like leg of Gepetto's
+    collection: 3 of its 4 modes with 64 seeds, 4 with 256; 4 from 32 seeds on with these starts,
+    about twice the search time). Sorted by platform coordinates. ``data``: the robot's data, or None
+    for a fresh one.
     """
     q_a = _check_vec(q_a, robot.n, "actuated coordinates q_a", robot.actuated_joints)
     n_seeds = check_int("n_seeds", n_seeds, 0, 100000) # the package's error, not numpy's
@@ -128,8 +134,70 @@ def assembly_modes(robot, data, q_a, *, n_seeds=64, seed=0, tol=1e-11):
         uniq = solve_all(_seeds(robot, n_seeds, rng, "fgm"))
         if len(uniq) == count:
             break
+    twin = robot.__dict__.get("_unlocked")
+    if twin is not None:  # idle motions locked: the unlocked mechanism's modes too (wider basins)
+        uniq = solve_all(_locked_from_unlocked(robot, q_a, n_seeds, seed, tol))
     uniq.sort(key=lambda q: tuple(np.round(robot.platform_coordinates(q), 9)))
     return uniq
+
+
+def _locked_from_unlocked(robot, q_a, n_seeds, seed, tol) -> list[np.ndarray]:
+    """Starts for a robot with locked idle motions: the assembly modes of its unlocked tree (kept
+    beside it by the loader; its Newton steps also move along the idle motions, so they reach
+    modes whose basins in the locked tree are narrow), each moved along its idle motions until the
+    locked joints are at their locked values and written in the locked tree's coordinates."""
+    twin, _, pairs = robot._unlocked
+    tdata = twin.create_data("python")
+    locked = [(twin.model.getJointId(m.locked_joint), m.locked_value, m.unit == "rad") for m in robot.idle_motions]
+    out = []
+    for qt in assembly_modes(twin, tdata, q_a, n_seeds=max(8, n_seeds // 2), seed=seed, tol=tol):
+        qt = _spin_to(twin, tdata, qt, locked, tol)
+        if qt is None:
+            continue
+        q = np.array(robot.q_ref if robot.q_ref is not None else robot.neutral())
+        for d, s, nq in pairs:
+            q[s:s + nq] = qt[d:d + nq]
+        out.append(q)
+    return out
+
+
+def _joint_value(model, q, jid) -> float:
+    j = model.joints[jid]
+    return float(np.arctan2(q[j.idx_q + 1], q[j.idx_q])) if j.nq == 2 else float(q[j.idx_q])
+
+
+def _spin_to(twin, tdata, q, locked, tol, steps: int = 8):
+    """q moved along the idle motions of the unlocked tree ``twin`` (closed, actuated coordinates fixed)
+    until each locked joint (id, value, periodic) is at its value: Gauss-Newton on [Phi; theta - target]
+    over the passive and platform coordinates, the targets moved to the values in ``steps``. None when
+    a step does not converge."""
+    model = twin.model
+    kern, ws = twin.python_kernels, twin.python_workspace(tdata)
+    free = np.concatenate([twin.idx_d, twin.idx_x])
+    E = np.zeros((len(locked), model.nv))
+    for i, (jid, _, _) in enumerate(locked):
+        E[i, model.joints[jid].idx_v] = 1.0
+    E = E[:, free]
+    start = np.array([_joint_value(model, q, jid) for jid, _, _ in locked])
+    wrap = np.array([periodic for _, _, periodic in locked])
+    delta = np.array([v for _, v, _ in locked]) - start
+    delta[wrap] = (delta[wrap] + np.pi) % (2 * np.pi) - np.pi
+    for t in np.linspace(1.0 / steps, 1.0, steps):
+        target = start + t * delta
+        for _ in range(40):
+            kern.closure(ws, q, True)
+            e = np.array([_joint_value(model, q, jid) for jid, _, _ in locked]) - target
+            e[wrap] = (e[wrap] + np.pi) % (2 * np.pi) - np.pi
+            r = np.concatenate([ws.phi, e])
+            if np.abs(r).max() < tol:
+                break
+            dx = np.linalg.lstsq(np.vstack([ws.K[:, free], E]), -r, rcond=1e-12)[0]
+            dv = np.zeros(model.nv)
+            dv[free] = dx
+            q = _integrate(model, q, dv)
+        else:
+            return None
+    return q
 
 
 def _reference_modes(robot, n_seeds, seed, tol):
