@@ -43,6 +43,16 @@ from .validation import bounded_repr, check_in_range, check_vector
 __all__ = ["Estimate", "StreamingEstimator"]
 
 
+def _vector(name, value, n, fix):
+    """A float copy of the vector ``value`` (n,), finite (check_vector; a float64 array of the right shape
+    is checked without it, the loop's common case)."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
+        arr = value.copy()
+        if all(map(math.isfinite, arr.tolist())):
+            return arr
+    return check_vector(name, value, n, fix=fix)
+
+
 @dataclass(frozen=True)
 class Estimate:
     """One sample's estimate (:meth:`StreamingEstimator.update`).
@@ -140,9 +150,9 @@ class StreamingEstimator:
             raise InvalidInputError(f"update: time t = {t:.9g} s is not after the previous sample's {self._t:.9g} s; "
                                     "samples must come in strictly increasing time")
         n = self.robot.n
-        q_a = check_vector("q_a", q_a, n, fix="the measured actuated positions (rad or m), one per actuated joint")
+        q_a = _vector("q_a", q_a, n, "the measured actuated positions (rad or m), one per actuated joint")
         if qd_a is not None:
-            qd_a = check_vector("qd_a", qd_a, n, fix="the measured actuated velocities (rad/s or m/s), or None")
+            qd_a = _vector("qd_a", qd_a, n, "the measured actuated velocities (rad/s or m/s), or None")
         elif self._t is None:
             qd_a = np.zeros(n)
         else:
