@@ -29,8 +29,14 @@ def kd_split(K_d: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     m = K_d.shape[1]
     U, s, Vt = np.linalg.svd(K_d, full_matrices=True)
     r = m - k
-    pinv = (Vt[:r].T / s[:r]) @ U[:, :r].T
+    pinv = (Vt[:r].T / _nonzero(s[:r])) @ U[:, :r].T
     return pinv, Vt[r:].T.copy()
+
+
+def _nonzero(s: np.ndarray) -> np.ndarray:
+    """Singular values with exact zeros (a leg singularity at its exact point) as infinity: their
+    directions get zero weight in the pseudo-inverse instead of an infinite one."""
+    return np.where(s > 0.0, s, np.inf)
 
 
 def kd_split_cached(ws, K_d: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -48,7 +54,7 @@ def left_null_space_idle(ws, K_d: np.ndarray, n: int, k: int) -> tuple[np.ndarra
     nc, m = K_d.shape
     U, s, Vt = np.linalg.svd(K_d, full_matrices=True)
     r = m - k
-    ws.kd_split = (K_d.copy(), (Vt[:r].T / s[:r]) @ U[:, :r].T, Vt[r:].T.copy())
+    ws.kd_split = (K_d.copy(), (Vt[:r].T / _nonzero(s[:r])) @ U[:, :r].T, Vt[r:].T.copy())
     leg = bool(r > 0 and s[r - 1] <= 1e-9 * s[0])
     return U[:, nc - n:].T.copy(), leg
 
@@ -56,7 +62,7 @@ def left_null_space_idle(ws, K_d: np.ndarray, n: int, k: int) -> tuple[np.ndarra
 def null_split(H: np.ndarray, rank: int) -> tuple[np.ndarray, np.ndarray, float]:
     """(H^+ (cols, rows) truncated at ``rank``, the null basis (cols, cols - rank), s_rank / s_max)."""
     U, s, Vt = np.linalg.svd(H, full_matrices=True)
-    pinv = (Vt[:rank].T / s[:rank]) @ U[:, :rank].T
+    pinv = (Vt[:rank].T / _nonzero(s[:rank])) @ U[:, :rank].T
     ratio = float(s[rank - 1] / s[0]) if rank and s[0] > 0 else 0.0
     return pinv, Vt[rank:].T.copy(), ratio
 
