@@ -11,8 +11,12 @@ computed-torque controller on the nominal model at 1 kHz. Printed:
 - the base parameters: estimate, true value (the base combination of the true model), %sigma and
   z = (estimate - true) / sigma; how many are within 3 sigma; for the plain IDIM-WLS and for the
   essential parameters (``--essential``, %sigma <= 10 %: the others fixed at their nominal values);
-- the validation torque error: RMS of (identified model - true applied torque, filtered alike)
-  relative to the RMS of the true torque, per joint (the noise-free log; and the noisy one);
+- the validation torque error per joint, relative RMS (%): the identified model's torque against the
+  true model's at the validation log's states (the parameters' error alone); the identified model
+  against the true applied torque (filtered alike; the noise-free log) on the equations of moving
+  joints and on every sample (where a joint sticks the friction is static: no model of the form
+  fs sign(qd) predicts it), with the true parameters' figure beside it (the floor the encoder
+  processing puts under that comparison); and against the noisy log;
 - the controller (27) (overconstraint_free) on the identified model (written as URDF + YAML and
   loaded back) on the robot's reference crossing (the five-bar: the paper's experiment), the true
   robot as the plant: whether it crosses and returns (the planned assembly-mode sequence), its
@@ -111,12 +115,19 @@ def run(name, duration, seed=0, essential=10.0):
     for label, idt in (("IDIM-WLS, every base parameter", plain), (f"essential parameters (%sigma <= {essential:g})", ident)):
         within, count = _report(name, idt, beta_true, label)
         clean = validate(robot, idt.base, idt.estimate.beta, log_from_result(robot, res_va))
+        ref = validate(robot, idt.base, beta_true, log_from_result(robot, res_va))
+        model_err = 100.0 * np.sqrt(np.mean((clean.predicted - ref.predicted) ** 2, axis=0)) / np.sqrt(
+            np.mean(ref.predicted ** 2, axis=0))
+        print("validation: identified vs true model's torque on the validation states (RMS %): "
+              + ", ".join(f"{j} {v:.2f}" for j, v in zip(robot.actuated_joints, model_err))
+              + "; the true parameters vs the measured true torque (moving joints, the processing floor): "
+              + ", ".join(f"{v:.2f}" for v in ref.relative_rms_moving))
         print("validation torque error vs the true torque (RMS %), every sample: "
               + ", ".join(f"{j} {v:.2f}" for j, v in zip(robot.actuated_joints, clean.relative_rms))
               + "; the joints moving (the slow-joint rule): "
               + ", ".join(f"{v:.2f}" for v in clean.relative_rms_moving)
               + "; vs the noisy log, every sample: " + ", ".join(f"{v:.2f}" for v in idt.validation.relative_rms))
-        results[label] = (within, count, clean.relative_rms, clean.relative_rms_moving)
+        results[label] = (within, count, model_err, clean.relative_rms_moving)
     base, est = ident.base, ident.estimate
     if name != "fivebar" and name not in reference_robots():
         print(f"controller (27): robot '{name}' has no reference crossing (robots/<name>/reference.yaml): not run")
