@@ -18,7 +18,8 @@
 // Real-time rules: construction (load, create, reset) allocates and may take milliseconds; step(),
 // estimate(), saturate() and the accessors allocate nothing and throw nothing (checked by a test
 // with a counting allocator: 10,000 steps of each law on each built-in robot). Each object is for
-// one thread at a time; a step uses about 0.5 MB of stack (the kernels' small matrices live there).
+// one thread at a time. The kernels' small matrices live on the stack: a thread running them needs
+// 0.65-0.75 MB of it (measured on the built-in robots, plant included); give it 2 MB (Linux: 8 MB default).
 #pragma once
 
 #include <cstddef>
@@ -240,7 +241,7 @@ class Plant {
   void measure(double* q_a, double* qd_a) const noexcept;
   double t() const noexcept;
   const double* q() const noexcept;  // (nq,)
-  //: the true proximity delta of the current configuration (eq. 7; NaN where it is not closed)
+  //: the true proximity delta of the current configuration (eq. 7; the plant keeps its closures)
   double delta() noexcept;
   //: the platform coordinates x (n,) of the current configuration (m, rad: roll-pitch-yaw for a free flyer)
   void platform(double* x) const noexcept;
