@@ -3,7 +3,8 @@
     python scripts/identification_validation.py [--robots fivebar,3rrr,gough_stewart] [--duration 10]
 
 Per robot: a true robot (the plant with every body's mass and inertia and every motor's friction
-scaled by its own factor in [0.7, 1.3], 16-bit encoders, 1 % torque noise;
+scaled by its own factor in [0.7, 1.3], 16-bit encoders (per motor turn; a 10 mm screw lead on the
+6-UPS's prismatic actuators), 1 % torque noise;
 identification.simulated), an identification log along an optimised excitation
 (plan_excitation, seed 0) and a validation log along another one (seed 1), both tracked by the
 computed-torque controller on the nominal model at 1 kHz. Printed:
