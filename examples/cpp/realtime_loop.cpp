@@ -10,7 +10,8 @@
 // max_us), the heap allocations made inside the steps after construction (counted by the allocator
 // replaced below: operator new/delete and malloc/free), the periods run and, with --paper, the outcome
 // of the paper's experiment as parallel_ctc's simulate reports it (crossed, returned, max_error).
-// Without --paper the file's reference repeats (a cyclic run of S seconds). The loop keeps real time
+// With --paper, --seconds is optional (default the experiment's duration; a longer run holds the
+// reference's end, as simulate's duration=). Without --paper the file's reference repeats (a cyclic run of S s). The loop keeps real time
 // (clock_nanosleep to each period's start) unless --free-run; --log FILE writes the run as a CSV log
 // (t [s], q:<joint>, tau:<joint> applied, qd:<joint>), the format `parallel-ctc replay` reads;
 // --rt-priority P locks the memory and runs the loop at SCHED_FIFO priority P (root or CAP_SYS_NICE).
