@@ -11,8 +11,9 @@
 // replaced below: operator new/delete and malloc/free), the periods run and, with --paper, the outcome
 // of the paper's experiment as parallel_ctc's simulate reports it (crossed, returned, max_error).
 // With --paper, --seconds is optional (default the experiment's duration; a longer run holds the
-// reference's end, as simulate's duration=). Without --paper the file's reference repeats (a cyclic run of S s). The loop keeps real time
-// (clock_nanosleep to each period's start) unless --free-run; --log FILE writes the run as a CSV log
+// reference's end, as simulate's duration=). Without --paper the file's reference repeats (a cyclic
+// run of S s). The loop keeps real time (clock_nanosleep to each period's start) unless --free-run;
+// --log FILE writes the run as a CSV log
 // (t [s], q:<joint>, tau:<joint> applied, qd:<joint>), the format `parallel-ctc replay` reads;
 // --rt-priority P locks the memory and runs the loop at SCHED_FIFO priority P (root or CAP_SYS_NICE).
 #include <parallel_ctc/realtime.hpp>
