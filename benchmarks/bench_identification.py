@@ -10,9 +10,9 @@ clock and CPU time and its peak resident memory (``ru_maxrss``; the package and 
 about 150 MB of it). The target of issue 21: under 30 s and under 1 GB.
 
 Measured on the project's 2-core machine (other jobs running), the pure-Python kernels, a 10 s log at
-1 kHz of the 6-UPS (10001 samples; 142 standard, 94 base parameters; 197 samples kept after the
-decimation by 20 and the slow-sample rule): wall 1.0 s, CPU 0.7 s, peak RSS 174 MB. Simulating the
-log (not timed above) took 162 s.
+1 kHz of the 6-UPS (10001 samples; 142 standard, 94 base parameters; 1237 samples kept after the
+decimation by 8 at the 50 Hz cut-off): wall 5.8 s, CPU 5.8 s, peak RSS 196 MB (at 20 Hz and a
+decimation by 20: 1.0 s, 174 MB). Simulating the log (not timed above) took 162 s.
 """
 
 from __future__ import annotations
