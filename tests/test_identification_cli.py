@@ -113,3 +113,30 @@ def test_bad_logs_are_one_line_and_write_nothing(capsys, tmp_path):
         assert not out.exists(), path
     rc, _, err = run_cli(capsys, ["identify", "fivebar", "--log", tmp_path / "still.csv", "--friction", "dry"])
     one_line(rc, err, ["--friction", "coulomb, viscous"])
+
+
+def test_consistent_without_cvxpy_names_the_install(capsys, logs, monkeypatch):
+    import sys
+
+    ident_log, _, _ = logs
+    monkeypatch.setitem(sys.modules, "cvxpy", None)  # import cvxpy raises ImportError
+    rc, _, err = run_cli(capsys, ["identify", "fivebar", "--log", ident_log, "--consistent"])
+    one_line(rc, err, ["needs cvxpy", 'pip install "parallel-ctc[identify]"'])
+
+
+def test_essential_and_consistent_together_are_refused(capsys, logs, tmp_path):
+    ident_log, _, _ = logs
+    rc, _, err = run_cli(capsys, ["identify", "fivebar", "--log", ident_log, "--essential", 10, "--consistent",
+                                  "--out", tmp_path / "o"])
+    one_line(rc, err, ["--essential or --consistent"])
+    assert not (tmp_path / "o").exists()
+
+
+def test_essential_fixes_the_viscous_terms_of_a_plant_without_them(capsys, logs):
+    ident_log, _, _ = logs
+    rc, text, err = run_cli(capsys, ["identify", "fivebar", "--log", ident_log, "--essential", 10, "--json"])
+    assert rc == 0, err
+    d = json.loads(text)
+    assert set(d["fixed_not_essential"]) <= {"fv:q1", "fv:q2"} and d["fixed_not_essential"]
+    fixed = [r for r in d["base_parameters"] if not r["identified"]]
+    assert all(r["value"] == r["nominal"] == 0.0 and r["rel_std_percent"] is None for r in fixed)
