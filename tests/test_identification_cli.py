@@ -121,7 +121,7 @@ def test_consistent_without_cvxpy_names_the_install(capsys, logs, monkeypatch):
     ident_log, _, _ = logs
     monkeypatch.setitem(sys.modules, "cvxpy", None)  # import cvxpy raises ImportError
     rc, _, err = run_cli(capsys, ["identify", "fivebar", "--log", ident_log, "--consistent"])
-    one_line(rc, err, ["needs cvxpy", 'pip install "parallel-ctc[identify]"'])
+    one_line(rc, err, ["needs cvxpy", 'pip install "parallel_ctc[identify]"'])
 
 
 def test_essential_and_consistent_together_are_refused(capsys, logs, tmp_path):

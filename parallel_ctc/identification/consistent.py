@@ -30,7 +30,7 @@ __all__ = ["consistent_standard", "pseudo_inertia", "MU"]
 #: relative weight of the pull towards the nominal parameters
 MU = 1e-10
 
-_HINT = 'the physically consistent estimate needs cvxpy: pip install "parallel-ctc[identify]" (or pip install cvxpy)'
+_HINT = 'the physically consistent estimate needs cvxpy: pip install "parallel_ctc[identify]" (or pip install cvxpy)'
 
 
 def _cvxpy():
