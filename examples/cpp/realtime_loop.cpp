@@ -239,6 +239,111 @@ void touch_stack() {
   for (size_t i = 0; i < sizeof(buffer); i += 4096) buffer[i] = 0;
 }
 
+// the loop's record: every buffer made before it starts
+struct Run {
+  explicit Run(int n, int rows)
+      : qa(n), qda(n), tau(n), tau_a(n), step_us(rows), delta(rows), x(size_t(rows) * n), log_qa(size_t(rows) * n),
+        log_tau(size_t(rows) * n), log_qda(size_t(rows) * n), mode_est(rows) {}
+  std::vector<double> qa, qda, tau, tau_a, step_us, delta, x, log_qa, log_tau, log_qda;
+  std::vector<int> mode_est;
+  double max_error = 0.0;
+  long overruns = 0, plant_allocations = 0;
+  int done = 0;
+  std::string failure;
+};
+
+// sleep to the next period's start (absolute); a late period restarts the schedule from now
+void wait_next(timespec& next, long period_ns, long& overruns) {
+  next.tv_nsec += period_ns;
+  while (next.tv_nsec >= 1000000000L) {
+    next.tv_nsec -= 1000000000L;
+    ++next.tv_sec;
+  }
+  timespec now{};
+  clock_gettime(CLOCK_MONOTONIC, &now);
+  if (now.tv_sec > next.tv_sec || (now.tv_sec == next.tv_sec && now.tv_nsec > next.tv_nsec)) {
+    ++overruns;  // the period's work (or the wake-up) was late
+    next = now;
+  } else {
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+  }
+}
+
+// the loop: read the encoders, step (timed, allocations counted), saturate, log, the plant's period
+void loop(const Args& a, pc::Plant& plant, pc::Controller& ctl, int rows, double dtc, Run& r) {
+  const int n = ctl.n();
+  using clock = std::chrono::steady_clock;
+  timespec next{};
+  clock_gettime(CLOCK_MONOTONIC, &next);
+  const long period_ns = long(std::lround(dtc * 1e9));
+  for (int k = 0; k < rows; ++k) {
+    const double t = k * dtc;
+    plant.measure(r.qa.data(), r.qda.data());
+    if (a.paper) {
+      r.delta[k] = plant.delta();
+      plant.platform(&r.x[size_t(k) * n]);
+    }
+    counting = true;
+    const auto t0 = clock::now();
+    const pc::Status s = ctl.step(t, r.qa, r.qda, r.tau);
+    const auto t1 = clock::now();
+    counting = false;
+    r.step_us[k] = std::chrono::duration<double, std::micro>(t1 - t0).count();
+    if (s != pc::Status::ok) {
+      r.failure = std::string("controller stopped at t=") + std::to_string(t) + " s: " + pc::status_name(s) + ": " +
+                  pc::status_message(s);
+      return;
+    }
+    r.mode_est[k] = ctl.estimate().assembly_mode;
+    for (int j = 0; j < n; ++j) r.max_error = std::max(r.max_error, std::abs(r.qa[j] - ctl.q_a_desired()[j]));
+    ctl.saturate(r.tau.data(), r.tau_a.data());
+    std::copy(r.qa.begin(), r.qa.end(), r.log_qa.begin() + long(k) * n);
+    std::copy(r.tau_a.begin(), r.tau_a.end(), r.log_tau.begin() + long(k) * n);
+    std::copy(r.qda.begin(), r.qda.end(), r.log_qda.begin() + long(k) * n);
+    r.done = k + 1;
+    if (a.paper && k == rows - 1) return;  // (the last row: no period after it, as simulate)
+    const long before = allocations.load();
+    counting = true;  // (the plant's allocations counted apart)
+    const pc::Status ps = plant.period(r.tau_a.data(), r.tau_a.size());
+    counting = false;
+    r.plant_allocations += allocations.load() - before;
+    allocations -= allocations.load() - before;
+    if (ps != pc::Status::ok) {
+      r.failure = std::string("plant stopped at t=") + std::to_string(t) + " s: " + pc::status_name(ps);
+      return;
+    }
+    if (!a.free_run) wait_next(next, period_ns, r.overruns);
+  }
+}
+
+void print_result(const Args& a, const pc::Robot& robot, const pc::Controller& ctl, double dtc, int rows, Run& r) {
+  const int timed = std::min(rows, std::max(1, r.failure.empty() ? r.done : r.done + 1));
+  std::vector<double> sorted(r.step_us.begin(), r.step_us.begin() + timed);
+  std::sort(sorted.begin(), sorted.end());
+  std::printf("{\"robot\": \"%s\", \"controller\": \"%s\", \"periods\": %d, \"control_period_s\": %g, "
+              "\"median_us\": %.3f, \"p99_us\": %.3f, \"p999_us\": %.3f, \"max_us\": %.3f, \"allocations\": %ld, "
+              "\"plant_allocations\": %ld, \"paced\": %s, \"overruns\": %ld, \"scheduler\": \"%s\"",
+              robot.name().c_str(), a.controller.c_str(), r.done, dtc, percentile(sorted, 0.5), percentile(sorted, 0.99),
+              percentile(sorted, 0.999), sorted.back(), allocations.load(), r.plant_allocations,
+              a.free_run ? "false" : "true", r.overruns,
+              a.rt_priority > 0 ? ("SCHED_FIFO " + std::to_string(a.rt_priority)).c_str() : "SCHED_OTHER");
+  if (a.paper) {
+    const Outcome o = outcome(robot, ctl, r.done, !r.failure.empty(), dtc, r.delta, r.mode_est, r.x);
+    bool pri = robot.actuated_is_prismatic()[0], mixed = false;
+    for (bool p : robot.actuated_is_prismatic()) mixed = mixed || p != pri;
+    std::string modes;
+    for (int m : o.modes) modes += (modes.empty() ? "" : ", ") + std::to_string(m);
+    std::printf(", \"experiment\": \"%s\", \"crossed\": %s, \"plant_crossed\": %s, \"returned\": %s, "
+                "\"assembly_modes\": [%s], \"estimator_mode_mismatch_steps\": %ld, \"max_error\": %.17g, "
+                "\"max_error_unit\": \"%s\"",
+                robot.experiment().name.c_str(), o.crossed ? "true" : "false", o.plant_crossed ? "true" : "false",
+                o.returned ? "true" : "false", modes.c_str(), o.mismatch, r.max_error,
+                mixed ? "rad|m" : (pri ? "m" : "rad"));
+  }
+  if (r.failure.empty()) std::printf(", \"failure\": null}\n");
+  else std::printf(", \"failure\": \"%s\"}\n", r.failure.c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -253,100 +358,13 @@ int main(int argc, char** argv) {
   auto ctl = pc::Controller::create(robot, a.controller, &err, nullptr, &ref);
   auto plant = pc::Plant::create(robot, &err);
   if (!ctl || !plant) usage_error(err);
-  const int n = robot->n();
   const double T = a.seconds > 0 ? a.seconds : robot->experiment().duration;
   const int rows = a.paper ? int(std::lround(T / dtc)) + 1 : int(std::lround(T / dtc));
-  // every buffer of the loop made before it starts
-  std::vector<double> qa(n), qda(n), tau(n), tau_a(n), step_us(rows), delta(rows), x(size_t(rows) * n);
-  std::vector<double> log_qa(size_t(rows) * n), log_tau(size_t(rows) * n), log_qda(size_t(rows) * n);
-  std::vector<int> mode_est(rows);
-  double max_error = 0.0;
-  long overruns = 0, plant_allocations = 0;
-  int done = 0;
-  std::string failure;
+  Run r(robot->n(), rows);
   if (a.rt_priority > 0) go_real_time(a.rt_priority);
   touch_stack();
-  using clock = std::chrono::steady_clock;
-  timespec next{};
-  clock_gettime(CLOCK_MONOTONIC, &next);
-  const long period_ns = long(std::lround(dtc * 1e9));
-  for (int k = 0; k < rows; ++k) {
-    const double t = k * dtc;
-    plant->measure(qa.data(), qda.data());
-    if (a.paper) {
-      delta[k] = plant->delta();
-      plant->platform(&x[size_t(k) * n]);
-    }
-    counting = true;
-    const auto t0 = clock::now();
-    const pc::Status s = ctl->step(t, qa, qda, tau);
-    const auto t1 = clock::now();
-    counting = false;
-    step_us[k] = std::chrono::duration<double, std::micro>(t1 - t0).count();
-    if (s != pc::Status::ok) {
-      failure = std::string("controller stopped at t=") + std::to_string(t) + " s: " + pc::status_name(s) + ": " +
-                pc::status_message(s);
-      break;
-    }
-    mode_est[k] = ctl->estimate().assembly_mode;
-    for (int j = 0; j < n; ++j) max_error = std::max(max_error, std::abs(qa[j] - ctl->q_a_desired()[j]));
-    ctl->saturate(tau.data(), tau_a.data());
-    std::copy(qa.begin(), qa.end(), log_qa.begin() + long(k) * n);
-    std::copy(tau_a.begin(), tau_a.end(), log_tau.begin() + long(k) * n);
-    std::copy(qda.begin(), qda.end(), log_qda.begin() + long(k) * n);
-    done = k + 1;
-    if (a.paper && k == rows - 1) break;  // (the last row: no period after it, as simulate)
-    const long before = allocations.load();
-    counting = true;
-    const pc::Status ps = plant->period(tau_a.data(), tau_a.size());
-    counting = false;
-    plant_allocations += allocations.load() - before;
-    allocations -= allocations.load() - before;
-    if (ps != pc::Status::ok) {
-      failure = std::string("plant stopped at t=") + std::to_string(t) + " s: " + pc::status_name(ps);
-      break;
-    }
-    if (!a.free_run) {
-      next.tv_nsec += period_ns;
-      while (next.tv_nsec >= 1000000000L) {
-        next.tv_nsec -= 1000000000L;
-        ++next.tv_sec;
-      }
-      timespec now{};
-      clock_gettime(CLOCK_MONOTONIC, &now);
-      if (now.tv_sec > next.tv_sec || (now.tv_sec == next.tv_sec && now.tv_nsec > next.tv_nsec)) {
-        ++overruns;  // the period's work (or the wake-up) was late: the schedule restarts from now
-        next = now;
-      } else {
-        clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
-      }
-    }
-  }
-  const int timed = std::max(1, failure.empty() ? done : done + 1);
-  std::vector<double> sorted(step_us.begin(), step_us.begin() + std::min(timed, rows));
-  std::sort(sorted.begin(), sorted.end());
-  std::printf("{\"robot\": \"%s\", \"controller\": \"%s\", \"periods\": %d, \"control_period_s\": %g, "
-              "\"median_us\": %.3f, \"p99_us\": %.3f, \"p999_us\": %.3f, \"max_us\": %.3f, \"allocations\": %ld, "
-              "\"plant_allocations\": %ld, \"paced\": %s, \"overruns\": %ld, \"scheduler\": \"%s\"",
-              robot->name().c_str(), a.controller.c_str(), done, dtc, percentile(sorted, 0.5),
-              percentile(sorted, 0.99), percentile(sorted, 0.999), sorted.back(), allocations.load(),
-              plant_allocations, a.free_run ? "false" : "true", overruns,
-              a.rt_priority > 0 ? ("SCHED_FIFO " + std::to_string(a.rt_priority)).c_str() : "SCHED_OTHER");
-  if (a.paper) {
-    const Outcome o = outcome(*robot, *ctl, done, !failure.empty(), dtc, delta, mode_est, x);
-    bool pri = robot->actuated_is_prismatic()[0], mixed = false;
-    for (bool p : robot->actuated_is_prismatic()) mixed = mixed || p != pri;
-    std::string modes;
-    for (int m : o.modes) modes += (modes.empty() ? "" : ", ") + std::to_string(m);
-    std::printf(", \"experiment\": \"%s\", \"crossed\": %s, \"plant_crossed\": %s, \"returned\": %s, "
-                "\"assembly_modes\": [%s], \"estimator_mode_mismatch_steps\": %ld, \"max_error\": %.17g, "
-                "\"max_error_unit\": \"%s\"",
-                robot->experiment().name.c_str(), o.crossed ? "true" : "false", o.plant_crossed ? "true" : "false",
-                o.returned ? "true" : "false", modes.c_str(), o.mismatch, max_error,
-                mixed ? "rad|m" : (pri ? "m" : "rad"));
-  }
-  if (failure.empty()) std::printf(", \"failure\": null}\n");
-  else std::printf(", \"failure\": \"%s\"}\n", failure.c_str());
-  if (!a.log.empty()) write_log(a.log, *robot, done, dtc, log_qa, log_tau, log_qda);
+  loop(a, *plant, *ctl, rows, dtc, r);
+  print_result(a, *robot, *ctl, dtc, rows, r);
+  if (!a.log.empty()) write_log(a.log, *robot, r.done, dtc, r.log_qa, r.log_tau, r.log_qda);
   return 0;
 }

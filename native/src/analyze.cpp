@@ -274,6 +274,18 @@ AnalyzeOut finish(Workspace& ws, const CVec& q, bool leg, bool orthonormal, bool
   return o;
 }
 
+// (t0, t1) scaled to a unit vector whose largest component is positive
+inline void unit_positive(double& t0, double& t1) {
+  const double nt = std::sqrt(t0 * t0 + t1 * t1);
+  t0 /= nt;
+  t1 /= nt;
+  const bool flip = std::abs(t1) > std::abs(t0) ? t1 < 0 : t0 < 0;
+  if (flip) {
+    t0 = -t0;
+    t1 = -t1;
+  }
+}
+
 AnalyzeOut analyze_2(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
   const Robot& R = *ws.robot;
   const Mat& A = ws.A;
@@ -321,18 +333,7 @@ AnalyzeOut analyze_2(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
     delta = det != 0 ? std::copysign(ratio, det) : 0.0;
     cond_J = s1 > 0 ? s0 / s1 : INF;
   }
-  const double nt = std::sqrt(t0 * t0 + t1 * t1);
-  t0 /= nt;
-  t1 /= nt;
-  if (std::abs(t1) > std::abs(t0)) {
-    if (t1 < 0) {
-      t0 = -t0;
-      t1 = -t1;
-    }
-  } else if (t0 < 0) {
-    t0 = -t0;
-    t1 = -t1;
-  }
+  unit_positive(t0, t1);
   ws.t_s << t0, t1;
   const bool type2 = rank_loss > 0 || typeA;
   rank_loss = std::max(rank_loss, int(typeA));
