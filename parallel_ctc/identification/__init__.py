@@ -13,7 +13,7 @@ URDF + closure YAML that :func:`parallel_ctc.load_robot` reads.
 from .base import COEFF_TOL, RANK_RTOL, BaseParameters, base_parameters, random_states
 from .estimation import Estimate, FilterConfig, Observations, estimate, filter_log, observations
 from .excitation import ExcitationPlan, excitation_spline, normalized_condition, plan_excitation
-from .identify import Identification, Validation, identify, validate
+from .pipeline import Identification, Validation, identify, validate
 from .regressor import INERTIAL_NAMES, ParameterSet, actuation_map, closed_loop_regressor, parameter_set
 from .writer import identified_model, physically_consistent, write_identified
 
