@@ -244,3 +244,19 @@ def test_identified_model_files_load_and_reproduce_the_identified_dynamics(name,
         v, a = _state(robot, d1, q, rng)
         t1 = pc.inverse_dynamics(expected, d1, q, v, a)
         np.testing.assert_allclose(pc.inverse_dynamics(loaded, d2, q, v, a), t1, rtol=1e-9, atol=1e-11)
+
+
+def test_idle_keep_is_refused_and_idle_lock_identifies():
+    """A rod spinning between two ball joints: locked (the default) the regressor is (6); kept, refused."""
+    from test_idle_keep import load
+
+    locked = load("rod_leg", "lock")
+    data = locked.create_data()
+    params = parameter_set(locked, bodies="all")
+    rng = np.random.default_rng(1)
+    for q in random_closed_configs(locked, 2, seed=2):
+        v, a = _state(locked, data, q, rng)
+        Y, known = closed_loop_regressor(locked, data, q, v, a, params)
+        np.testing.assert_allclose(Y @ params.nominal + known, pc.inverse_dynamics(locked, data, q, v, a), atol=1e-9)
+    with pytest.raises(InvalidInputError, match="idle: keep.*identify it with idle: lock"):
+        parameter_set(load("rod_leg", "keep"))

@@ -103,9 +103,14 @@ def parameter_set(robot, *, friction=("coulomb", "viscous"), passive_friction=Fa
     massless ones, as the DexTAR's distal links or the virtual links of a platform chain, are
     known: they stay zero and are not identified), ``"all"`` every body, or a list of body (link)
     or joint names. ``friction``: a subset of ``("coulomb", "viscous")`` on every actuated joint
-    (and every passive one with ``passive_friction``). InvalidInputError for unknown names.
+    (and every passive one with ``passive_friction``). InvalidInputError for unknown names, and for a
+    robot loaded with ``idle: keep`` (not supported).
     """
     model = robot.model
+    if getattr(robot.python_kernels, "n_idle", 0):
+        raise InvalidInputError(f"robot '{robot.name}' keeps idle motions (idle: keep): its (6) uses a truncated "
+                                "pseudo-inverse of K_d that the regressor does not follow; identify it with idle: lock "
+                                "(the default; the locked spins carry no inertia)")
     friction = tuple(friction)
     for kind in friction:
         if kind not in FRICTION_KINDS:
