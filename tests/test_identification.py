@@ -260,3 +260,20 @@ def test_idle_keep_is_refused_and_idle_lock_identifies():
         np.testing.assert_allclose(Y @ params.nominal + known, pc.inverse_dynamics(locked, data, q, v, a), atol=1e-9)
     with pytest.raises(InvalidInputError, match="idle: keep.*identify it with idle: lock"):
         parameter_set(load("rod_leg", "keep"))
+
+
+def test_samples_in_the_type2_band_are_excluded_and_counted(paper):
+    """The paper's crossing at 1 kHz, no decimation: the samples with |delta| < eps are left out, the
+    assembly mode is followed through the crossing (the kept states after it are in the other mode)."""
+    robot = get_robot("fivebar")
+    _, js = paper
+    params = parameter_set(robot, friction=("coulomb",))
+    cfg = FilterConfig(decimation=1, min_speed=0.0, torque_lag=0.0)
+    obs = observations(robot, js.time, js.q_a, np.zeros_like(js.q_a), params, config=cfg)
+    assert obs.excluded_singular > 0 and len(obs.t) + obs.excluded_singular == obs.n_total
+    data = robot.create_data()
+    deltas = np.array([pc.analyze(robot, data, q).delta for q in obs.q])
+    assert np.all(np.abs(deltas) >= robot.eps)
+    planned = np.interp(obs.t, js.time, js.delta)
+    assert np.all(np.sign(deltas) == np.sign(planned))  # the plan's mode at every kept sample
+    assert len(np.unique(np.sign(deltas))) == 2
