@@ -277,3 +277,15 @@ def test_samples_in_the_type2_band_are_excluded_and_counted(paper):
     planned = np.interp(obs.t, js.time, js.delta)
     assert np.all(np.sign(deltas) == np.sign(planned))  # the plan's mode at every kept sample
     assert len(np.unique(np.sign(deltas))) == 2
+
+
+def test_a_negative_friction_is_written_as_zero_and_said(tmp_path):
+    robot = get_robot("fivebar")
+    params = parameter_set(robot)
+    pi = params.nominal.copy()
+    pi[params.index("fv:q2")] = -0.01  # a frictionless joint identified slightly negative
+    with pytest.warns(UserWarning, match=r"fv:q2 = -0.01 N m s/rad written as 0"):
+        _, yaml = write_identified(robot, params, pi, tmp_path)
+    loaded = pc.load_robot(yaml)
+    assert loaded.model.damping[loaded.idx_a[1]] == 0.0
+    assert loaded.model.friction[loaded.idx_a[1]] == pytest.approx(0.37)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import re
 import shutil
+import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -189,11 +190,14 @@ def identified_texts(robot, params, pi):
 
 def write_identified(robot, params, pi, out_dir) -> tuple[Path, Path]:
     """Write ``out_dir/<robot>_identified.urdf`` and ``.yaml`` (module docstring); returns their paths.
-    Both files are written or neither (atomically); relative meshes are copied first."""
+    Both files are written or neither (atomically); relative meshes are copied first. A value that
+    could not be written as identified (a negative friction coefficient, written as 0) is a UserWarning."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InvalidInputError(f"--out '{out}' exists and is not a folder; give a folder")
-    urdf_name, urdf_text, yaml_name, yaml_text, meshes, _ = identified_texts(robot, params, pi)
+    urdf_name, urdf_text, yaml_name, yaml_text, meshes, notes = identified_texts(robot, params, pi)
+    for note in notes:  # what could not be written as identified is said, never silent
+        warnings.warn(f"identified model of '{robot.name}': {note}", UserWarning, stacklevel=2)
     out.mkdir(parents=True, exist_ok=True)
     copy_meshes(meshes, out)
     paths = (out / urdf_name, out / yaml_name)
