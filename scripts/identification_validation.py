@@ -46,6 +46,7 @@ EXCITATION = {  # duration per period (s), waypoints per period, optimiser budge
     "fivebar": (1.0, 4, 150),
     "3rrr": (1.0, 4, 150),
     "gough_stewart": (2.0, 3, 80),
+    "delta": (1.0, 3, 100),
 }
 
 

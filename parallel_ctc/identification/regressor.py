@@ -161,7 +161,7 @@ def _dof_is_prismatic(model, i) -> bool:
     for j in range(1, model.njoints):
         jm = model.joints[j]
         if jm.idx_v <= i < jm.idx_v + jm.nv:
-            return jm.shortname().startswith(("JointModelP", "JointModelPrismatic"))
+            return jm.shortname() in ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
     return False
 
 
