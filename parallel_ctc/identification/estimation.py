@@ -25,7 +25,8 @@ Data processing (Gautier's IDIM with parallel decimation), for a log sampled at 
    forward-backward filter and of the differences);
 4. the closed states from the forward geometric model along the log (continuation from the
    configuration nearest the reference, so the assembly mode is followed through Type-2
-   crossings), v and a from the actuated rates (16);
+   crossings; a sample where the solve fails, next to the singularity, is excluded with those of
+   step 6), v and a from the actuated rates (16);
 5. with Coulomb friction identified, the equation (row) of an actuated joint at a sample where it
    moves slower than ``min_speed`` (default 20 %) of its peak speed in the log is excluded and
    counted (``excluded_slow``; the other joints' equations of that sample are kept: an actuator's
@@ -45,7 +46,7 @@ IDIM-WLS: the stacked base observation matrix W_b (rows, r) and torques y, ordin
 per-joint residual variances ``sigma_j^2 = ||y_j - W_j beta||^2 / (N_j (1 - r / rows))`` (N_j the rows of
 joint j), then weighted least squares
 with the rows of joint j divided by sigma_j. Covariance ``C = sigma_w^2 (W_w^T W_w)^-1`` with
-``sigma_w^2 = ||rho_w||^2 / (n N - r)``; relative standard deviation ``%sigma_i = 100 sqrt(C_ii) /
+``sigma_w^2 = ||rho_w||^2 / (rows - r)``; relative standard deviation ``%sigma_i = 100 sqrt(C_ii) /
 |beta_i|``.
 """
 
