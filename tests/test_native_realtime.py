@@ -188,3 +188,15 @@ def test_realtime_loop_bad_arguments_exit_2(built):
                  ["--robot", files / "3rrr.pctc", "--controller", "ctc", "--paper"]):
         r = subprocess.run([str(loop), *map(str, args)], capture_output=True, text=True, timeout=60)
         assert r.returncode == 2 and r.stdout == "" and r.stderr.startswith("realtime_loop: error: "), r.stderr
+
+
+def test_native_prefix_names_the_installed_cmake_package(built, capsys):
+    """``native-prefix`` prints the folder holding the header, the library and the CMake config;
+    ``--cmake-dir`` the config's own folder (parallel_ctc_DIR)."""
+    assert cli_main(["native-prefix"]) == 0
+    root = Path(capsys.readouterr().out.strip())
+    assert (root / "include" / "parallel_ctc" / "realtime.hpp").is_file()
+    assert (root / "lib" / "libparallel_ctc.so").is_file()
+    assert cli_main(["native-prefix", "--cmake-dir"]) == 0
+    cmake_dir = Path(capsys.readouterr().out.strip())
+    assert cmake_dir == root / "lib" / "cmake" / "parallel_ctc" and (cmake_dir / "parallel_ctcConfig.cmake").is_file()
