@@ -36,7 +36,7 @@ import numpy as np
 
 import parallel_ctc as pc
 from parallel_ctc.experiments import load_reference, reference_config, reference_plan, reference_robots
-from parallel_ctc.identification import identify, plan_excitation, validate, write_identified
+from parallel_ctc.identification import FilterConfig, identify, plan_excitation, validate, write_identified
 from parallel_ctc.identification.simulated import simulated_log, true_plant_config, true_robot
 from parallel_ctc.identification.regressor import parameter_set
 from parallel_ctc.logs import log_from_result
@@ -48,6 +48,9 @@ EXCITATION = {  # duration per period (s), waypoints per period, optimiser budge
     "gough_stewart": (2.0, 3, 80),
     "delta": (1.0, 3, 100),
 }
+#: the filter's cut-off (Hz) per robot: the default 50 Hz except the delta, whose 16-bit encoders
+#: differentiated twice at 50 Hz biased its 40 base parameters (22 within 3 sigma; 40 at 20 Hz)
+CUTOFF = {"delta": 20.0}
 
 
 def _crossing(robot_ctrl, robot_true, name):
@@ -106,18 +109,20 @@ def run(name, duration, seed=0, essential=10.0):
         if res.failure:
             raise SystemExit(f"{name}: the excitation run failed: {res.failure}")
     t0 = time.time()
-    plain = identify(robot, log_id, validation_log=log_va)
+    fc = FilterConfig(cutoff=CUTOFF.get(name, 50.0))
+    plain = identify(robot, log_id, validation_log=log_va, config=fc)
     t_ident = time.time() - t0
-    ident = identify(robot, log_id, validation_log=log_va, essential=essential)
+    ident = identify(robot, log_id, validation_log=log_va, essential=essential, config=fc)
     beta_true = plain.base.from_standard(parameter_set(truth).nominal)
     print(f"\n== {name}: {plain.base.rank} base parameters of {plain.base.params.size} standard; excitation cond "
           f"{ex_id.initial_condition_number:.3g} -> {ex_id.condition_number:.3g} (planned in {t_plan:.1f} s); "
-          f"log cond {plain.condition_number:.3g}; identification {t_ident:.1f} s for {duration:g} s at 1 kHz")
+          f"log cond {plain.condition_number:.3g}; identification {t_ident:.1f} s for {duration:g} s at 1 kHz "
+          f"(cut-off {fc.cutoff:g} Hz)")
     results = {}
     for label, idt in (("IDIM-WLS, every base parameter", plain), (f"essential parameters (%sigma <= {essential:g})", ident)):
         within, count = _report(name, idt, beta_true, label)
-        clean = validate(robot, idt.base, idt.estimate.beta, log_from_result(robot, res_va))
-        ref = validate(robot, idt.base, beta_true, log_from_result(robot, res_va))
+        clean = validate(robot, idt.base, idt.estimate.beta, log_from_result(robot, res_va), config=fc)
+        ref = validate(robot, idt.base, beta_true, log_from_result(robot, res_va), config=fc)
         model_err = 100.0 * np.sqrt(np.mean((clean.predicted - ref.predicted) ** 2, axis=0)) / np.sqrt(
             np.mean(ref.predicted ** 2, axis=0))
         print("validation: identified vs true model's torque on the validation states (RMS %): "
