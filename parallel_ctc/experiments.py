@@ -49,18 +49,38 @@ def demo_config(robot, omega=40.0, eta=PAPER_ETA) -> ControllerConfig:
                                               torque_limit=None if robot.actuator_limits is None else tuple(robot.actuator_limits))
 
 
+def check_model(robot, model):
+    """``model`` (a robot description the controllers compute with, e.g. the output of
+    ``parallel-ctc identify``) checked to describe ``robot`` (the plant): the same actuated joints
+    in the same order, the same number of platform coordinates and the same closures; returns
+    ``model`` (``robot`` when None). Raises InvalidInputError naming the first difference."""
+    if model is None:
+        return robot
+    for what, a, b in (("actuated joints", robot.actuated_joints, model.actuated_joints),
+                       ("platform coordinates", robot.n, model.n),
+                       ("closures", [c.name for c in robot.closures], [c.name for c in model.closures]),
+                       ("tree joints", list(robot.model.names), list(model.model.names))):
+        if a != b:
+            raise InvalidInputError(f"model '{model.name}' does not describe robot '{robot.name}': its {what} are {b}, "
+                                    f"the robot's {a}; give a description of the same mechanism (e.g. identify's output)")
+    return model
+
+
 def paper_experiment(robot, *, controllers=None, duration=0.8, plant=DEMO_PLANT, config=None, eta=PAPER_ETA,
-                     plan=None, reference=None, progress=None):
+                     plan=None, reference=None, progress=None, model=None):
     """Run the controllers on the paper's trajectory; returns (plan, reference, {name: SimulationResult}).
 
-    ``progress``: passed to every :func:`~parallel_ctc.simulation.simulate` (control periods)."""
+    ``progress``: passed to every :func:`~parallel_ctc.simulation.simulate` (control periods).
+    ``model``: the robot description the controllers compute with (default ``robot``; see
+    :func:`check_model`), the plant being ``robot`` under ``plant``'s model errors."""
+    ctrl_robot = check_model(robot, model)
     plan = plan or paper_trajectory(robot, duration=duration)
     js = reference or plan.sample(np.arange(0.0, plan.trajectory.times[-1] + 1e-9, plant.control_period))
     ref = Reference.from_joint_trajectory(js)
     cfg = config or demo_config(robot, eta=eta)
     out = {}
     for name in controllers or list(CONTROLLERS):
-        ctrl = make_controller(name, robot, ref, cfg, q0=js.q[0])
+        ctrl = make_controller(name, ctrl_robot, ref, cfg, q0=js.q[0])
         out[name] = simulate(robot, ctrl, js, config=plant, targets=PAPER_TARGETS(duration), progress=progress)
     return plan, js, out
 
@@ -374,14 +394,15 @@ def reference_config(robot, ref: ReferenceCrossing, platform_wrench=None) -> Con
 
 
 def reference_experiment(robot, ref: ReferenceCrossing, *, controllers=None, duration=None, plant=None, config=None,
-                         plan=None, reference=None, progress=None):
+                         plan=None, reference=None, progress=None, model=None):
     """Run the controllers on ``ref``'s crossing, as :func:`paper_experiment` does for the five-bar:
     returns (plan, sampled plan, {name: SimulationResult}).
 
     ``plant`` defaults to ``ref.plant`` (model errors, friction, saturation at the actuator
     limits); ``config`` to :func:`reference_config` (gains critically damped at ``ref.omega``,
     ``ref.eta``, the saturation ``ref.torque_limit``, ``ref.platform_wrench``); the targets of
-    ``returned`` are the rest waypoints."""
+    ``returned`` are the rest waypoints. ``model``: as in :func:`paper_experiment`."""
+    ctrl_robot = check_model(robot, model)
     plant = plant or ref.plant
     plan = plan or reference_plan(robot, ref, duration)
     T = float(plan.trajectory.times[-1])
@@ -390,6 +411,6 @@ def reference_experiment(robot, ref: ReferenceCrossing, *, controllers=None, dur
     targets = [(float(w.t), np.asarray(w.x).tolist()) for w in plan.waypoints if w.kind == "rest"]
     out = {}
     for name in controllers or list(CONTROLLERS):
-        ctrl = make_controller(name, robot, Reference.from_joint_trajectory(js), cfg, q0=js.q[0])
+        ctrl = make_controller(name, ctrl_robot, Reference.from_joint_trajectory(js), cfg, q0=js.q[0])
         out[name] = simulate(robot, ctrl, js, config=plant, targets=targets, progress=progress)
     return plan, js, out

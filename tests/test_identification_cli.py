@@ -140,3 +140,31 @@ def test_essential_fixes_the_viscous_terms_of_a_plant_without_them(capsys, logs)
     assert set(d["fixed_not_essential"]) <= {"fv:q1", "fv:q2"} and d["fixed_not_essential"]
     fixed = [r for r in d["base_parameters"] if not r["identified"]]
     assert all(r["value"] == r["nominal"] == 0.0 and r["rel_std_percent"] is None for r in fixed)
+
+
+@pytest.mark.slow
+def test_demo_runs_its_controllers_on_the_identified_model(capsys, logs, tmp_path):
+    """`demo fivebar --model FILE`: the controllers compute with the identified description, the
+    plant is the built-in five-bar; a description of another mechanism is refused before any run."""
+    ident_log, _, _ = logs
+    out = tmp_path / "out"
+    rc, _, err = run_cli(capsys, ["identify", "fivebar", "--log", ident_log, "--out", out])
+    assert rc == 0, err
+    rc, text, err = run_cli(capsys, ["demo", "fivebar", "--model", out / "fivebar_identified.yaml", "--json"])
+    assert rc == 0, err
+    runs = {r["controller"]: r for r in json.loads(text)["runs"]}
+    assert runs["overconstraint_free"]["crossed"] and runs["overconstraint_free"]["returned"], runs
+    rc, _, err = run_cli(capsys, ["demo", "fivebar", "--model", "3rrr"])
+    one_line(rc, err, ["does not describe robot 'fivebar'", "actuated joints"])
+
+
+def test_a_model_equal_to_the_robot_changes_nothing():
+    """paper_experiment(model=robot) is the run without a model, bit for bit (the model is only
+    the controllers' robot)."""
+    from parallel_ctc.experiments import paper_experiment
+
+    robot = get_robot("fivebar")
+    a = paper_experiment(robot, controllers=["overconstraint_free"], duration=0.8)[2]["overconstraint_free"]
+    b = paper_experiment(robot, controllers=["overconstraint_free"], duration=0.8,
+                         model=pc.load_robot("fivebar"))[2]["overconstraint_free"]
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.tau_applied, b.tau_applied)

@@ -144,6 +144,9 @@ def _setup_demo(p):
                         "(6-UPS), delta (robots/<name>/reference.yaml)")
     p.add_argument("--json", action="store_true", help="print JSON (key 'runs', one entry per controller)")
     p.add_argument("--out", default=None, help="folder for the PNG plots, logs and the HTML page")
+    p.add_argument("--model", default=None, metavar="FILE",
+                   help="robot description the controllers compute with (e.g. identify's ROBOT_identified.yaml); "
+                        "the plant stays the built-in robot")
     p.add_argument("--duration", type=DURATION, default=_Unset(0.8),
                    help="trajectory duration (s), default the paper's 0.8 for the five-bar, the reference file's for "
                         "the others (their times scaled)")
@@ -168,6 +171,7 @@ def _demo(args) -> int:
 
     out = check_output_dir(args.out) if args.out else None  # before any simulation
     robot = load_robot("fivebar", backend=args.backend)
+    model = _demo_model(args, robot)
     plant = select_plant(args, replace(DEMO_PLANT, passive_friction=args.plant_friction, pin_radius=args.pin_radius,
                                        closure_stiffness=args.closure_stiffness, closure_damping=args.closure_damping))
     progress = _note_long_run(args.duration, 4, "demo", plant.control_period)
@@ -180,7 +184,8 @@ def _demo(args) -> int:
               + (f", passive-joint friction mu={args.plant_friction} r={args.pin_radius} m" if args.plant_friction else "")
               + (f", elastic closures k={args.closure_stiffness:g} N/m c={args.closure_damping:g} N s/m" if args.closure_stiffness else ""))
     config = None if args.platform_wrench is None else replace(demo_config(robot), platform_wrench=args.platform_wrench)
-    plan, js, results = paper_experiment(robot, duration=args.duration, plant=plant, config=config, progress=progress)
+    plan, js, results = paper_experiment(robot, duration=args.duration, plant=plant, config=config, progress=progress,
+                                         model=model)
     if progress is not None:
         progress.close()
     runs = _demo_rows(results, lambda s: {"reached_Pf_and_P0": s["reached_targets"], "failure": s["failure"]})
@@ -231,6 +236,20 @@ def reference_headers(effort_unit: str, error_unit: str) -> dict:
                       "max_commanded_torque": f"max_commanded[{effort_unit}]", "mode_mismatch_steps": "mode_mismatch"}
 
 
+def _demo_model(args, robot):
+    """``--model FILE`` loaded and checked to describe ``robot`` (experiments.check_model), or None."""
+    if args.model is None:
+        return None
+    from .. import load_robot
+    from ..experiments import check_model
+
+    model = check_model(robot, load_robot(args.model, backend=args.backend))
+    if not args.json:
+        print(f"controllers compute with the model of '{args.model}' ({model.name}); the plant is the built-in "
+              f"'{robot.name}'", flush=True)
+    return model
+
+
 def _demo_reference(args) -> int:
     """``demo ROBOT`` for a robot with a reference file (experiments.load_reference)."""
     from dataclasses import replace
@@ -241,6 +260,7 @@ def _demo_reference(args) -> int:
     out = check_output_dir(args.out) if args.out else None  # before any simulation
     ref = load_reference(args.robot)
     robot = load_robot(args.robot, backend=args.backend)
+    model = _demo_model(args, robot)
     duration = ref.duration if isinstance(args.duration, _Unset) else float(args.duration)
     mu = ref.plant.passive_friction if isinstance(args.plant_friction, _Unset) else float(args.plant_friction)
     r_pin = ref.plant.pin_radius if isinstance(args.pin_radius, _Unset) else float(args.pin_radius)
@@ -270,7 +290,8 @@ def _demo_reference(args) -> int:
     from ..experiments import reference_config
 
     config = reference_config(robot, ref, args.platform_wrench)
-    plan, js, results = reference_experiment(robot, ref, plant=plant, plan=plan, config=config, progress=progress)
+    plan, js, results = reference_experiment(robot, ref, plant=plant, plan=plan, config=config, progress=progress,
+                                             model=model)
     if progress is not None:
         progress.close()
     runs = _demo_rows(results, lambda s: {
