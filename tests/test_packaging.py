@@ -74,7 +74,8 @@ def test_every_declared_dependency_is_imported():
 
 #: imported only lazily behind an extra, or brought by a declared dependency (pin brings coal/hppfcl, meshcat umsgpack)
 OPTIONAL_IMPORTS = {"meshcat": "viz extra", "umsgpack": "meshcat's", "coal": "pin's", "hppfcl": "pin's (older)",
-                    "mujoco": "mujoco extra", "parallel_ctc_native": "native/ (pip install ./native)"}
+                    "mujoco": "mujoco extra", "cvxpy": "identify extra",
+                    "parallel_ctc_native": "native/ (pip install ./native)"}
 
 
 def test_every_third_party_import_is_declared():
