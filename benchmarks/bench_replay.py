@@ -15,7 +15,8 @@ assembly-mode sequence is the plant's, the largest gap between the replayed and 
 crossing instants (ms), whether each plant crossing lies in an interval the replay reports as
 dead-reckoned, the largest platform error where the replay is confident and over all samples (m).
 Under the exact-encoder row, "zero plan velocity": the same log through the estimator kernel given
-a zero plan velocity (what the C++ Estimator::estimate does without xd_des), for comparison.
+a zero plan velocity (what the C++ Estimator::estimate did without xd_des before it held the last
+prediction's velocity), for comparison.
 
 Run: python benchmarks/bench_replay.py
 """
@@ -108,7 +109,7 @@ def accuracy():
 
 def zero_plan_velocity(robot, res, sim_t):
     """The same exact-encoder run through the estimator kernel with a zero plan velocity (what the C++
-    Estimator::estimate does without xd_des): the crossing gap (ms) and the largest pose error (m)."""
+    Estimator::estimate once did without xd_des): the crossing gap (ms) and the largest pose error (m)."""
     from parallel_ctc.estimator import PlatformEstimator
 
     est = PlatformEstimator(robot, res.q[0])

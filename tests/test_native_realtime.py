@@ -200,3 +200,30 @@ def test_native_prefix_names_the_installed_cmake_package(built, capsys):
     assert cli_main(["native-prefix", "--cmake-dir"]) == 0
     cmake_dir = Path(capsys.readouterr().out.strip())
     assert cmake_dir == root / "lib" / "cmake" / "parallel_ctc" and (cmake_dir / "parallel_ctcConfig.cmake").is_file()
+
+
+def test_cpp_estimator_without_a_plan_is_the_streaming_estimator(built, paper_python, tmp_path):
+    """Estimator::estimate with no plan velocity holds the last prediction's (as StreamingEstimator
+    does): over the paper run's log the two give the same configurations (1e-9 m: the same kernel,
+    native against Python arithmetic) and the same assembly modes, so the crossings are found where
+    the plant crossed (before, a zero velocity put them 7-9 ms late)."""
+    _, check, files = built
+    res = paper_python["overconstraint_free"]
+    robot = pc.load_robot("fivebar", backend="python")
+    log = tmp_path / "log.csv"
+    np.savetxt(log, np.column_stack([res.time, res.q_a, res.qd_a]), delimiter=",", fmt="%.17g", header="t,q,qd",
+               comments="")
+    q0 = tmp_path / "q0.csv"
+    q0.write_text(",".join(repr(float(v)) for v in res.q[0]) + "\n")
+    r = subprocess.run([str(check.parent / "stream_estimate"), str(files / "fivebar.pctc"), str(log), str(q0)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    rows = np.loadtxt(r.stdout.splitlines(), delimiter=",")
+    stream = pc.StreamingEstimator(robot, q0=res.q[0])
+    est = [stream.update(t, qa, qd) for t, qa, qd in zip(res.time, res.q_a, res.qd_a)]
+    assert np.max(np.abs(rows[:, 4:] - np.array([e.q for e in est]))) < 1e-9
+    assert rows[:, 1].astype(int).tolist() == [e.assembly_mode for e in est]
+    flips = res.time[np.flatnonzero(np.diff(rows[:, 1]) != 0) + 1]
+    plant_flips = res.time[np.flatnonzero(np.diff(res.assembly_mode) != 0) + 1]
+    assert len(flips) == len(plant_flips) == 2
+    assert np.max(np.abs(flips - plant_flips)) <= 2e-3 + 1e-9  # within two control periods

@@ -281,10 +281,13 @@ Status Estimator::estimate(double t, const double* q_a, std::size_t nqa, const d
     return s;
   }
   try {
+    // without a plan velocity the last prediction's is held, less the bias the kernel adds to it,
+    // so that inside the band the pose coasts along t_s (parallel_ctc.streaming does the same)
+    const pctc::IVec& ix = D.owner->data_->robot->spec.idx_x;
     for (int i = 0; i < n; ++i) {
       D.qa[i] = q_a[i];
       D.qda[i] = qd_a[i];
-      D.xd[i] = xd_des ? xd_des[i] : 0.0;
+      D.xd[i] = xd_des ? xd_des[i] : D.est->v_track[ix[i]] - D.est->bias[i];
     }
     s = of_code(std::get<0>(D.est->estimate(D.qa, D.qda, D.xd, t)));
   } catch (...) {

@@ -171,7 +171,8 @@ class Estimator {
   //: start from the configuration q0 (nq,) at rest; the file's experiment start (or q_ref) when null
   Status reset(const double* q0 = nullptr, std::size_t q0_size = 0) noexcept;
   //: one estimate from the encoders at t (s); xd_des (n,) the expected platform velocity used inside
-  //: the band (null: zero). On a failure *out keeps the previous estimate.
+  //: the band (the plan's, when there is one; null: the last prediction's velocity is held, as
+  //: parallel_ctc.StreamingEstimator does). On a failure *out keeps the previous estimate.
   Status estimate(double t, const double* q_a, std::size_t q_a_size, const double* qd_a, std::size_t qd_a_size,
                   Estimate* out, const double* xd_des = nullptr) noexcept;
   template <class A, class B>
