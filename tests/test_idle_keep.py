@@ -328,7 +328,8 @@ def test_a_lock_with_a_small_margin_is_warned(monkeypatch):
     import parallel_ctc.description.idle as idle
 
     monkeypatch.setattr(idle, "LOCK_MARGIN_TOL", 0.6)
-    with pytest.warns(IdleMotionWarning, match=r"\(best c_x: 0\.5\) keeps a part above 0\.6 .* leg singularity"):
+    with pytest.warns(IdleMotionWarning, match=r"\(best c_x: 0\.5\) keeps a part above 0\.6 .* leg singularity"), \
+            pytest.warns(IdleMotionWarning, match="not negligible"):  # rod_leg's lock is also measured (its own test)
         pc.load_robot(DATA / "rod_leg.yaml")
 
 
