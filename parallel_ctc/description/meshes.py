@@ -221,3 +221,22 @@ def _warn_left_out(upath: Path, missing: list[str], external: list[str], roots) 
             f"{_some(external)}; pass allow_external_meshes=True (--allow-external-meshes) to read them",
             UserWarning, stacklevel=4,
         )
+
+
+def collada_images(dae) -> list[Path]:
+    """The image files a Collada mesh names (every ``<init_from>``, any namespace), resolved against
+    the mesh's folder; the viewer embeds them in a page with the mesh. A file that does not parse
+    names none (the viewer then fails on it, embedding nothing)."""
+    dae = Path(dae)
+    try:
+        root = ET.parse(dae).getroot()
+    except (ET.ParseError, OSError):
+        return []
+    out = []
+    for el in root.iter():
+        if isinstance(el.tag, str) and el.tag.rsplit("}", 1)[-1] == "init_from" and (el.text or "").strip():
+            ref = el.text.strip()
+            ref = ref[len("file://"):] if ref.startswith("file://") else ref
+            p = Path(ref)
+            out.append(p if p.is_absolute() else dae.parent / p)
+    return out

@@ -40,7 +40,6 @@ import math
 import os
 import shutil
 import tempfile
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,7 +52,7 @@ from yourdfpy import (Box, Color, Cylinder, Dynamics, Geometry, Inertial, Joint,
 
 from ..errors import DescriptionError, InvalidInputError
 from ..validation import short_path
-from .meshes import mesh_is_inside, mesh_roots
+from .meshes import collada_images, mesh_is_inside, mesh_roots
 
 __all__ = ["UrdfTree", "urdf_tree", "export_urdf", "ExportedFiles", "virtual_platform"]
 
@@ -345,7 +344,7 @@ def _geometry(go, roots, allow_external, meshes, mesh_folder) -> Geometry | None
     rel = _mesh_name(Path(src), roots, meshes)
     meshes[f"{mesh_folder}/{rel}"] = Path(src)
     if src.lower().endswith(".dae"):  # its images, at the same place relative to the copied mesh
-        for img in _collada_images(Path(src)):
+        for img in collada_images(Path(src)):
             if not allow_external and not mesh_is_inside(img, roots):
                 raise InvalidInputError(
                     f"image '{short_path(img)}' of the Collada mesh '{Path(src).name}' (visual '{go.name}') is outside "
@@ -358,21 +357,6 @@ def _geometry(go, roots, allow_external, meshes, mesh_folder) -> Geometry | None
                 meshes[f"{mesh_folder}/{img_rel}"] = img
     scale = np.asarray(go.meshScale, dtype=float)
     return Geometry(mesh=Mesh(filename=f"{mesh_folder}/{rel}", scale=None if np.all(scale == 1) else scale))
-
-
-def _collada_images(dae: Path) -> list[Path]:
-    """The image files a Collada mesh names (its ``<init_from>`` elements), resolved against its folder."""
-    try:
-        root = ET.parse(dae).getroot()
-    except (ET.ParseError, OSError):
-        return []
-    out = []
-    for el in root.iter():
-        if isinstance(el.tag, str) and el.tag.rsplit("}", 1)[-1] == "init_from" and (el.text or "").strip():
-            ref = el.text.strip()
-            ref = ref[len("file://"):] if ref.startswith("file://") else ref
-            out.append(Path(ref) if Path(ref).is_absolute() else dae.parent / ref)
-    return out
 
 
 def _mesh_name(src: Path, roots, meshes: dict) -> str:

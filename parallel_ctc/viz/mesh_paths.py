@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import os
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from ..description import mesh_is_inside
+from ..description.meshes import collada_images, mesh_is_inside
 from ..description import mesh_roots as _description_mesh_roots
 from ..errors import InvalidInputError
 
@@ -60,22 +59,3 @@ def check_mesh_paths(robot, visual, *, allow_external: bool = False) -> None:
                         f"image '{s}' of the Collada mesh '{Path(mp).name}' (visual '{g.name}') is outside the "
                         f"description's folder ({where}); a page embeds a mesh's images: move it inside, or pass "
                         "--allow-external-meshes (allow_external_meshes=True)")
-
-
-def collada_images(dae) -> list[Path]:
-    """The image files a Collada mesh names (every ``<init_from>``, any namespace), resolved against
-    the mesh's folder; the viewer embeds them in a page with the mesh. A file that does not parse
-    names none (the viewer then fails on it, embedding nothing)."""
-    dae = Path(dae)
-    try:
-        root = ET.parse(dae).getroot()
-    except (ET.ParseError, OSError):
-        return []
-    out = []
-    for el in root.iter():
-        if isinstance(el.tag, str) and el.tag.rsplit("}", 1)[-1] == "init_from" and (el.text or "").strip():
-            ref = el.text.strip()
-            ref = ref[len("file://"):] if ref.startswith("file://") else ref
-            p = Path(ref)
-            out.append(p if p.is_absolute() else dae.parent / p)
-    return out

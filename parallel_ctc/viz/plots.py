@@ -18,12 +18,24 @@ from .locus import _cached_locus, _is_planar
 
 __all__ = ["LIMIT_MARGIN", "SPIKE_RATIO", "MIN_VIEW", "MAX_ASPECT", "effort_label", "effort_axis_limit", "plot_run",
            "inside_box", "plot_workspace", "crossing_times", "DELTA_VIEW", "plot_overlay",
-           "PATH_STYLES", "PATH_ALPHA"]
+           "PATH_STYLES", "PATH_ALPHA", "draw_switching_band"]
 
 #: effort axis: the limit range times this margin
 LIMIT_MARGIN = 1.15
 #: without actuator limits, clip the effort axis when the peak exceeds this multiple of the 99th percentile
 SPIKE_RATIO = 5.0
+
+
+def draw_switching_band(ax, eps, alpha) -> None:
+    """The switching band of the multi-model laws on a delta-over-time axis: |delta| < eps shaded,
+    |delta| = alpha eps dotted (eps None: nothing; alpha None: the shading only)."""
+    if eps is None:
+        return
+    ax.axhspan(-eps, eps, color="r", alpha=0.12, lw=0, label=f"|delta| < eps = {eps:.3g}")
+    if alpha is not None:
+        for sgn in (1, -1):
+            ax.axhline(sgn * alpha * eps, color="r", ls=":", lw=0.8,
+                       label=f"|delta| = alpha eps = {alpha * eps:.3g}" if sgn > 0 else "_nolegend_")
 
 
 def _plt():
@@ -135,12 +147,7 @@ def _draw_switching(ax, res) -> None:
     t = res.time
     meta = getattr(res, "meta", {}) or {}
     eps, alpha = meta.get("eps"), meta.get("alpha")
-    if eps is not None:
-        ax.axhspan(-eps, eps, color="r", alpha=0.12, lw=0, label=f"|delta| < eps = {eps:.3g}")
-        if alpha is not None:
-            for sgn in (1, -1):
-                ax.axhline(sgn * alpha * eps, color="r", ls=":", lw=0.8,
-                           label=f"|delta| = alpha eps = {alpha * eps:.3g}" if sgn > 0 else "_nolegend_")
+    draw_switching_band(ax, eps, alpha)
     ax.plot(t, res.sigma, label="sigma (0: general model, 1: simplified)")
     ax.plot(t, res.delta, label="delta (true)")
     times = crossing_times(t, res.delta)

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..errors import ParallelCtcError
 from .locus import _cached_locus, _is_planar
-from .plots import DELTA_VIEW, _clip_locus, _finish, _plt
+from .plots import DELTA_VIEW, _clip_locus, _finish, _plt, draw_switching_band
 
 __all__ = ["plot_replay_path", "plot_replay_delta"]
 
@@ -86,12 +86,7 @@ def plot_replay_delta(res, path=None, title=None):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(9.5, 4.2))
     eps, alpha = res.meta.get("eps"), res.meta.get("alpha")
-    if eps is not None:
-        ax.axhspan(-eps, eps, color="r", alpha=0.12, lw=0, label=f"|delta| < eps = {eps:.3g}")
-        if alpha is not None:
-            for sgn in (1, -1):
-                ax.axhline(sgn * alpha * eps, color="r", ls=":", lw=0.8,
-                           label=f"|delta| = alpha eps = {alpha * eps:.3g}" if sgn > 0 else "_nolegend_")
+    draw_switching_band(ax, eps, alpha)
     for k, iv in enumerate(res.lost_confidence()):
         ax.axvspan(iv["start"], iv["end"], color="0.6", alpha=0.3, lw=0,
                    label="estimator lost confidence" if k == 0 else "_nolegend_")
