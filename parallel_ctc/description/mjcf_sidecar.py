@@ -12,12 +12,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from .._yaml import read_yaml
-from ..errors import DescriptionError, InvalidInputError, RobotNotFoundError
-from ..validation import bounded_repr, short_path
+from ..errors import DescriptionError, InvalidInputError
+from ..validation import bounded_repr
 from .assemble import _assemble
 from .mjcf_read import MjcfContent, read_mjcf
 from .model import ParallelRobot
-from .schema import NESTED_KEYS, _check_keys, _idle_policy, _mapping, _text
+from .schema import NESTED_KEYS, _check_keys, _idle_policy, _mapping, _text, sidecar_model_file
 
 #: keys of the YAML beside an MJCF file (docs/mujoco.md); closures, actuators and limits come from the MJCF
 MJCF_SIDECAR_KEYS = ("mjcf", "name", "platform", "reference", "singularity", "workspace", "description",
@@ -71,14 +71,7 @@ def _read_sidecar(xpath: Path | None, ypath: Path | None) -> tuple[Path, Path | 
     for key in ("platform", "reference", "singularity", "workspace"):
         _check_keys(_mapping(side, key, ypath), NESTED_KEYS[key], f" in '{key}'", ypath)
     target = (ypath.parent / _text(side["mjcf"], "mjcf", ypath)).resolve()
-    if xpath is None:
-        if target.suffix != ".xml" or not target.is_file():
-            raise RobotNotFoundError(f"{ypath.name}: mjcf file '{short_path(target)}' does not exist (or is not an .xml); "
-                                     "fix the 'mjcf' key")
-        xpath = target
-    elif target != xpath.resolve():
-        raise DescriptionError(f"{ypath.name}: its 'mjcf' key names '{target.name}', not '{xpath.name}'")
-    return xpath, ypath, side
+    return sidecar_model_file(target, xpath, "mjcf", ".xml", ypath), ypath, side
 
 
 def _actuator_limits(side: dict, mj: MjcfContent, xpath: Path):

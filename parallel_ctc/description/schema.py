@@ -12,8 +12,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..errors import DescriptionError, InvalidInputError
-from ..validation import bounded_repr, check_in_range, check_number, check_positive, check_vector
+from ..errors import DescriptionError, InvalidInputError, RobotNotFoundError
+from ..validation import bounded_repr, check_in_range, check_number, check_positive, check_vector, short_path
 
 #: top-level keys of a closure file in this package's convention
 TOP_KEYS = ("name", "urdf", "actuated", "platform", "closures", "reference", "singularity",
@@ -169,3 +169,17 @@ def _idle_policy(raw: dict, path: Path) -> str:
             "(lock: lock one joint per idle internal motion, the default)"
         )
     return idle_policy
+
+
+def sidecar_model_file(target: Path, given: Path | None, key: str, suffix: str, ypath: Path) -> Path:
+    """The model file a sidecar YAML names under ``key`` (``target``, resolved): when the model was
+    not ``given``, it must exist with ``suffix``; when it was, the sidecar must name that file."""
+    if given is None:
+        if target.suffix != suffix or not target.is_file():
+            raise RobotNotFoundError(f"{ypath.name}: {key} file '{short_path(target)}' does not exist (or is not "
+                                     f"an {suffix}); fix the '{key}' key")
+        return target
+    if target != given.resolve():
+        raise DescriptionError(f"{ypath.name}: its '{key}' key names '{target.name}', not '{given.name}'")
+    return given
+

@@ -17,10 +17,10 @@ from pathlib import Path
 
 from .._yaml import read_yaml
 from ..errors import DescriptionError, MissingDependencyError, MobilityError, RobotNotFoundError
-from ..validation import bounded_repr, short_path
+from ..validation import bounded_repr
 from .assemble import _assemble
 from .model import ParallelRobot
-from .schema import NESTED_KEYS, _check_keys, _idle_policy, _mapping, _names, _text
+from .schema import NESTED_KEYS, _check_keys, _idle_policy, _mapping, _names, _text, sidecar_model_file
 from .sdf_read import SdfContent, read_sdf
 
 __all__ = ["SDF_SIDECAR_KEYS", "package_file"]
@@ -105,15 +105,7 @@ def _read_sidecar(spath: Path | None, ypath: Path | None) -> tuple[Path, Path, d
     _check_keys(side, SDF_SIDECAR_KEYS, "", ypath)
     for key in ("platform", "reference", "singularity", "workspace"):
         _check_keys(_mapping(side, key, ypath), NESTED_KEYS[key], f" in '{key}'", ypath)
-    target = _target(side["sdf"], ypath)
-    if spath is None:
-        if target.suffix != ".sdf" or not target.is_file():
-            raise RobotNotFoundError(f"{ypath.name}: sdf file '{short_path(target)}' does not exist (or is not an "
-                                     ".sdf); fix the 'sdf' key")
-        spath = target
-    elif target != spath.resolve():
-        raise DescriptionError(f"{ypath.name}: its 'sdf' key names '{target.name}', not '{spath.name}'")
-    return spath, ypath, side
+    return sidecar_model_file(_target(side["sdf"], ypath), spath, "sdf", ".sdf", ypath), ypath, side
 
 
 def _target(value, ypath: Path) -> Path:
