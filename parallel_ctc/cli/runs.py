@@ -250,6 +250,28 @@ def _demo_model(args, robot):
     return model
 
 
+def _print_reference_header(args, ref, robot, plant, duration, mu, r_pin) -> None:
+    """The line ``demo`` prints before a reference crossing: the file, the plant, the saturation, eta."""
+    unit = _effort_unit(robot)
+    engine = ("MuJoCo (soft closures, solref " + " ".join(f"{v:g}" for v in plant.solref) + f", {plant.integrator})"
+              if args.plant == "mujoco" else "Pinocchio (rigid closures)")
+    lim = sorted(set(ref.torque_limit))
+    print(f"{ref.title}; {duration:g} s (reference file {args.robot}/{ref.path.name}, trajectory "
+          f"{ref.trajectory_path.name}); plant: {engine}, inertia x{plant.inertia_scale:g}, friction x"
+          f"{plant.friction_scale:g}, saturation +-{'/'.join(f'{v:g}' for v in lim)} {unit}, "
+          f"{plant.dt * 1e3:g} ms step, {plant.control_period * 1e3:g} ms control"
+          + (f", passive-joint friction mu={mu:g} r={r_pin:g} m" if mu else "")
+          + (f", elastic closures k={args.closure_stiffness:g} N/m c={args.closure_damping:g} N s/m"
+             if args.closure_stiffness else "")
+          + f"; eta = {list(ref.eta)} {unit}, omega = {ref.omega:g} rad/s"
+          + f", platform wrench {args.platform_wrench or ref.platform_wrench}", flush=True)
+
+
+def _effort_unit(robot) -> str:
+    """N m, N, or N m|N: the unit of the robot's actuator efforts."""
+    return "N" if all(robot.actuated_is_prismatic) else ("N m" if not any(robot.actuated_is_prismatic) else "N m|N")
+
+
 def _demo_reference(args) -> int:
     """``demo ROBOT`` for a robot with a reference file (experiments.load_reference)."""
     from dataclasses import replace
@@ -266,20 +288,8 @@ def _demo_reference(args) -> int:
     r_pin = ref.plant.pin_radius if isinstance(args.pin_radius, _Unset) else float(args.pin_radius)
     plant = select_plant(args, replace(ref.plant, passive_friction=mu, pin_radius=r_pin,
                                        closure_stiffness=args.closure_stiffness, closure_damping=args.closure_damping))
-    unit = "N" if all(robot.actuated_is_prismatic) else ("N m" if not any(robot.actuated_is_prismatic) else "N m|N")
     if not args.json:
-        engine = ("MuJoCo (soft closures, solref " + " ".join(f"{v:g}" for v in plant.solref) + f", {plant.integrator})"
-                  if args.plant == "mujoco" else "Pinocchio (rigid closures)")
-        lim = sorted(set(ref.torque_limit))
-        print(f"{ref.title}; {duration:g} s (reference file {args.robot}/{ref.path.name}, trajectory "
-              f"{ref.trajectory_path.name}); plant: {engine}, inertia x{plant.inertia_scale:g}, friction x"
-              f"{plant.friction_scale:g}, saturation +-{'/'.join(f'{v:g}' for v in lim)} {unit}, "
-              f"{plant.dt * 1e3:g} ms step, {plant.control_period * 1e3:g} ms control"
-              + (f", passive-joint friction mu={mu:g} r={r_pin:g} m" if mu else "")
-              + (f", elastic closures k={args.closure_stiffness:g} N/m c={args.closure_damping:g} N s/m"
-                 if args.closure_stiffness else "")
-              + f"; eta = {list(ref.eta)} {unit}, omega = {ref.omega:g} rad/s"
-              + f", platform wrench {args.platform_wrench or ref.platform_wrench}", flush=True)
+        _print_reference_header(args, ref, robot, plant, duration, mu, r_pin)
     plan = None
     if not args.json:
         print("planning the crossing ...", flush=True)
@@ -319,7 +329,7 @@ def _demo_reference(args) -> int:
     print(f"planned: {info.get('locus_crossings')} locus crossing(s), {peak_text(info)}"
           + "".join(f"; waived {v['limit']}: {v['value']:.4g} {v['unit']} at '{v['joint']}' against {v['bound']:.4g}"
                     for v in info.get("waived_limits", {}).values() if v["excess"] > 0))
-    err_unit = runs[0]["max_error_unit"] if runs else "rad"
+    err_unit, unit = (runs[0]["max_error_unit"] if runs else "rad"), _effort_unit(robot)
     rows = []
     for r in runs:
         e = r["max_error"]
