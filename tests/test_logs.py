@@ -166,3 +166,16 @@ def test_simulate_refuses_a_log_name_before_running(tmp_path, capsys):
     assert main(["simulate", "fivebar", "--paper", "--controller", "overconstraint_free",
                  "--log", str(tmp_path / "run.txt")]) == 2
     assert "a run log is a .csv or .npz file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("flag, argv, example", [
+    ("--log", ["simulate", "fivebar", "--paper", "--controller", "ctc"], "run.csv"),
+    ("--sdf", ["export", "fivebar"], "robot.sdf"),
+    ("--mjcf", ["export", "fivebar"], "robot.xml"),
+])
+def test_a_folder_given_for_a_file_suggests_a_file_of_that_kind(tmp_path, capsys, flag, argv, example):
+    """The one line names the flag and suggests a file name of the flag's own kind (it suggested
+    robot.html for every flag)."""
+    assert main(argv + [flag, str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{flag} '{tmp_path}' is a folder" in err and err.endswith(example)

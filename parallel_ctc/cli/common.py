@@ -198,12 +198,18 @@ def check_output_dir(path, flag: str = "--out") -> Path:
     return p
 
 
+#: the file name a "give a file name" error suggests, per flag
+_EXAMPLE_FILE = {"--html": "robot.html", "--png": "workspace.png", "--mjcf": "robot.xml", "--sdf": "robot.sdf",
+                 "--native": "robot.pctc", "--log": "run.csv"}
+
+
 def check_output_file(path, flag: str = "--html") -> Path:
     """Check, before any work, that the file ``path`` can be written (its folder exists or can be created)."""
     p = Path(path)
     shown = str(p) if len(str(p)) <= 120 else str(p)[:120] + "..."
     if p.is_dir() and not p.is_symlink():
-        raise InvalidInputError(f"{flag} '{shown}' is a folder; give a file name, e.g. {shown.rstrip('/')}/robot.html")
+        example = _EXAMPLE_FILE.get(flag, "robot.html")
+        raise InvalidInputError(f"{flag} '{shown}' is a folder; give a file name, e.g. {shown.rstrip('/')}/{example}")
     check_target_file(p, flag)  # a symbolic link or a FIFO: refused, never written through (or blocked on)
     if p.exists() and not os.access(p, os.W_OK):
         raise InvalidInputError(f"{flag} '{shown}' exists and is not writable")
