@@ -32,6 +32,31 @@ def check_target_file(path, what: str = "output file") -> Path:
     return p
 
 
+def check_target_folder(path, what: str = "--out", *, refuse_link: bool = False) -> Path:
+    """``path`` as a Path if it is, or can become, a folder this process writes into: refused
+    (InvalidInputError naming ``what``) when it exists and is not a folder or is not writable, when
+    its nearest existing ancestor is a file or not writable, and with ``refuse_link`` when it is a
+    symbolic link (a link is not written through)."""
+    p = Path(path)
+    shown = short_path(p)
+    if refuse_link and p.is_symlink():
+        raise InvalidInputError(f"{what} '{shown}' is a symbolic link; give a folder (a link is not written through)")
+    if p.exists():
+        if not p.is_dir():
+            raise InvalidInputError(f"{what} '{shown}' exists and is not a folder; give a folder (it is created if missing)")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise InvalidInputError(f"{what} '{shown}' is not writable; give another folder")
+        return p
+    anc = p.absolute().parent
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        raise InvalidInputError(f"{what} '{shown}': '{short_path(anc)}' is a file, so no folder can be created under it")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise InvalidInputError(f"{what} '{shown}': cannot create it, '{short_path(anc)}' is not writable")
+    return p
+
+
 def _temporary_beside(p: Path) -> Path:
     """An empty temporary file in ``p``'s folder (created if missing), with the mode a file written
     by ``open()`` gets (0666 less the umask; mkstemp's 0600 would make a page unreadable to a web server)."""

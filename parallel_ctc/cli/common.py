@@ -24,7 +24,7 @@ from typing import Callable
 
 import numpy as np
 
-from .._files import check_target_file
+from .._files import check_target_file, check_target_folder
 from .._json import jsonable
 from ..errors import InvalidInputError
 
@@ -170,32 +170,13 @@ def select_plant(args, config):
 
 
 # ------------------------------------------------------------------------------ output paths
-def _first_existing(p: Path) -> Path:
-    while not p.exists() and p != p.parent:
-        p = p.parent
-    return p
-
-
 def check_output_dir(path, flag: str = "--out") -> Path:
     """Check, before any simulation, that ``path`` is or can become a writable folder.
 
     Raises InvalidInputError naming ``flag`` when it exists and is not a folder, or when
-    the nearest existing ancestor is a file or not writable.
+    the nearest existing ancestor is a file or not writable (:func:`parallel_ctc._files.check_target_folder`).
     """
-    p = Path(path)
-    shown = str(p) if len(str(p)) <= 120 else str(p)[:120] + "..."
-    if p.exists():
-        if not p.is_dir():
-            raise InvalidInputError(f"{flag} '{shown}' exists and is not a folder; give a folder (it is created if missing)")
-        if not os.access(p, os.W_OK | os.X_OK):
-            raise InvalidInputError(f"{flag} '{shown}' is not writable")
-        return p
-    anc = _first_existing(p.parent if str(p.parent) else Path("."))
-    if not anc.is_dir():
-        raise InvalidInputError(f"{flag} '{shown}': '{anc}' is a file, so no folder can be created under it")
-    if not os.access(anc, os.W_OK | os.X_OK):
-        raise InvalidInputError(f"{flag} '{shown}': cannot create it, '{anc}' is not writable")
-    return p
+    return check_target_folder(path, flag)
 
 
 #: the file name a "give a file name" error suggests, per flag

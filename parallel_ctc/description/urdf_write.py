@@ -51,6 +51,7 @@ from yourdfpy import (Box, Color, Cylinder, Dynamics, Geometry, Inertial, Joint,
                       Robot, Sphere, Visual)
 
 from ..errors import DescriptionError, InvalidInputError
+from .._files import check_target_folder
 from ..validation import short_path
 from .meshes import collada_images, mesh_is_inside, mesh_roots
 
@@ -442,23 +443,7 @@ def _file_stem(name: str) -> str:
 
 def _check_folder(folder) -> Path:
     """``folder`` if it is, or can become, a folder this process writes into (InvalidInputError otherwise)."""
-    p = Path(folder)
-    if p.is_symlink():
-        raise InvalidInputError(f"--urdf '{short_path(p)}' is a symbolic link; give a folder (a link is not written through)")
-    if p.exists():
-        if not p.is_dir():
-            raise InvalidInputError(f"--urdf '{short_path(p)}' exists and is not a folder; give a folder (created if missing)")
-        if not os.access(p, os.W_OK | os.X_OK):
-            raise InvalidInputError(f"--urdf '{short_path(p)}' is not writable; give another folder")
-        return p
-    anc = p.absolute().parent
-    while not anc.exists():
-        anc = anc.parent
-    if not anc.is_dir():
-        raise InvalidInputError(f"--urdf '{short_path(p)}': '{short_path(anc)}' is a file, so no folder can be created under it")
-    if not os.access(anc, os.W_OK | os.X_OK):
-        raise InvalidInputError(f"--urdf '{short_path(p)}': cannot create it, '{short_path(anc)}' is not writable")
-    return p
+    return check_target_folder(folder, "--urdf", refuse_link=True)
 
 
 def _move_all(stage: Path, folder: Path, rels: list[Path]) -> None:
