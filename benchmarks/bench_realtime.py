@@ -19,8 +19,11 @@ Printed: the medians (us), the ratio C++ / Python (target at most 0.05), then pa
 most 6) and the largest step: one as an ordinary process (SCHED_OTHER, sharing the cores with
 whatever else runs) and, where the process may (root or CAP_SYS_NICE), one as a real-time thread
 (``--rt-priority``: SCHED_FIFO, memory locked); and the parity of the paper's experiment: the C++ run's measured
-positions and applied torques against simulate on the Python kernels (target 1e-10) and on the
-native kernels (their own loop, run_periods: the same kernels, bit-identical).
+positions and applied torques against simulate on the Python kernels and on the native kernels (their
+own loop, run_periods: the same kernels, bit-identical), against the Python kernels' controller on the
+native plant, and open loop: the Python kernels' controller fed the C++ run's encoder readings (target
+1e-10: the law computed alike). Closed loop, the two controllers' last-bit differences are amplified
+by the loop itself (a crossing of the singularity), whichever plant: compare the last two lines.
 """
 
 from __future__ import annotations
@@ -98,8 +101,44 @@ def python_steps(robot, law, setting) -> np.ndarray:
     return np.asarray(out)
 
 
+def _paper_loop(robot_ctrl, robot_plant, law, readings=None):
+    """(q_a, tau applied) per period of the paper's experiment: the controller of robot_ctrl's kernels
+    against the plant of robot_plant's, or (readings given: (q_a, qd_a) rows) open loop on them."""
+    from parallel_ctc import experiments as ex
+    from parallel_ctc.control import Reference, make_controller
+
+    plan = ex.paper_trajectory(robot_ctrl)
+    plant_cfg, cfg = ex.DEMO_PLANT, ex.demo_config(robot_ctrl)
+    js = plan.sample(np.arange(0.0, float(plan.trajectory.times[-1]) + 1e-9, plant_cfg.control_period))
+    ctrl = make_controller(law, robot_ctrl, Reference.from_joint_trajectory(js), cfg, q0=js.q[0])
+    ctrl.reset(js.q[0])
+    ck = ctrl.kernel
+    lim = np.asarray(cfg.torque_limit, dtype=float)
+    pk = None
+    if readings is None:
+        plant = plant_cfg.make_plant(robot_plant, q0=js.q[0])
+        plant.reset(js.q[0])
+        pk = plant.kernel
+    Q, T = [], []
+    for k in range(len(js.time)):
+        if pk is None:
+            q_a, qd_a = readings[0][k].copy(), readings[1][k].copy()
+        else:
+            q_a, qd_a = pk.q[robot_plant.idx_qa].copy(), pk.v[robot_plant.idx_a].copy()
+        ck.step(k * plant_cfg.control_period, q_a, qd_a)
+        tau = np.clip(np.asarray(ck.tau, dtype=float), -lim, lim)
+        Q.append(q_a)
+        T.append(tau)
+        if pk is not None and k < len(js.time) - 1:
+            pk.period(tau)
+    return np.asarray(Q), np.asarray(T)
+
+
 def parity(exe, files, law):
-    """max |dq_a| (rad) and |dtau| (N m) of the C++ paper run against simulate on each backend."""
+    """(label, max |dq_a| rad, max |dtau| N m) of the C++ paper run against: simulate on each backend
+    (closed loop: controller and plant of that backend); the Python kernels' controller on the native
+    plant kernel (the loop alone amplifying the controllers' rounding); and the Python kernels'
+    controller fed the C++ run's encoder readings row by row (open loop: the law itself)."""
     import parallel_ctc as pc
     from parallel_ctc import experiments as ex
 
@@ -107,11 +146,20 @@ def parity(exe, files, law):
         log = Path(tmp) / "run.csv"
         run_loop(exe, "--robot", files / "fivebar.pctc", "--controller", law, "--paper", "--free-run", "--log", log)
         rows = np.loadtxt(log, delimiter=",", skiprows=1)
-    out = {}
+    q_c, tau_c = rows[:, 1:3], rows[:, 3:5]
+    out = []
     for backend in ("python", "native"):
         _, _, res = ex.paper_experiment(pc.load_robot("fivebar", backend=backend), controllers=[law])
         r = res[law]
-        out[backend] = (float(np.max(np.abs(rows[:, 1:3] - r.q_a))), float(np.max(np.abs(rows[:, 3:5] - r.tau_applied))))
+        out.append((f"closed loop, simulate on the {backend} kernels", float(np.max(np.abs(q_c - r.q_a))),
+                    float(np.max(np.abs(tau_c - r.tau_applied)))))
+    py, nat = pc.load_robot("fivebar", backend="python"), pc.load_robot("fivebar", backend="native")
+    q, tau = _paper_loop(py, nat, law)
+    out.append(("closed loop, the Python kernels' controller on the native plant", float(np.max(np.abs(q_c - q))),
+                float(np.max(np.abs(tau_c - tau)))))
+    _, tau = _paper_loop(py, None, law, readings=(q_c, rows[:, 5:7]))
+    out.append(("open loop, the Python kernels' controller fed the C++ run's encoder readings", 0.0,
+                float(np.max(np.abs(tau_c - tau)))))
     return out
 
 
@@ -165,9 +213,9 @@ def main(argv=None) -> int:
                       f"{r['overruns']} of {r['periods']} | {r['allocations']} |")
         if "fivebar" in args.robots.split(","):
             print()
-            for backend, (dq, dtau) in parity(exe, files, args.law).items():
-                print(f"paper experiment, {args.law}: C++ loop vs simulate on the {backend} kernels: "
-                      f"max |dq_a| {dq:.2e} rad (target {TARGET_PARITY:g}), max |dtau| {dtau:.2e} N m")
+            print(f"paper experiment, {args.law}, the C++ loop's measured positions and applied torques against:")
+            for label, dq, dtau in parity(exe, files, args.law):
+                print(f"  {label}: max |dq_a| {dq:.2e} rad, max |dtau| {dtau:.2e} N m (target {TARGET_PARITY:g})")
     return 0
 
 

@@ -90,7 +90,13 @@ class PlatformEstimator:
     def report(self):
         """The KinematicsReport of the last estimate (at ``q``), built from the kernel's workspace."""
         k = self._k
-        return report_from_workspace(self.robot, k.ws, k.q, (k.flags, k.delta, k.rank_loss, k.beta, *k.conds))
+        cond_A, cond_B, cond_J = k.conds
+        if math.isnan(cond_A) or math.isnan(cond_B):
+            # the native estimator leaves them out where a bound proves the flags they decide (its
+            # analysis skips the SVDs of A and B there): computed here from the same A and B
+            cond_A, cond_B = (_cond(M) for M in (k.ws.A, k.ws.B))
+        return report_from_workspace(self.robot, k.ws, k.q, (k.flags, k.delta, k.rank_loss, k.beta, cond_A, cond_B,
+                                                           cond_J))
 
     def estimate(self, q_a, qd_a, xd_des, t=None):
         """(q, v, kin) at time t (s) from the measured q_a, qd_a (n,) and the planned xd_des (n,).
@@ -138,3 +144,9 @@ class PlatformEstimator:
             self._raise(status, q_a)
         k = self._k
         return k.q, np.array(k.v), self.report()
+
+
+def _cond(M) -> float:
+    """The spectral condition number s_max / s_min of a square matrix (inf when singular)."""
+    s = np.linalg.svd(np.asarray(M, dtype=float), compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf

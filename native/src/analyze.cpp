@@ -3,6 +3,9 @@
 // A = N K_x, B = N K_a, J_inv = -B^-1 A, delta = sign(det J_inv) s_min/s_max of the homogenised
 // J_h = S_a J_inv S_x^-1, t_s (null direction of A), the Type-1 proximity beta, the flags.
 #include "robot.hpp"
+#include "small.hpp"
+
+#include <stdexcept>
 
 namespace pctc {
 
@@ -111,6 +114,16 @@ bool left_null_space(const Robot& R, const Mat& Kd, Mat& N) {
   return leg;
 }
 
+// out = N K for N of left_null_space's closed form: its rows are those of the groups g1, g2, g3, each
+// nonzero in the group's closure rows only
+void null_product(const Robot& R, const Mat& N, const Mat& K, Mat& out) {
+  out.setZero();
+  for (const auto& g : R.g1) out.row(g.i) += N(g.i, g.r0) * K.row(g.r0);
+  for (const auto& g : R.g2) out.row(g.i) += N(g.i, g.r0) * K.row(g.r0) + N(g.i, g.r1) * K.row(g.r1);
+  for (const auto& g : R.g3)
+    out.row(g.i) += N(g.i, g.r0) * K.row(g.r0) + N(g.i, g.r1) * K.row(g.r1) + N(g.i, g.r2) * K.row(g.r2);
+}
+
 template <typename M>
 MatC orthonormal_rows(const M& N) {
   const MatC Nt = N.transpose();
@@ -173,15 +186,16 @@ double type1_proximity(const Robot& R, const Mat& Ka_, const Mat& N, bool orthon
     for (int j = 0; j < n; ++j) beta = std::min(beta, Bn.col(j).cwiseAbs().maxCoeff());
     return beta;
   }
-  Eigen::JacobiSVD<MatC> svd(Bn);
-  return svd.singularValues()[n - 1];
+  return singular_values(Bn)[n - 1];
 }
 
 // unit actuated-velocity direction t_1 with B t_1 ~ 0 (largest component positive)
 void lost_direction(const MatC& Bn, const VecB& D, Vec& out) {
   const int n = int(Bn.rows());
-  Eigen::JacobiSVD<MatC> svd(Bn, Eigen::ComputeFullV);
-  VecB v = svd.matrixV().col(n - 1);
+  VecB sv;
+  MatC V;
+  jacobi_svd(Bn, sv, &V);
+  VecB v = V.col(n - 1);
   const double Dmax = std::max(D.maxCoeff(), 1e-300);
   for (int j = 0; j < n; ++j)
     if (D[j] > 1e-12 * Dmax) v[j] /= D[j];
@@ -288,6 +302,7 @@ inline void unit_positive(double& t0, double& t1) {
 
 AnalyzeOut analyze_2(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
   const Robot& R = *ws.robot;
+  ws.svd_h = false;  // (the 2x2 SVDs are closed forms: nothing to keep)
   const Mat& A = ws.A;
   const Mat& B = ws.B;
   const double a11 = A(0, 0), a12 = A(0, 1), a21 = A(1, 0), a22 = A(1, 1);
@@ -358,37 +373,69 @@ AnalyzeOut analyze_2(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
   return finish(ws, q, leg, orthonormal, type1, type2, delta, rank_loss, cond_A, cond_B, cond_J);
 }
 
-AnalyzeOut analyze_n(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
+// the spectral condition numbers of the two diagonal scalings, max|d| / min|d| each (J_inv = S_a^-1 J_h S_x)
+double scaling_cond(const Robot& R) {
+  const auto& a = R.spec.s_a;
+  const auto& x = R.spec.s_x_inv;
+  return (a.cwiseAbs().maxCoeff() / a.cwiseAbs().minCoeff()) * (x.cwiseAbs().maxCoeff() / x.cwiseAbs().minCoeff());
+}
+
+// how many of s are at most RANK_TOL s_max (s: singular values, largest first)
+inline int rank_loss_of(const VecB& s) {
+  int k = 0;
+  for (Eigen::Index i = 0; i < s.size(); ++i) k += s[i] <= RANK_TOL * std::max(s[0], 1e-300);
+  return k;
+}
+
+// Without conds (the estimator), the SVDs of B and A are skipped where a bound proves their flags:
+// cond_2(B) <= |B|_F |B^-1|_F and cond_2(A) <= cond_2(B) cond_2(J_inv) <= cond_2(B) c_S cond(J_h)
+// (A = -B J_inv, J_inv = S_a^-1 J_h S_x), so that a bound below CERTIFIED / RANK_TOL proves the Type-1
+// and rank-of-A flags false (a margin of 10 over the tolerance: the SVDs' own rounding is ~1e-16 cond).
+// Where a bound cannot prove it, the SVD decides, as with conds; cond_A and cond_B are then NaN.
+constexpr double CERTIFIED = 0.1;
+
+AnalyzeOut analyze_n(Workspace& ws, const CVec& q, bool leg, bool orthonormal, bool conds) {
   const Robot& R = *ws.robot;
   const int n = R.n;
   const MatC A = ws.A, B = ws.B;
-  const VecB sB = Eigen::JacobiSVD<MatC>(B).singularValues();
-  const VecB sA = Eigen::JacobiSVD<MatC>(A).singularValues();
-  const double cond_B = sB[n - 1] > 0 ? sB[0] / sB[n - 1] : INF;
-  const double cond_A = sA[n - 1] > 0 ? sA[0] / sA[n - 1] : INF;
-  const bool type1 = sB[n - 1] <= RANK_TOL * std::max(sB[0], 1e-300);
+  const SmallLU lu(B);
+  double kB = INF;  // a bound on cond_2(B)
+  VecB sB, sA;
+  if (conds) {
+    sB = singular_values(B);
+  } else {
+    const MatC Bi = lu.solve(MatC::Identity(n, n));
+    kB = B.norm() * Bi.norm();
+    if (!(kB < CERTIFIED / RANK_TOL)) sB = singular_values(B);
+  }
+  const bool type1 = sB.size() ? sB[n - 1] <= RANK_TOL * std::max(sB[0], 1e-300) : false;
   double delta, cond_J;
   int rank_loss = 0;
   VecB t(n);
+  ws.svd_h = false;
   if (type1) {
     delta = 0.0;
     ws.sv.setZero();
-    Eigen::JacobiSVD<MatC> svd(A, Eigen::ComputeFullV);
-    const auto& s = svd.singularValues();
-    t = svd.matrixV().col(n - 1);
-    for (int i = 0; i < n; ++i) rank_loss += s[i] <= RANK_TOL * std::max(s[0], 1e-300);
+    VecB s;
+    MatC V;
+    jacobi_svd(A, s, &V);
+    t = V.col(n - 1);
+    rank_loss = rank_loss_of(s);
     cond_J = INF;
   } else {
-    Eigen::PartialPivLU<MatC> lu(B);
     const MatC Ji = -lu.solve(A);
     ws.J_inv = Ji;
     const MatC J_h = R.spec.s_a.asDiagonal() * Ji * R.spec.s_x_inv.asDiagonal();
-    Eigen::JacobiSVD<MatC> svd(J_h, Eigen::ComputeFullV);
-    const auto& s = svd.singularValues();
+    VecB s;
+    MatC V;
+    jacobi_svd(J_h, s, &V);
     ws.sv = s;
-    for (int i = 0; i < n; ++i) rank_loss += s[i] <= RANK_TOL * std::max(s[0], 1e-300);
-    t = R.spec.s_x_inv.cwiseProduct(svd.matrixV().col(n - 1));
-    const double det = n > 2 ? Eigen::PartialPivLU<MatC>(Ji).determinant() : Ji(0, 0);
+    ws.V_h = V;  // (kept for the estimator's attenuation: one SVD of J_h a step)
+    ws.J_inv_h = ws.J_inv;
+    ws.svd_h = true;
+    rank_loss = rank_loss_of(s);
+    t = R.spec.s_x_inv.cwiseProduct(V.col(n - 1));
+    const double det = n > 2 ? SmallLU(Ji).determinant() : Ji(0, 0);
     const double ratio = s[0] > 0 ? s[n - 1] / s[0] : 0.0;
     delta = det != 0 ? std::copysign(ratio, det) : 0.0;
     cond_J = s[n - 1] > 0 ? s[0] / s[n - 1] : INF;
@@ -399,11 +446,12 @@ AnalyzeOut analyze_n(Workspace& ws, const CVec& q, bool leg, bool orthonormal) {
     if (std::abs(t[j]) > std::abs(t[k])) k = j;
   if (t[k] < 0) t = -t;
   ws.t_s = t;
-  bool typeA = sA[n - 1] <= RANK_TOL * std::max(sA[0], 1e-300);
+  if (conds || type1 || !(kB * scaling_cond(R) * cond_J < CERTIFIED / RANK_TOL)) sA = singular_values(A);
+  const bool typeA = sA.size() ? sA[n - 1] <= RANK_TOL * std::max(sA[0], 1e-300) : false;
   const bool type2 = rank_loss > 0 || typeA;
-  int lossA = 0;
-  for (int i = 0; i < n; ++i) lossA += sA[i] <= RANK_TOL * std::max(sA[0], 1e-300);
-  rank_loss = std::max(rank_loss, lossA);
+  if (sA.size()) rank_loss = std::max(rank_loss, rank_loss_of(sA));
+  const double cond_A = !sA.size() ? NaN : (sA[n - 1] > 0 ? sA[0] / sA[n - 1] : INF);
+  const double cond_B = !sB.size() ? NaN : (sB[n - 1] > 0 ? sB[0] / sB[n - 1] : INF);
   return finish(ws, q, leg, orthonormal, type1, type2, delta, rank_loss, cond_A, cond_B, cond_J);
 }
 
@@ -426,7 +474,26 @@ double coordinate_weakness(Workspace& ws, const CVec& q) {
   return worst / std::max(Z.col(0).norm(), 1e-300);
 }
 
-AnalyzeOut analyze(Workspace& ws, const CVec& q, double closure_tol, bool use_K, const Mat* N_in) {
+void small_svd(const Mat& M, Vec& s, Mat& V) {
+  if (M.rows() != M.cols() || M.rows() < 1 || M.rows() > MAXD)
+    throw std::invalid_argument("small_svd: a square matrix of 1 to 48 rows");
+  VecB sv;
+  MatC W;
+  jacobi_svd(MatC(M), sv, &W);
+  s = sv;
+  V = W;
+}
+
+bool small_lu_solve(const Mat& A, const Mat& B, Mat& X) {
+  if (A.rows() != A.cols() || A.rows() < 1 || A.rows() > MAXD || B.rows() != A.rows() || B.cols() > MAXD)
+    throw std::invalid_argument("small_lu_solve: A square of 1 to 48 rows, B with as many rows, at most 48 columns");
+  MatC Y;
+  const bool ok = lu_solve(MatC(A), MatC(B), Y);
+  X = Y;
+  return ok;
+}
+
+AnalyzeOut analyze(Workspace& ws, const CVec& q, double closure_tol, bool use_K, const Mat* N_in, bool conds) {
   const Robot& R = *ws.robot;
   double r_cl = -1.0;
   if (!use_K) {
@@ -451,9 +518,14 @@ AnalyzeOut analyze(Workspace& ws, const CVec& q, double closure_tol, bool use_K,
   bool leg = false;
   if (orthonormal) leg = left_null_space(R, ws.Kd, ws.N);
   else ws.N = *N_in;
-  ws.A.noalias() = ws.N * ws.Kx;
-  ws.B.noalias() = ws.N * ws.Ka;
-  AnalyzeOut o = n == 2 ? analyze_2(ws, q, leg, orthonormal) : analyze_n(ws, q, leg, orthonormal);
+  if (orthonormal && R.has_nplan) {  // (N's closed form has 1-3 entries a row: sparse products)
+    null_product(R, ws.N, ws.Kx, ws.A);
+    null_product(R, ws.N, ws.Ka, ws.B);
+  } else {
+    ws.A.noalias() = ws.N * ws.Kx;
+    ws.B.noalias() = ws.N * ws.Ka;
+  }
+  AnalyzeOut o = n == 2 ? analyze_2(ws, q, leg, orthonormal) : analyze_n(ws, q, leg, orthonormal, conds);
   o.r_closure = r_cl;
   return o;
 }

@@ -81,6 +81,10 @@ struct Workspace {
   bool svd_G = false;
   Vec s_G, g_G;
   Mat U_G;
+  // the singular values sv and right singular vectors V_h of J_h from the last analyze (n > 2, J_inv
+  // defined), for the J_inv they were computed from (J_inv_h): the estimator's attenuation reuses them
+  bool svd_h = false;
+  Mat V_h, J_inv_h;
   // scratch configurations (nq,) of the closure solves (VectorXd: Pinocchio's integrate is instantiated for it)
   Vec s_q, s_qn;
   explicit Workspace(std::shared_ptr<const Robot> r);
@@ -105,8 +109,16 @@ void difference(const Robot& r, const CVec& q0, const CVec& q1, Vec& out);
 void difference(const Robot& r, const Vec& q0, const Vec& q1, Vec& out);  // out must not alias q0 or q1
 
 // analyze.cpp
-AnalyzeOut analyze(Workspace& ws, const CVec& q, double closure_tol, bool use_K, const Mat* N = nullptr);
+// conds = false (the estimator): cond_A and cond_B are NaN where a bound proves the flags (analyze.cpp)
+AnalyzeOut analyze(Workspace& ws, const CVec& q, double closure_tol, bool use_K, const Mat* N = nullptr,
+                   bool conds = true);
+// whether ws.sv, ws.V_h are the SVD of the current J_h
+inline bool svd_current(const Workspace& ws) { return ws.svd_h && ws.J_inv == ws.J_inv_h; }
 double coordinate_weakness(Workspace& ws, const CVec& q);
+// the small dense kernels (small.hpp) on plain matrices, for the tests: s descending and V of a square
+// M (n <= 48); X = A^-1 B, false at a zero pivot or a non-finite X (std::invalid_argument on bad shapes)
+void small_svd(const Mat& M, Vec& s, Mat& V);
+bool small_lu_solve(const Mat& A, const Mat& B, Mat& X);
 
 // models.cpp
 double transition(double abs_delta, double eps, double alpha);

@@ -135,9 +135,22 @@ NB_MODULE(_pctc_native, m) {
   m.def("least_squares_closure", [](Workspace& ws, const CVec& q0, int free, int max_iter, double tol) {
     return least_squares_closure(ws, q0, free, max_iter, tol);
   }, nb::arg("ws"), nb::arg("q0"), nb::arg("free"), nb::arg("max_iter") = 40, nb::arg("tol") = 1e-14);
-  m.def("analyze", [](Workspace& ws, const CVec& q, double closure_tol, bool use_K, std::optional<Mat> N) {
-    return analyze_tuple(analyze(ws, q, closure_tol, use_K, N ? &*N : nullptr));
-  }, nb::arg("ws"), nb::arg("q"), nb::arg("closure_tol"), nb::arg("use_K"), nb::arg("N") = nb::none());
+  m.def("analyze", [](Workspace& ws, const CVec& q, double closure_tol, bool use_K, std::optional<Mat> N, bool conds) {
+    return analyze_tuple(analyze(ws, q, closure_tol, use_K, N ? &*N : nullptr, conds));
+  }, nb::arg("ws"), nb::arg("q"), nb::arg("closure_tol"), nb::arg("use_K"), nb::arg("N") = nb::none(),
+     nb::arg("conds") = true);
+  // the small dense kernels of small.hpp, for the tests (tests/test_native_small.py)
+  m.def("small_svd", [](const Mat& M) {
+    Vec s;
+    Mat V;
+    small_svd(M, s, V);
+    return nb::make_tuple(s, V);
+  });
+  m.def("small_lu_solve", [](const Mat& A, const Mat& B) {
+    Mat X;
+    const bool ok = small_lu_solve(A, B, X);
+    return nb::make_tuple(ok, X);
+  });
   m.def("coordinate_weakness", [](Workspace& ws, const CVec& q) { return coordinate_weakness(ws, q); });
   m.def("closure_drift", [](Workspace& ws, const CVec& q, const CVec& v) { closure_drift(ws, q, v); });
   m.def("tree_terms", [](Workspace& ws, const CVec& q, const CVec& v) { tree_terms(ws, q, v); });

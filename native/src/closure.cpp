@@ -3,6 +3,7 @@
 // translation rows p1 - p2 (world) with J1 - J2 of the LOCAL_WORLD_ALIGNED frame Jacobians;
 // rotation rows log3(R2^T R1) with Jlog3(R) R1^T (J1 - J2)_angular.
 #include "robot.hpp"
+#include "small.hpp"
 
 namespace pctc {
 
@@ -39,9 +40,38 @@ double residual(Workspace& ws) {
   return inf_norm(ws.phi);
 }
 
+// K of point closures: each row one coordinate of the difference of two LOCAL_WORLD_ALIGNED frame
+// Jacobians' linear rows, J_lin - p x J_ang on the frame's support (Pinocchio's getFrameJacobian with
+// translateJointJacobian, the same arithmetic; only the linear rows, only the support's columns)
+void jacobian_points(Workspace& ws) {
+  const Robot& R = *ws.robot;
+  pin::Data& d = ws.pd->data;
+  auto& Jf = ws.pd->Jf;
+  for (size_t k = 0; k < R.frames.size(); ++k) {
+    const pin::Frame& fr = R.model.frames[R.frames[k]];
+    const pin::SE3 oMf = d.oMi[fr.parentJoint] * fr.placement;
+    const Eigen::Vector3d p = oMf.translation();
+    for (int c : R.frame_vs[k]) {
+      const auto col = d.J.col(c);
+      Jf[k].col(c).head<3>() = col.head<3>() - p.cross(col.tail<3>());
+    }
+  }
+  int i = 0;
+  for (const auto& rp : R.rowplan) {
+    auto row = ws.K.row(i++);
+    row.setZero();
+    for (int c : R.frame_vs[rp.a]) row[c] = Jf[rp.a](rp.r, c);
+    for (int c : R.frame_vs[rp.b]) row[c] -= Jf[rp.b](rp.r, c);
+  }
+}
+
 // K into ws.K from the joint Jacobians of the last computeJointJacobians
 void jacobian(Workspace& ws) {
   const Robot& R = *ws.robot;
+  if (R.point_only && R.model.nvExtended == R.model.nv) {  // (no mimic joints: supports are v-indices)
+    jacobian_points(ws);
+    return;
+  }
   pin::Data& d = ws.pd->data;
   auto& Jf = ws.pd->Jf;
   for (size_t k = 0; k < R.frames.size(); ++k) {
@@ -121,8 +151,9 @@ std::tuple<int, int, double> solve_closure(Workspace& ws, const CVec& q0, int fr
     for (int j = 0; j < nf; ++j) J.col(j) = ws.K.col(idx[j]);
     double s = NaN;
     if (square) {
-      Eigen::PartialPivLU<MatC> lu(J);
-      x = lu.solve(ws.phi);  // the step is -x
+      const SmallLU lu(J);
+      x = ws.phi;
+      lu.solve_in_place(x);  // the step is -x
       s = inf_norm(x);
     }
     if (!std::isfinite(s)) {

@@ -4,6 +4,7 @@
 // four laws tau_f = (1 - sigma) (M u + c) + sigma ([G] (M_q u + c_q) [+ J^{T+}_g w_p]) [+ (I - G) eta]
 // (the bracketed platform term with keep_platform: eq. 13, ControllerConfig.platform_wrench).
 #include "robot.hpp"
+#include "small.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -33,10 +34,11 @@ void attenuated(const Workspace& ws, double delta, double eps, double alpha, Att
   att.V.resize(n, n);
   if (n == 2) {
     svd2(att.J_h(0, 0), att.J_h(0, 1), att.J_h(1, 0), att.J_h(1, 1), att.s, att.V);
+  } else if (svd_current(ws)) {
+    att.s = ws.sv;  // (analyze's SVD of this J_h)
+    att.V = ws.V_h;
   } else {
-    Eigen::JacobiSVD<MatC> svd(att.J_h, Eigen::ComputeFullV);
-    att.s = svd.singularValues();
-    att.V = svd.matrixV();
+    jacobi_svd(att.J_h, att.s, &att.V);
   }
   att.g.resize(n);
   for (int i = 0; i < n; ++i) att.g[i] = transition(att.s[i] / att.s[0], eps, alpha);
@@ -51,19 +53,28 @@ void platform_velocity(const Workspace& ws, const Att& att, const CVec& qd_a, co
     lu_solve(MatC(ws.J_inv), qd_a, out);
     return;
   }
-  const MatC Us = att.J_h * att.V;
+  // with J_g^+ = V diag(g_i / s_i^2) V^T J_h^T (homogenised): xd_h = xh + J_g^+ (sq - J_h xh), four
+  // matrix-vector products (the Python kernel forms J_g^+ and I - J_g^+ J_h: the same to rounding)
   VecB coef(n);
   for (int i = 0; i < n; ++i) coef[i] = att.s[i] > 0 ? att.g[i] / (att.s[i] * att.s[i]) : 0.0;
-  const MatC Jp_h = att.V * coef.asDiagonal() * Us.transpose();
   const VecB sq = R.spec.s_a.cwiseProduct(qd_a);
   const VecB xh = xd_des.cwiseQuotient(R.spec.s_x_inv);
-  const MatC P = MatC::Identity(n, n) - Jp_h * att.J_h;
-  const VecB xd_h = Jp_h * sq + P * xh;
+  VecB r = sq;
+  r.noalias() -= att.J_h * xh;
+  VecB w, z, xd_h = xh;
+  w.noalias() = att.J_h.transpose() * r;
+  z.noalias() = att.V.transpose() * w;
+  z = z.cwiseProduct(coef);
+  xd_h.noalias() += att.V * z;
   out = xd_h.cwiseProduct(R.spec.s_x_inv);
 }
 
+// the passive rates y of K_d y = -(K_a qd_a + K_x xd) in the least-squares sense: (K_d^T K_d) y = K_d^T r
+// with ktk the LU of K_d^T K_d (one factorisation a step, shared by every solve of the step)
+using KtKLU = SmallLU;
+
 // the tree velocity (nv,) of actuated rates qd_a and platform velocity xd, the passive rates from K v = 0
-void tree_velocity(const Workspace& ws, const CVec& qd_a, const VecB& xd, Vec& out) {
+void tree_velocity(const Workspace& ws, const KtKLU& ktk, const CVec& qd_a, const VecB& xd, Vec& out) {
   const Robot& R = *ws.robot;
   out.setZero(R.nv);
   for (int i = 0; i < R.n; ++i) {
@@ -71,14 +82,12 @@ void tree_velocity(const Workspace& ws, const CVec& qd_a, const VecB& xd, Vec& o
     out[R.spec.idx_x[i]] = xd[i];
   }
   if (R.m) {
-    const MatC KtK = ws.Kd.transpose() * ws.Kd;
     VecB kv, kx;
     kv.noalias() = ws.Ka * qd_a;
     kx.noalias() = ws.Kx * xd;
     kv += kx;
     const VecB rhs = ws.Kd.transpose() * kv;
-    VecB y;
-    lu_solve(KtK, rhs, y);
+    const VecB y = ktk.solve(rhs);
     for (int i = 0; i < R.m; ++i) out[R.spec.idx_d[i]] = -y[i];
   }
 }
@@ -143,7 +152,7 @@ std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd
   }
   Vec& qq = qq_;
   qq = W.q;
-  const AnalyzeOut a = analyze(W, qq, 0.0, true);
+  const AnalyzeOut a = analyze(W, qq, 0.0, true, nullptr, false);  // (conds: see report())
   flags = a.flags;
   delta = a.delta;
   beta = a.beta;
@@ -153,6 +162,8 @@ std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd
   cond_J = a.cond_J;
   if (flags & F_TYPE1_EXACT) return {EST_TYPE1, residual, assembly_mode};
   const VecB xd_des = xd_des_;
+  KtKLU ktk;
+  if (R.m) ktk.compute(MatC(W.Kd.transpose() * W.Kd));
   // the velocity handed to the controller: attenuated in the controller's band (section 3.3)
   Att att_c, att;
   attenuated(W, delta, p.eps, p.alpha, att_c);
@@ -161,7 +172,7 @@ std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd
   if (p.attenuate || !att_c.active) xd = xd_c_;
   else lu_solve(MatC(W.J_inv), qd_a, xd);
   Vec& vv = v;  // (v is the estimate's velocity: written here, read after the step)
-  tree_velocity(W, qd_a, xd, vv);
+  tree_velocity(W, ktk, qd_a, xd, vv);
   // the tracking (steps 3-4) uses the estimator's wider band (band_scale)
   attenuated(W, delta, p.band_scale * p.eps, p.alpha, att);
   platform_velocity(W, att, qd_a, xd_des, xd_att_);
@@ -180,7 +191,7 @@ std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd
     const VecB xdb = xd_des + bias;
     platform_velocity(W, att, qd_a, xdb, tmp_n_);
     const VecB xt = tmp_n_;
-    tree_velocity(W, qd_a, xt, v_pred_);
+    tree_velocity(W, ktk, qd_a, xt, v_pred_);
   }
   if (!att.active) {
     q_track = qq;
@@ -195,11 +206,9 @@ std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd
     corr_.setZero(R.nv);
     for (int i = 0; i < n; ++i) corr_[R.spec.idx_x[i]] = dx[i];
     if (R.m) {
-      const MatC KtK = W.Kd.transpose() * W.Kd;
       const VecB kx = W.Kx * dx;
       const VecB rhs = W.Kd.transpose() * kx;
-      VecB y;
-      lu_solve(KtK, rhs, y);
+      const VecB y = ktk.solve(rhs);
       for (int i = 0; i < R.m; ++i) corr_[R.spec.idx_d[i]] = -y[i];
     }
     integrate(R, qq, corr_, q_track);
@@ -209,7 +218,7 @@ std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd
   q = qq;
   assembly_mode = delta > 0 ? 1 : (delta < 0 ? -1 : 0);
   if (residual > 0.0 && att.active) {
-    const double d2 = analyze(*ws2, q_track, 0.0, false).delta;
+    const double d2 = analyze(*ws2, q_track, 0.0, false, nullptr, false).delta;
     const int mode_track = d2 > 0 ? 1 : (d2 < 0 ? -1 : 0);
     if (mode_track) assembly_mode = mode_track;
   }

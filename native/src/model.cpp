@@ -38,6 +38,12 @@ std::shared_ptr<const Robot> make_robot(const SpecIn& spec) {
   for (const auto& c : spec.closures)
     for (int f : {c.frame1_id, c.frame2_id})
       if (std::find(r->frames.begin(), r->frames.end(), f) == r->frames.end()) r->frames.push_back(f);
+  for (int f : r->frames) {
+    IVec vs;
+    for (pin::JointIndex j : model.supports[model.frames[f].parentJoint])
+      for (int k = 0; k < model.nvs[j]; ++k) vs.push_back(model.idx_vs[j] + k);
+    r->frame_vs.push_back(vs);
+  }
   for (const auto& c : spec.closures) {
     Robot::Block b;
     b.a = index_of(r->frames, c.frame1_id);
@@ -99,6 +105,7 @@ Workspace::Workspace(std::shared_ptr<const Robot> r) : robot(std::move(r)) {
   dv = Vec::Zero(nv);
   t_s = Vec::Zero(n);
   sv = Vec::Zero(n);
+  V_h = J_inv_h = Mat::Zero(n, n);
   t_1 = Vec::Zero(n);
   gamma = Vec::Zero(nc);
   h = Vec::Zero(nv);

@@ -4,6 +4,7 @@
 // the platform wrench w_p(u) = M_p u + c_p at the accelerations of (21) and the attenuated
 // pseudo-inverse J^{T+}_g of J_inv^T (eq. 13's term of the platform_wrench="keep" laws).
 #include "robot.hpp"
+#include "small.hpp"
 
 namespace pctc {
 
@@ -222,9 +223,7 @@ void homogenised_svd(Workspace& ws, double eps, double alpha) {
   if (n == 2) {
     svd2(JT(0, 0), JT(0, 1), JT(1, 0), JT(1, 1), s, U);  // the right singular vectors of J_h^T
   } else {
-    Eigen::JacobiSVD<MatC> svd(JT, Eigen::ComputeFullV);
-    s = svd.singularValues();
-    U = svd.matrixV();
+    jacobi_svd(JT, s, &U);
   }
   const double smax = s[0];
   for (int i = 0; i < n; ++i) ws.g_G[i] = transition(smax > 0 ? s[i] / smax : 0.0, eps, alpha);

@@ -4,6 +4,7 @@
 // armature), optional Coulomb friction in the passive and cut joints, the projection onto the
 // closure manifold; or, with elastic closures, the linearly implicit spring-damper step.
 #include "robot.hpp"
+#include "small.hpp"
 
 #include <pinocchio/algorithm/proximal.hpp>
 #include <pinocchio/constraints.hpp>

@@ -505,7 +505,7 @@ const double* Plant::q() const noexcept { return data_->plant->q.data(); }
 double Plant::delta() noexcept {
   PlantData& D = *data_;
   try {
-    return pctc::analyze(*D.ws, D.plant->q, 0.0, false).delta;
+    return pctc::analyze(*D.ws, D.plant->q, 0.0, false, nullptr, false).delta;
   } catch (...) {
     return std::nan("");
   }

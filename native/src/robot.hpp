@@ -35,6 +35,7 @@ struct Robot {
   SpecIn spec;
   // closure plan (hotpath/python/closure.py ClosurePlan)
   IVec frames;  // distinct closure frame ids
+  std::vector<IVec> frame_vs;  // per closure frame: the velocity indices of its parent joint's support
   struct Block {
     int a, b, offset, count;
     IVec sel;
@@ -91,14 +92,6 @@ inline double inf_norm(const Eigen::Ref<const Eigen::VectorXd>& x) {
   return m;
 }
 
-// x with A x = b by LU with partial pivoting (LAPACK dgesv); false when A is exactly singular
-// (a zero pivot) or the solution is not finite.
-template <typename MA, typename MB, typename MX>
-inline bool lu_solve(const MA& A, const MB& b, MX& x) {
-  Eigen::PartialPivLU<MatC> lu(A);
-  x = lu.solve(b);
-  return x.allFinite();
-}
 
 // the velocity/configuration helpers that go through the library's instantiations
 inline void fk(const Robot& r, pin::Data& d, const CRef& q) { pin::forwardKinematics(r.model, d, q); }

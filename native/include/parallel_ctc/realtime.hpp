@@ -19,7 +19,7 @@
 // estimate(), saturate() and the accessors allocate nothing and throw nothing (checked by a test
 // with a counting allocator: 10,000 steps of each law on each built-in robot). Each object is for
 // one thread at a time. The kernels' small matrices live on the stack: a thread running them needs
-// 0.65-0.75 MB of it (measured on the built-in robots, plant included); give it 2 MB (Linux: 8 MB default).
+// under 0.5 MB of it (measured on the built-in robots, plant included); give it 2 MB (Linux: 8 MB default).
 #pragma once
 
 #include <cstddef>
