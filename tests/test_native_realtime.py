@@ -119,6 +119,49 @@ def test_paper_experiment_in_cpp_matches_simulate(built, paper_python, law, tmp_
     assert np.max(np.abs(rows[:, 3:5] - res.tau_applied)) < 1e-7 * max(1.0, np.max(np.abs(res.tau_applied)))
 
 
+@pytest.mark.parametrize("law", LAWS)
+def test_paper_experiment_open_loop_the_law_is_computed_alike(built, law, tmp_path):
+    """Parity of the law itself: the Python kernels' controller fed the C++ run's encoder readings,
+    row by row, gives the C++ run's torques within 1e-10 N m (measured 2.5e-14 N m). Closed loop
+    (the test above) the runs drift apart to ~1e-9 N m, the loop amplifying these last bits through
+    the crossing: benchmarks/bench_realtime.py shows it with the same native plant on both sides."""
+    from parallel_ctc.control import Reference, make_controller
+
+    loop, _, files = built
+    log = tmp_path / "run.csv"
+    _run(loop, "--robot", files / "fivebar.pctc", "--controller", law, "--paper", "--free-run", "--log", log)
+    rows = np.loadtxt(log, delimiter=",", skiprows=1)
+    robot = pc.load_robot("fivebar", backend="python")
+    cfg = ex.demo_config(robot)
+    plan = ex.paper_trajectory(robot)
+    js = plan.sample(rows[:, 0])
+    ctrl = make_controller(law, robot, Reference.from_joint_trajectory(js), cfg, q0=js.q[0])
+    ctrl.reset(js.q[0])
+    lim = np.asarray(cfg.torque_limit, dtype=float)
+    worst = 0.0
+    for t, q_a, tau, qd_a in zip(rows[:, 0], rows[:, 1:3], rows[:, 3:5], rows[:, 5:7]):
+        assert ctrl.kernel.step(float(t), q_a.copy(), qd_a.copy()) == 0
+        worst = max(worst, float(np.max(np.abs(np.clip(np.asarray(ctrl.kernel.tau), -lim, lim) - tau))))
+    assert worst < 1e-10, worst
+
+
+def test_rt_thread_runs_the_paper_experiment_in_a_periodic_thread(built):
+    """examples/cpp/rt_thread (the PREEMPT_RT thread of docs/hardware.md, compiled): 800 periods of
+    the paper's experiment in a SCHED_FIFO thread (an ordinary one where the priority is refused),
+    the simulated robot crossing the singularity and coming back; bad arguments exit 2."""
+    loop, _, files = built
+    exe = loop.parent / "rt_thread"
+    out = _run(exe, "--robot", files / "fivebar.pctc", "--controller", "overconstraint_free", "--seconds", 0.8)
+    assert out["periods"] == 800 and out["status"] == "ok", out
+    assert out["plant_modes"] == [-1, 1, -1], out
+    assert out["scheduler"].startswith("SCHED_FIFO") or "refused" in out["scheduler"]
+    assert 0 < out["median_us"] <= out["max_us"]
+    for args in ([], ["--robot", files / "fivebar.pctc"], ["--robot", files / "fivebar.pctc", "--controller", "pid"],
+                 ["--robot", files / "fivebar.pctc", "--controller", "ctc", "--seconds", "-1"]):
+        r = subprocess.run([str(exe), *map(str, args)], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2 and r.stdout == "" and r.stderr.startswith("rt_thread: error: "), r.stderr
+
+
 def test_paper_experiment_in_cpp_is_the_native_kernels_loop_bit_for_bit(built, tmp_path):
     """The C++ loop and simulate on the native kernels (their run_periods) run the same kernels: the
     same numbers to the last bit, (27) on the paper's experiment."""
