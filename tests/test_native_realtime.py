@@ -122,7 +122,7 @@ def test_paper_experiment_in_cpp_matches_simulate(built, paper_python, law, tmp_
 @pytest.mark.parametrize("law", LAWS)
 def test_paper_experiment_open_loop_the_law_is_computed_alike(built, law, tmp_path):
     """Parity of the law itself: the Python kernels' controller fed the C++ run's encoder readings,
-    row by row, gives the C++ run's torques within 1e-10 N m (measured 2.5e-14 N m). Closed loop
+    row by row, gives the C++ run's torques within 1e-10 N m (measured 1.5e-13 N m). Closed loop
     (the test above) the runs drift apart to ~1e-9 N m, the loop amplifying these last bits through
     the crossing: benchmarks/bench_realtime.py shows it with the same native plant on both sides."""
     from parallel_ctc.control import Reference, make_controller
