@@ -69,24 +69,19 @@ inline void jacobi_svd(const MatC& M, VecB& s, MatC* V) {
         S[nr] = c * t;
         ++nr;
       }
-      for (int k = 0; k < nr; ++k) {
-        const double c = C[k], sn = S[k];
-        double* gp = g + P[k] * n;
-        double* gq = g + Q[k] * n;
+      // the plane rotation of columns p, q of a (n, n) column-major matrix
+      const auto rotate = [n](double* a, int p, int q, double c, double sn) {
+        double* ap = a + p * n;
+        double* aq = a + q * n;
         for (int i = 0; i < n; ++i) {
-          const double x = gp[i], y = gq[i];
-          gp[i] = c * x - sn * y;
-          gq[i] = sn * x + c * y;
+          const double x = ap[i], y = aq[i];
+          ap[i] = c * x - sn * y;
+          aq[i] = sn * x + c * y;
         }
-        if (V) {
-          double* wp = w + P[k] * n;
-          double* wq = w + Q[k] * n;
-          for (int i = 0; i < n; ++i) {
-            const double x = wp[i], y = wq[i];
-            wp[i] = c * x - sn * y;
-            wq[i] = sn * x + c * y;
-          }
-        }
+      };
+      for (int k = 0; k < nr; ++k) {
+        rotate(g, P[k], Q[k], C[k], S[k]);
+        if (V) rotate(w, P[k], Q[k], C[k], S[k]);
       }
       rotated = rotated || nr > 0;
     }
