@@ -175,3 +175,23 @@ def test_estimator_analysis_at_type1_singularities_of_the_3rrr():
     qs = [rrr_config(robot, x + np.array([0.0, e, 0.0])) for e in (0.0, 1e-12, 1e-9, 1e-6, 1e-3)]
     assert pc.analyze(robot, d, qs[0], closure_tol=None).type1
     assert _compare(robot, d, qs) < len(qs)
+
+
+@pytest.mark.parametrize("backend", ["python", "native"])
+def test_estimator_report_has_the_condition_numbers_of_the_analysis(backend):
+    """PlatformEstimator's report gives cond_A and cond_B as pc.analyze does at the estimate, also on
+    the native backend, whose estimator kernel leaves them out (NaN) where its bound decides."""
+    from parallel_ctc.estimator import PlatformEstimator
+
+    if backend == "native":
+        require_native()
+    robot = pc.load_robot("gough_stewart", backend=backend)
+    d = robot.create_data()
+    q = random_closed_configs(robot, 1, seed=3)[0]
+    est = PlatformEstimator(robot, q)
+    n = robot.n
+    q_est, _, rep = est.estimate(q[robot.idx_qa], np.zeros(n), np.zeros(n), t=0.0)
+    ref = pc.analyze(robot, d, q_est)
+    assert math.isfinite(rep.cond_A) and math.isfinite(rep.cond_B)
+    assert rep.cond_A == pytest.approx(ref.cond_A, rel=1e-9) and rep.cond_B == pytest.approx(ref.cond_B, rel=1e-9)
+    assert rep.singularity == ref.singularity == "none"
