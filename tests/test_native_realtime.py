@@ -13,6 +13,7 @@ documented safe output; a robot file of another format version is refused with o
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -156,10 +157,14 @@ def test_rt_thread_runs_the_paper_experiment_in_a_periodic_thread(built):
     assert out["plant_modes"] == [-1, 1, -1], out
     assert out["scheduler"].startswith("SCHED_FIFO") or "refused" in out["scheduler"]
     assert 0 < out["median_us"] <= out["max_us"]
-    for args in ([], ["--robot", files / "fivebar.pctc"], ["--robot", files / "fivebar.pctc", "--controller", "pid"],
-                 ["--robot", files / "fivebar.pctc", "--controller", "ctc", "--seconds", "-1"]):
+    ok = ["--robot", files / "fivebar.pctc", "--controller", "ctc"]
+    for args, names in (([], "--robot"), (ok[:2], "--controller"), ([*ok[:3], "pid"], "pid"),
+                        ([*ok, "--seconds", "-1"], "--seconds"), ([*ok, "--seconds", "nan"], "--seconds"),
+                        ([*ok, "--secnds", "1"], "--secnds"), ([*ok, "--priority", "50.5"], "--priority"),
+                        ([*ok, "--cpu", str(os.cpu_count())], "--cpu"), ([*ok, "--cpu", "one"], "--cpu")):
         r = subprocess.run([str(exe), *map(str, args)], capture_output=True, text=True, timeout=60)
         assert r.returncode == 2 and r.stdout == "" and r.stderr.startswith("rt_thread: error: "), r.stderr
+        assert names in r.stderr.splitlines()[0], r.stderr
 
 
 def test_paper_experiment_in_cpp_is_the_native_kernels_loop_bit_for_bit(built, tmp_path):

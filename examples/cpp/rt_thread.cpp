@@ -22,6 +22,7 @@
 #include <sched.h>
 #include <sys/mman.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -105,12 +106,26 @@ void* run(void* arg) {
   std::exit(2);
 }
 
-double number(const char* v, const char* flag, double lo, double hi) {
+double number(const char* v, const char* flag, double lo, double hi, const char* unit) {
   char* end = nullptr;
   const double x = std::strtod(v, &end);
-  if (end == v || *end || !(x >= lo && x <= hi))
-    usage(std::string(flag) + " '" + v + "': expected a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  if (end == v || *end || !(x >= lo && x <= hi)) {
+    char why[160];
+    std::snprintf(why, sizeof(why), "%s '%s': expected a number in [%g, %g] %s", flag, v, lo, hi, unit);
+    usage(why);
+  }
   return x;
+}
+
+int integer(const char* v, const char* flag, long lo, long hi, const char* what) {
+  char* end = nullptr;
+  const long x = std::strtol(v, &end, 10);
+  if (end == v || *end || x < lo || x > hi) {
+    char why[160];
+    std::snprintf(why, sizeof(why), "%s '%s': expected an integer %s from %ld to %ld", flag, v, what, lo, hi);
+    usage(why);
+  }
+  return int(x);
 }
 
 }  // namespace
@@ -125,9 +140,9 @@ int main(int argc, char** argv) {
     const char* v = argv[++i];
     if (k == "--robot") robot_file = v;
     else if (k == "--controller") law = v;
-    else if (k == "--seconds") secs = number(v, "--seconds", 1e-3, 86400.0);
-    else if (k == "--priority") priority = int(number(v, "--priority", 1, 99));
-    else if (k == "--cpu") cpu = int(number(v, "--cpu", 0, 1023));
+    else if (k == "--seconds") secs = number(v, "--seconds", 1e-3, 86400.0, "s");
+    else if (k == "--priority") priority = integer(v, "--priority", 1, 99, "(SCHED_FIFO priority)");
+    else if (k == "--cpu") cpu = integer(v, "--cpu", 0, std::max(0L, sysconf(_SC_NPROCESSORS_ONLN) - 1), "(a core of this machine)");
     else usage("unknown argument '" + k + "'");
   }
   if (robot_file.empty() || law.empty()) usage("--robot FILE and --controller NAME are required");
