@@ -12,6 +12,7 @@ import numpy as np
 
 from .errors import ClosureError, InvalidInputError, SingularityError
 from .hotpath import codes as _codes
+from .hotpath.python.small import svd_values
 from .kinematics import report_from_workspace
 from .validation import bounded_repr, check_vector
 
@@ -147,6 +148,6 @@ class PlatformEstimator:
 
 
 def _cond(M) -> float:
-    """The spectral condition number s_max / s_min of a square matrix (inf when singular)."""
-    s = np.linalg.svd(np.asarray(M, dtype=float), compute_uv=False)
+    """s_max / s_min of a square matrix (inf when singular), as the Python kernels' analysis computes it."""
+    s = svd_values(np.asarray(M, dtype=float))
     return float(s[0] / s[-1]) if s[-1] > 0 else math.inf

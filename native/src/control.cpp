@@ -69,12 +69,9 @@ void platform_velocity(const Workspace& ws, const Att& att, const CVec& qd_a, co
   out = xd_h.cwiseProduct(R.spec.s_x_inv);
 }
 
-// the passive rates y of K_d y = -(K_a qd_a + K_x xd) in the least-squares sense: (K_d^T K_d) y = K_d^T r
-// with ktk the LU of K_d^T K_d (one factorisation a step, shared by every solve of the step)
-using KtKLU = SmallLU;
-
 // the tree velocity (nv,) of actuated rates qd_a and platform velocity xd, the passive rates from K v = 0
-void tree_velocity(const Workspace& ws, const KtKLU& ktk, const CVec& qd_a, const VecB& xd, Vec& out) {
+// (K_d^T K_d y = -K_d^T (K_a qd_a + K_x xd); ktk: the step's one LU of K_d^T K_d)
+void tree_velocity(const Workspace& ws, const SmallLU& ktk, const CVec& qd_a, const VecB& xd, Vec& out) {
   const Robot& R = *ws.robot;
   out.setZero(R.nv);
   for (int i = 0; i < R.n; ++i) {
@@ -162,7 +159,7 @@ std::tuple<int, double, int> Estimator::estimate(const CVec& q_a, const CVec& qd
   cond_J = a.cond_J;
   if (flags & F_TYPE1_EXACT) return {EST_TYPE1, residual, assembly_mode};
   const VecB xd_des = xd_des_;
-  KtKLU ktk;
+  SmallLU ktk;  // (K_d^T K_d, factorised once for the step's three passive-rate solves)
   if (R.m) ktk.compute(MatC(W.Kd.transpose() * W.Kd));
   // the velocity handed to the controller: attenuated in the controller's band (section 3.3)
   Att att_c, att;

@@ -92,7 +92,6 @@ inline double inf_norm(const Eigen::Ref<const Eigen::VectorXd>& x) {
   return m;
 }
 
-
 // the velocity/configuration helpers that go through the library's instantiations
 inline void fk(const Robot& r, pin::Data& d, const CRef& q) { pin::forwardKinematics(r.model, d, q); }
 inline void cjj(const Robot& r, pin::Data& d, const CRef& q) { pin::computeJointJacobians(r.model, d, q); }
