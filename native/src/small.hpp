@@ -17,6 +17,26 @@
 
 namespace pctc {
 
+// s = the column norms of the rotated G, descending (ties in column order), and V the columns of W
+// in that order (insertion sort: stable, no allocation)
+inline void sorted_by_norm(const MatC& G, const MatC& W, VecB& s, MatC* V) {
+  const int n = int(G.cols());
+  VecB norms(n);
+  for (int j = 0; j < n; ++j) norms[j] = G.col(j).norm();
+  std::array<int, MAXD> order;
+  for (int j = 0; j < n; ++j) {
+    int k = j;
+    for (; k > 0 && norms[order[k - 1]] < norms[j]; --k) order[k] = order[k - 1];
+    order[k] = j;
+  }
+  s.resize(n);
+  for (int j = 0; j < n; ++j) s[j] = norms[order[j]];
+  if (V) {
+    V->resize(n, n);
+    for (int j = 0; j < n; ++j) V->col(j) = W.col(order[j]);
+  }
+}
+
 // s (n,) descending and, with V non-null, the right singular vectors V (n, n, columns) of M (n, n)
 inline void jacobi_svd(const MatC& M, VecB& s, MatC* V) {
   const int n = int(M.cols());
@@ -87,20 +107,7 @@ inline void jacobi_svd(const MatC& M, VecB& s, MatC* V) {
     }
     if (!rotated) break;
   }
-  VecB norms(n);
-  for (int j = 0; j < n; ++j) norms[j] = G.col(j).norm();
-  std::array<int, MAXD> order;  // descending, ties in column order (insertion: stable, no allocation)
-  for (int j = 0; j < n; ++j) {
-    int k = j;
-    for (; k > 0 && norms[order[k - 1]] < norms[j]; --k) order[k] = order[k - 1];
-    order[k] = j;
-  }
-  s.resize(n);
-  for (int j = 0; j < n; ++j) s[j] = norms[order[j]];
-  if (V) {
-    V->resize(n, n);
-    for (int j = 0; j < n; ++j) V->col(j) = W.col(order[j]);
-  }
+  sorted_by_norm(G, W, s, V);
 }
 
 // the singular values of M (n, n), largest first
